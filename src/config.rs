@@ -1,0 +1,631 @@
+//! Scenario files: every run is fully described by one TOML file (plus nothing else).
+//!
+//! The file is parsed with `deny_unknown_fields` (so a misspelt key is an error that names it),
+//! then [`Scenario::validate`] checks every value once, naming the dotted key and the reason.
+//! Defaults are the documented values of the paper or of `SIM_PROBE.md`; each field says which.
+
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+
+use crate::error::{Error, Result};
+
+/// A whole scenario: what the `generate` stage (and the stages after it) run.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Scenario {
+    /// Name and seed.
+    pub scenario: Meta,
+    /// Terrain generator and splits.
+    #[serde(default)]
+    pub terrain: TerrainConfig,
+    /// The simulated vehicle.
+    #[serde(default)]
+    pub vehicle: VehicleConfig,
+    /// Physics stepping.
+    #[serde(default)]
+    pub sim: SimConfig,
+    /// The sinusoidal data-collection trials.
+    #[serde(default)]
+    pub trials: TrialConfig,
+    /// Sample extraction.
+    #[serde(default)]
+    pub dataset: DatasetConfig,
+    /// Rerun recordings.
+    #[serde(default)]
+    pub rerun: RerunConfig,
+    /// Maps a user brings (elevation as CSV or 16-bit PNG), added after the generated ones.
+    #[serde(default, rename = "user_map")]
+    pub user_maps: Vec<UserMapConfig>,
+    /// Where the file was read from (not part of the file).
+    #[serde(skip)]
+    pub source: PathBuf,
+}
+
+/// `[scenario]`: identity of the run.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Meta {
+    /// Name; the default output folder is `results/<name>`.
+    pub name: String,
+    /// Root of the seed tree (`rng.rs`): every random draw derives from it.
+    pub seed: u64,
+}
+
+/// `[terrain]`: the rock-map generator (SIM_PROBE.md gives the defaults).
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct TerrainConfig {
+    /// Side of the square map (paper: 50 m).
+    pub size_m: f64,
+    /// Grid spacing of the elevation map.
+    pub cell_m: f64,
+    /// Number of generated training maps (paper: 10).
+    pub n_train: usize,
+    /// Number of generated validation maps (paper: 10).
+    pub n_val: usize,
+    /// Number of generated test maps (paper: 10).
+    pub n_test: usize,
+    /// Elevation multiplier of the test maps, inducing the distribution shift.
+    pub test_scale: f64,
+    /// Number of long sinusoids in the rolling ground.
+    pub ground_waves: usize,
+    /// Wavelength range of the ground sinusoids.
+    pub ground_wavelength_m: [f64; 2],
+    /// Amplitude range of the ground sinusoids.
+    pub ground_amplitude_m: [f64; 2],
+    /// Standard deviation of the fine smooth texture.
+    pub texture_std_m: f64,
+    /// Lattice spacing of the fine texture.
+    pub texture_lattice_m: f64,
+    /// Boulder density range (per square metre); the density varies smoothly across the map.
+    pub rock_density_per_m2: [f64; 2],
+    /// Lattice spacing of the density variation (clustered fields and sparse areas).
+    pub density_lattice_m: f64,
+    /// Boulder radius range; drawn skewed to small (log-uniform).
+    pub rock_radius_m: [f64; 2],
+    /// Ratio of minor to major axis of a boulder's footprint.
+    pub rock_aspect: [f64; 2],
+    /// Boulder height as a fraction of its radius.
+    pub rock_height_ratio: [f64; 2],
+    /// Clamp of boulder heights.
+    pub rock_height_m: [f64; 2],
+    /// Radius of the rock-free pad around each spawn point.
+    pub spawn_pad_m: f64,
+    /// Spawn points keep this distance from the map edge.
+    pub spawn_margin_m: f64,
+}
+
+impl Default for TerrainConfig {
+    fn default() -> Self {
+        Self {
+            size_m: 50.0,
+            cell_m: 0.1,
+            n_train: 10,
+            n_val: 10,
+            n_test: 10,
+            test_scale: 1.5,
+            ground_waves: 3,
+            ground_wavelength_m: [12.0, 35.0],
+            ground_amplitude_m: [0.05, 0.10],
+            texture_std_m: 0.03,
+            texture_lattice_m: 0.4,
+            rock_density_per_m2: [0.04, 0.10],
+            density_lattice_m: 12.0,
+            rock_radius_m: [0.3, 1.5],
+            rock_aspect: [0.6, 1.0],
+            rock_height_ratio: [0.15, 0.45],
+            rock_height_m: [0.1, 0.8],
+            spawn_pad_m: 3.0,
+            spawn_margin_m: 8.0,
+        }
+    }
+}
+
+/// `[vehicle]`: a side-by-side UTV-like car (SIM_PROBE.md's car that worked).
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct VehicleConfig {
+    /// Footprint length used for features and unevenness (paper: 3.4 m).
+    pub footprint_length_m: f64,
+    /// Footprint width (paper: 1.8 m).
+    pub footprint_width_m: f64,
+    /// Distance between front and rear axles.
+    pub wheelbase_m: f64,
+    /// Distance between left and right wheel centres.
+    pub track_m: f64,
+    /// Wheel radius.
+    pub wheel_radius_m: f64,
+    /// Chassis box length.
+    pub chassis_length_m: f64,
+    /// Chassis box width.
+    pub chassis_width_m: f64,
+    /// Chassis box height.
+    pub chassis_height_m: f64,
+    /// Chassis (sprung) mass.
+    pub chassis_mass_kg: f64,
+    /// Mass of each wheel.
+    pub wheel_mass_kg: f64,
+    /// Ground clearance of the chassis box at rest.
+    pub belly_clearance_m: f64,
+    /// Suspension spring rate per corner.
+    pub suspension_stiffness_n_per_m: f64,
+    /// Suspension damping per corner.
+    pub suspension_damping_ns_per_m: f64,
+    /// Suspension travel either side of the static position.
+    pub suspension_travel_m: f64,
+    /// Torque limit of each wheel motor (the drive is torque-limited: steep rock slows it).
+    pub max_wheel_torque_nm: f64,
+    /// Gain of each wheel's velocity loop (torque per rad/s of wheel-speed error).
+    pub wheel_speed_gain_nms: f64,
+    /// Tyre-ground Coulomb friction coefficient.
+    pub friction: f64,
+    /// Steering limit (paper: 30 degrees).
+    pub max_steer_deg: f64,
+    /// Steering actuator rate limit.
+    pub steer_rate_deg_s: f64,
+}
+
+impl Default for VehicleConfig {
+    fn default() -> Self {
+        Self {
+            footprint_length_m: 3.4,
+            footprint_width_m: 1.8,
+            wheelbase_m: 2.3,
+            track_m: 1.5,
+            wheel_radius_m: 0.33,
+            chassis_length_m: 3.4,
+            chassis_width_m: 1.6,
+            chassis_height_m: 0.4,
+            chassis_mass_kg: 600.0,
+            wheel_mass_kg: 20.0,
+            belly_clearance_m: 0.33,
+            suspension_stiffness_n_per_m: 25_000.0,
+            suspension_damping_ns_per_m: 2_000.0,
+            suspension_travel_m: 0.2,
+            max_wheel_torque_nm: 300.0,
+            wheel_speed_gain_nms: 400.0,
+            friction: 0.8,
+            max_steer_deg: 30.0,
+            steer_rate_deg_s: 90.0,
+        }
+    }
+}
+
+/// `[sim]`: physics stepping.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SimConfig {
+    /// Physics time step (DESIGN.md: 100 Hz or more).
+    pub dt_s: f64,
+    /// Rapier solver iterations per step (rapier's default is 4).
+    pub solver_iterations: usize,
+}
+
+impl Default for SimConfig {
+    fn default() -> Self {
+        Self { dt_s: 0.01, solver_iterations: 4 }
+    }
+}
+
+/// `[trials]`: the data-collection drives (paper: 20 per map, 2 m/s, sinusoidal steering).
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct TrialConfig {
+    /// Trials per map.
+    pub per_map: usize,
+    /// Speed command.
+    pub speed_mps: f64,
+    /// Episode time limit.
+    pub time_limit_s: f64,
+    /// Range of the steering amplitude, drawn per trial.
+    pub steer_amplitude_deg: [f64; 2],
+    /// Range of the steering period, drawn per trial.
+    pub steer_period_s: [f64; 2],
+    /// Below this forward speed the car counts as not moving.
+    pub stuck_speed_mps: f64,
+    /// Not moving for this long (after the warm-up) ends the episode as stuck.
+    pub stuck_time_s: f64,
+    /// Tilt (angle of the chassis up axis from vertical) that counts as a rollover.
+    pub rollover_deg: f64,
+    /// The episode ends as "left map" when the footprint comes this close to the edge.
+    pub edge_margin_m: f64,
+}
+
+impl Default for TrialConfig {
+    fn default() -> Self {
+        Self {
+            per_map: 20,
+            speed_mps: 2.0,
+            time_limit_s: 25.0,
+            steer_amplitude_deg: [5.0, 30.0],
+            steer_period_s: [4.0, 12.0],
+            stuck_speed_mps: 0.2,
+            stuck_time_s: 3.0,
+            rollover_deg: 60.0,
+            edge_margin_m: 0.5,
+        }
+    }
+}
+
+/// `[dataset]`: turning trajectories into samples (MATH.md: bins, targets, ID/OOD).
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct DatasetConfig {
+    /// Samples per second of simulated time along each trajectory.
+    pub sample_hz: f64,
+    /// Samples start after this long (the car accelerating from rest is not terrain slip).
+    pub warmup_s: f64,
+    /// Targets are averaged over a window of this length centred on the sample.
+    pub smooth_window_s: f64,
+    /// Length (along the heading) of the yaw-aligned feature patch: footprint plus margin.
+    pub patch_length_m: f64,
+    /// Width of the feature patch.
+    pub patch_width_m: f64,
+    /// Cell size of the feature patch.
+    pub patch_cell_m: f64,
+    /// Bins per traversability parameter (paper: B = 12).
+    pub n_bins: usize,
+    /// Upper end of the |roll| and |pitch| range (MATH.md: 45 degrees).
+    pub theta_max_deg: f64,
+    /// psi2 is masked when the commanded yaw rate is below this (rad/s).
+    pub min_yaw_rate_cmd: f64,
+    /// Percentile of training unevenness that separates ID from OOD (paper: 50).
+    pub id_percentile: f64,
+}
+
+impl Default for DatasetConfig {
+    fn default() -> Self {
+        Self {
+            sample_hz: 5.0,
+            warmup_s: 2.0,
+            smooth_window_s: 0.5,
+            patch_length_m: 4.0,
+            patch_width_m: 2.4,
+            patch_cell_m: 0.2,
+            n_bins: 12,
+            theta_max_deg: 45.0,
+            min_yaw_rate_cmd: 0.05,
+            id_percentile: 50.0,
+        }
+    }
+}
+
+/// `[rerun]`: recordings (also `--rerun FILE` on the command line).
+#[derive(Debug, Clone, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RerunConfig {
+    /// Write a `.rrd` recording of the generate stage to this file (relative to the out folder).
+    pub file: Option<String>,
+    /// Maps to record; empty means the first map of each split.
+    pub maps: Vec<usize>,
+}
+
+/// `[[user_map]]`: an elevation map a user brings.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct UserMapConfig {
+    /// Path of the file, relative to the scenario file.
+    pub path: String,
+    /// Grid spacing of the file's samples.
+    pub cell_m: f64,
+    /// Metres per unit: for CSV a multiplier of the values, for PNG the height of value 65535.
+    pub height_scale_m: f64,
+    /// Which split the map joins: "train", "val" or "test".
+    pub split: String,
+}
+
+/// A validator that names the file in every error.
+struct Check<'a> {
+    file: &'a str,
+}
+
+impl Check<'_> {
+    fn err(&self, key: &str, reason: impl Into<String>) -> Error {
+        Error::config(self.file, key, reason)
+    }
+    fn finite(&self, key: &str, v: f64) -> Result<()> {
+        if v.is_finite() { Ok(()) } else { Err(self.err(key, format!("must be a finite number, got {v}"))) }
+    }
+    fn positive(&self, key: &str, v: f64) -> Result<()> {
+        self.finite(key, v)?;
+        if v > 0.0 { Ok(()) } else { Err(self.err(key, format!("must be > 0, got {v}"))) }
+    }
+    fn non_negative(&self, key: &str, v: f64) -> Result<()> {
+        self.finite(key, v)?;
+        if v >= 0.0 { Ok(()) } else { Err(self.err(key, format!("must be >= 0, got {v}"))) }
+    }
+    fn within(&self, key: &str, v: f64, lo: f64, hi: f64) -> Result<()> {
+        self.finite(key, v)?;
+        if (lo..=hi).contains(&v) { Ok(()) } else { Err(self.err(key, format!("must be in [{lo}, {hi}], got {v}"))) }
+    }
+    fn range(&self, key: &str, r: [f64; 2], lo: f64, hi: f64) -> Result<()> {
+        self.within(key, r[0], lo, hi)?;
+        self.within(key, r[1], lo, hi)?;
+        if r[0] <= r[1] { Ok(()) } else { Err(self.err(key, format!("range [{}, {}] has min > max", r[0], r[1]))) }
+    }
+    fn at_least(&self, key: &str, v: usize, min: usize) -> Result<()> {
+        if v >= min { Ok(()) } else { Err(self.err(key, format!("must be at least {min}, got {v}"))) }
+    }
+}
+
+/// The split a map belongs to.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Split {
+    /// Training maps (ID samples train the models).
+    Train,
+    /// Validation maps (ID samples select hyperparameters).
+    Val,
+    /// Test maps (all samples; scaled to be more uneven).
+    Test,
+}
+
+impl Split {
+    /// All splits in report order.
+    pub const ALL: [Split; 3] = [Split::Train, Split::Val, Split::Test];
+    /// The name used in files and tables.
+    pub fn name(self) -> &'static str {
+        match self {
+            Split::Train => "train",
+            Split::Val => "val",
+            Split::Test => "test",
+        }
+    }
+    /// Parses a split name.
+    pub fn parse(s: &str) -> Option<Split> {
+        Split::ALL.into_iter().find(|sp| sp.name() == s)
+    }
+    /// Stable code used in binary files.
+    pub fn code(self) -> u8 {
+        self as u8
+    }
+    /// Inverse of [`Split::code`].
+    pub fn from_code(c: u8) -> Option<Split> {
+        Split::ALL.get(c as usize).copied()
+    }
+}
+
+impl Scenario {
+    /// Reads, parses and validates a scenario file.
+    pub fn load(path: &Path) -> Result<Scenario> {
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| Error::bad_input(path, format!("cannot read scenario: {e}")))?;
+        let mut sc = Scenario::parse(&text, &path.display().to_string())?;
+        sc.source = path.to_path_buf();
+        Ok(sc)
+    }
+
+    /// Parses and validates scenario text; `file` names the source in errors.
+    pub fn parse(text: &str, file: &str) -> Result<Scenario> {
+        let sc: Scenario = toml::from_str(text).map_err(|e| {
+            let line = e.span().map(|s| text[..s.start.min(text.len())].lines().count().max(1));
+            let msg = e.message().replace('\n', " ");
+            match line {
+                Some(l) => Error::config(file, format!("line {l}"), msg),
+                None => Error::config(file, "toml", msg),
+            }
+        })?;
+        sc.validate(file)?;
+        Ok(sc)
+    }
+
+    /// Checks every value; the first invalid one is reported with its key.
+    pub fn validate(&self, file: &str) -> Result<()> {
+        let c = Check { file };
+        let name = &self.scenario.name;
+        if name.is_empty() || !name.chars().all(|ch| ch.is_ascii_alphanumeric() || ch == '-' || ch == '_') {
+            return Err(c.err("scenario.name", "must be non-empty and use only letters, digits, '-' and '_'"));
+        }
+        let t = &self.terrain;
+        c.positive("terrain.size_m", t.size_m)?;
+        c.positive("terrain.cell_m", t.cell_m)?;
+        if t.size_m / t.cell_m < 16.0 || t.size_m / t.cell_m > 4096.0 {
+            return Err(c.err("terrain.cell_m", "size_m / cell_m must be between 16 and 4096 cells"));
+        }
+        c.positive("terrain.test_scale", t.test_scale)?;
+        c.range("terrain.ground_wavelength_m", t.ground_wavelength_m, 1e-3, 1e6)?;
+        c.range("terrain.ground_amplitude_m", t.ground_amplitude_m, 0.0, 100.0)?;
+        c.non_negative("terrain.texture_std_m", t.texture_std_m)?;
+        c.positive("terrain.texture_lattice_m", t.texture_lattice_m)?;
+        c.range("terrain.rock_density_per_m2", t.rock_density_per_m2, 0.0, 10.0)?;
+        c.positive("terrain.density_lattice_m", t.density_lattice_m)?;
+        c.range("terrain.rock_radius_m", t.rock_radius_m, 1e-3, 100.0)?;
+        c.range("terrain.rock_aspect", t.rock_aspect, 1e-3, 1.0)?;
+        c.range("terrain.rock_height_ratio", t.rock_height_ratio, 0.0, 10.0)?;
+        c.range("terrain.rock_height_m", t.rock_height_m, 0.0, 100.0)?;
+        c.non_negative("terrain.spawn_pad_m", t.spawn_pad_m)?;
+        c.non_negative("terrain.spawn_margin_m", t.spawn_margin_m)?;
+        let half_car = 0.5 * (self.vehicle.footprint_length_m.powi(2) + self.vehicle.footprint_width_m.powi(2)).sqrt();
+        if t.spawn_margin_m < half_car + self.trials.edge_margin_m {
+            return Err(c.err("terrain.spawn_margin_m", format!("must be at least {:.2} m so a spawned car is inside the map", half_car + self.trials.edge_margin_m)));
+        }
+        if 2.0 * t.spawn_margin_m >= t.size_m {
+            return Err(c.err("terrain.spawn_margin_m", "leaves no room for spawn points (2 x margin >= size_m)"));
+        }
+
+        let v = &self.vehicle;
+        for (k, x) in [
+            ("vehicle.footprint_length_m", v.footprint_length_m),
+            ("vehicle.footprint_width_m", v.footprint_width_m),
+            ("vehicle.wheelbase_m", v.wheelbase_m),
+            ("vehicle.track_m", v.track_m),
+            ("vehicle.wheel_radius_m", v.wheel_radius_m),
+            ("vehicle.chassis_length_m", v.chassis_length_m),
+            ("vehicle.chassis_width_m", v.chassis_width_m),
+            ("vehicle.chassis_height_m", v.chassis_height_m),
+            ("vehicle.chassis_mass_kg", v.chassis_mass_kg),
+            ("vehicle.wheel_mass_kg", v.wheel_mass_kg),
+            ("vehicle.belly_clearance_m", v.belly_clearance_m),
+            ("vehicle.suspension_stiffness_n_per_m", v.suspension_stiffness_n_per_m),
+            ("vehicle.suspension_travel_m", v.suspension_travel_m),
+            ("vehicle.max_wheel_torque_nm", v.max_wheel_torque_nm),
+            ("vehicle.wheel_speed_gain_nms", v.wheel_speed_gain_nms),
+            ("vehicle.friction", v.friction),
+            ("vehicle.steer_rate_deg_s", v.steer_rate_deg_s),
+        ] {
+            c.positive(k, x)?;
+        }
+        c.non_negative("vehicle.suspension_damping_ns_per_m", v.suspension_damping_ns_per_m)?;
+        c.within("vehicle.max_steer_deg", v.max_steer_deg, 0.0, 60.0)?;
+        if v.wheelbase_m > v.footprint_length_m || v.track_m > v.footprint_width_m {
+            return Err(c.err("vehicle.wheelbase_m", "wheels must lie inside the footprint (wheelbase <= footprint length, track <= footprint width)"));
+        }
+
+        let s = &self.sim;
+        c.within("sim.dt_s", s.dt_s, 1e-4, 0.01)?;
+        c.at_least("sim.solver_iterations", s.solver_iterations, 1)?;
+
+        let tr = &self.trials;
+        c.positive("trials.speed_mps", tr.speed_mps)?;
+        c.positive("trials.time_limit_s", tr.time_limit_s)?;
+        c.range("trials.steer_amplitude_deg", tr.steer_amplitude_deg, 0.0, v.max_steer_deg)?;
+        c.range("trials.steer_period_s", tr.steer_period_s, 1e-3, 1e6)?;
+        c.positive("trials.stuck_speed_mps", tr.stuck_speed_mps)?;
+        c.positive("trials.stuck_time_s", tr.stuck_time_s)?;
+        c.within("trials.rollover_deg", tr.rollover_deg, 1.0, 180.0)?;
+        c.non_negative("trials.edge_margin_m", tr.edge_margin_m)?;
+
+        let d = &self.dataset;
+        c.positive("dataset.sample_hz", d.sample_hz)?;
+        c.non_negative("dataset.warmup_s", d.warmup_s)?;
+        c.non_negative("dataset.smooth_window_s", d.smooth_window_s)?;
+        c.positive("dataset.patch_length_m", d.patch_length_m)?;
+        c.positive("dataset.patch_width_m", d.patch_width_m)?;
+        c.positive("dataset.patch_cell_m", d.patch_cell_m)?;
+        if d.patch_length_m < v.footprint_length_m || d.patch_width_m < v.footprint_width_m {
+            return Err(c.err("dataset.patch_length_m", "the feature patch must cover the footprint"));
+        }
+        if d.patch_length_m / d.patch_cell_m > 200.0 || d.patch_width_m / d.patch_cell_m > 200.0 {
+            return Err(c.err("dataset.patch_cell_m", "too fine: more than 200 cells along a patch side"));
+        }
+        c.at_least("dataset.n_bins", d.n_bins, 2)?;
+        c.within("dataset.theta_max_deg", d.theta_max_deg, 1.0, 90.0)?;
+        c.positive("dataset.min_yaw_rate_cmd", d.min_yaw_rate_cmd)?;
+        c.within("dataset.id_percentile", d.id_percentile, 0.0, 100.0)?;
+
+        for (i, u) in self.user_maps.iter().enumerate() {
+            c.positive(&format!("user_map[{i}].cell_m"), u.cell_m)?;
+            c.positive(&format!("user_map[{i}].height_scale_m"), u.height_scale_m)?;
+            if Split::parse(&u.split).is_none() {
+                return Err(c.err(&format!("user_map[{i}].split"), format!("must be \"train\", \"val\" or \"test\", got \"{}\"", u.split)));
+            }
+            let lower = u.path.to_ascii_lowercase();
+            if !(lower.ends_with(".csv") || lower.ends_with(".png")) {
+                return Err(c.err(&format!("user_map[{i}].path"), "must end in .csv or .png"));
+            }
+        }
+        if self.n_maps() == 0 {
+            return Err(c.err("terrain.n_train", "the scenario has no maps"));
+        }
+        if t.n_train == 0 && !self.user_maps.iter().any(|u| u.split == "train") {
+            return Err(c.err("terrain.n_train", "at least one training map is needed (the ID threshold comes from training samples)"));
+        }
+        c.at_least("trials.per_map", tr.per_map, 1)?;
+        Ok(())
+    }
+
+    /// Total number of maps: generated plus user maps.
+    pub fn n_maps(&self) -> usize {
+        self.terrain.n_train + self.terrain.n_val + self.terrain.n_test + self.user_maps.len()
+    }
+
+    /// The split of map `id` (generated maps come first: train, val, test; then user maps).
+    pub fn split_of(&self, id: usize) -> Split {
+        let t = &self.terrain;
+        if id < t.n_train {
+            Split::Train
+        } else if id < t.n_train + t.n_val {
+            Split::Val
+        } else if id < t.n_train + t.n_val + t.n_test {
+            Split::Test
+        } else {
+            let u = &self.user_maps[id - t.n_train - t.n_val - t.n_test];
+            // validate() guarantees a known split name.
+            Split::parse(&u.split).unwrap_or(Split::Test)
+        }
+    }
+
+    /// A fingerprint of everything that determines the generated data; stored in every output
+    /// file so that a re-run never trusts files made under another scenario.
+    pub fn data_fingerprint(&self) -> u64 {
+        let key = serde_json::json!({
+            "seed": self.scenario.seed,
+            "terrain": self.terrain,
+            "vehicle": self.vehicle,
+            "sim": self.sim,
+            "trials": self.trials,
+            "dataset": self.dataset,
+            "user_maps": self.user_maps,
+        });
+        fnv1a64(key.to_string().as_bytes())
+    }
+
+    /// Resolves a path given in the scenario relative to the scenario file's folder.
+    pub fn resolve(&self, rel: &str) -> PathBuf {
+        let p = Path::new(rel);
+        if p.is_absolute() {
+            p.to_path_buf()
+        } else {
+            self.source.parent().unwrap_or(Path::new(".")).join(p)
+        }
+    }
+}
+
+/// FNV-1a, 64 bit: a stable hash for fingerprints and file checksums.
+pub fn fnv1a64(bytes: &[u8]) -> u64 {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for &b in bytes {
+        h ^= b as u64;
+        h = h.wrapping_mul(0x0100_0000_01b3);
+    }
+    h
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const MIN: &str = "[scenario]\nname = \"t\"\nseed = 1\n";
+
+    #[test]
+    fn defaults_are_valid() {
+        let sc = Scenario::parse(MIN, "x.toml").unwrap();
+        assert_eq!(sc.n_maps(), 30);
+        assert_eq!(sc.split_of(0), Split::Train);
+        assert_eq!(sc.split_of(15), Split::Val);
+        assert_eq!(sc.split_of(29), Split::Test);
+    }
+
+    #[test]
+    fn unknown_key_is_named() {
+        let e = Scenario::parse(&format!("{MIN}[terrain]\nsize_mm = 3.0\n"), "x.toml").unwrap_err();
+        let s = e.to_string();
+        assert!(s.contains("size_mm") && s.contains("x.toml"), "{s}");
+        assert_eq!(e.exit_code(), 2);
+        assert!(!s.contains('\n'));
+    }
+
+    #[test]
+    fn bad_values_are_named() {
+        for (body, key) in [
+            ("[terrain]\nsize_m = -5.0\n", "terrain.size_m"),
+            ("[terrain]\ncell_m = nan\n", "terrain.cell_m"),
+            ("[trials]\nper_map = 0\n", "trials.per_map"),
+            ("[trials]\nsteer_period_s = [5.0, 2.0]\n", "trials.steer_period_s"),
+            ("[sim]\ndt_s = 0.05\n", "sim.dt_s"),
+        ] {
+            let e = Scenario::parse(&format!("{MIN}{body}"), "x.toml").unwrap_err();
+            assert!(e.to_string().contains(key), "{e} should name {key}");
+        }
+    }
+
+    #[test]
+    fn fingerprint_tracks_data_settings_only() {
+        let a = Scenario::parse(MIN, "x").unwrap();
+        let mut b = a.clone();
+        b.rerun.file = Some("r.rrd".into());
+        assert_eq!(a.data_fingerprint(), b.data_fingerprint());
+        b.trials.speed_mps = 1.0;
+        assert_ne!(a.data_fingerprint(), b.data_fingerprint());
+    }
+}

@@ -1,0 +1,66 @@
+//! The library's one error type. Each variant carries the facts a user needs to fix the problem;
+//! [`Error::exit_code`] maps it to the CLI's exit code (2 bad input, 1 internal failure).
+
+use std::path::{Path, PathBuf};
+
+/// Everything that can go wrong in the harness.
+#[derive(Debug, thiserror::Error)]
+pub enum Error {
+    /// A scenario value is missing, unknown or out of range.
+    #[error("{file}: {key}: {reason}")]
+    InvalidConfig {
+        /// The scenario file (or `<arguments>` for command-line values).
+        file: String,
+        /// The dotted key at fault, e.g. `terrain.cell_m`.
+        key: String,
+        /// Why the value is rejected.
+        reason: String,
+    },
+    /// An input file is missing, unreadable, corrupt or holds invalid data.
+    #[error("{}: {reason}", path.display())]
+    BadInput {
+        /// The file at fault.
+        path: PathBuf,
+        /// What is wrong with it.
+        reason: String,
+    },
+    /// Writing an output failed (disk full, permissions): not the user's input at fault.
+    #[error("cannot write {}: {source}", path.display())]
+    Write {
+        /// The file that could not be written.
+        path: PathBuf,
+        /// The underlying I/O error.
+        source: std::io::Error,
+    },
+    /// A simulation or numerical invariant broke; a bug, not bad input.
+    #[error("internal error: {0}")]
+    Internal(String),
+}
+
+impl Error {
+    /// Exit code of the CLI for this error: 2 for bad input, 1 for an internal failure.
+    pub fn exit_code(&self) -> i32 {
+        match self {
+            Error::InvalidConfig { .. } | Error::BadInput { .. } => 2,
+            Error::Write { .. } | Error::Internal(_) => 1,
+        }
+    }
+
+    /// Shorthand for [`Error::InvalidConfig`].
+    pub fn config(file: impl Into<String>, key: impl Into<String>, reason: impl Into<String>) -> Self {
+        Error::InvalidConfig { file: file.into(), key: key.into(), reason: reason.into() }
+    }
+
+    /// Shorthand for [`Error::BadInput`].
+    pub fn bad_input(path: impl AsRef<Path>, reason: impl Into<String>) -> Self {
+        Error::BadInput { path: path.as_ref().to_path_buf(), reason: reason.into() }
+    }
+
+    /// Shorthand for [`Error::Write`].
+    pub fn write(path: impl AsRef<Path>, source: std::io::Error) -> Self {
+        Error::Write { path: path.as_ref().to_path_buf(), source }
+    }
+}
+
+/// The library's result type.
+pub type Result<T, E = Error> = std::result::Result<T, E>;

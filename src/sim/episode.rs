@@ -1,0 +1,197 @@
+//! Episodes: one car, one driver, until rollover, immobilisation, leaving the map, a non-finite
+//! state or the time limit. The per-step log is what the dataset is built from.
+
+use rand::RngExt;
+use std::f64::consts::TAU;
+
+use super::car::{Car, CarState, Command};
+use super::world::SimWorld;
+use crate::config::{SimConfig, TrialConfig, VehicleConfig};
+use crate::rng::Rng;
+use crate::terrain::{Map, SpawnPose};
+
+/// Why an episode ended. The names are a public interface (episodes.csv).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+#[repr(u8)]
+pub enum EndReason {
+    /// The time limit was reached.
+    TimeLimit = 0,
+    /// The chassis tilted past `trials.rollover_deg`.
+    Rollover = 1,
+    /// Forward speed stayed under `trials.stuck_speed_mps` for `trials.stuck_time_s`.
+    Stuck = 2,
+    /// The footprint came within `trials.edge_margin_m` of the map's edge.
+    LeftMap = 3,
+    /// The physics produced a non-finite state (ends the episode, never the run).
+    NonFinite = 4,
+    /// A planner reached its goal (navigation only).
+    Goal = 5,
+}
+
+impl EndReason {
+    /// All reasons, in code order.
+    pub const ALL: [EndReason; 6] = [EndReason::TimeLimit, EndReason::Rollover, EndReason::Stuck, EndReason::LeftMap, EndReason::NonFinite, EndReason::Goal];
+    /// Name used in CSV files.
+    pub fn name(self) -> &'static str {
+        match self {
+            EndReason::TimeLimit => "time_limit",
+            EndReason::Rollover => "rollover",
+            EndReason::Stuck => "stuck",
+            EndReason::LeftMap => "left_map",
+            EndReason::NonFinite => "non_finite",
+            EndReason::Goal => "goal",
+        }
+    }
+    /// Inverse of the `u8` code.
+    pub fn from_code(c: u8) -> Option<EndReason> {
+        EndReason::ALL.get(c as usize).copied()
+    }
+}
+
+/// One physics step of the log, in the map frame (f32 to keep logs compact).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StepLog {
+    /// Simulated time after the step.
+    pub t_s: f32,
+    /// Chassis position.
+    pub pos_m: [f32; 3],
+    /// Roll, pitch, yaw.
+    pub rpy_rad: [f32; 3],
+    /// Body-frame velocity (forward, left, up).
+    pub vel_body_mps: [f32; 3],
+    /// Map-frame angular velocity.
+    pub angvel_rps: [f32; 3],
+    /// The command applied during the step.
+    pub cmd_speed_mps: f32,
+    /// Commanded steering angle.
+    pub cmd_steer_rad: f32,
+    /// Wheel contact bits.
+    pub contacts: u8,
+}
+
+impl StepLog {
+    fn new(s: &CarState, cmd: Command, t_s: f64) -> StepLog {
+        let f = |a: [f64; 3]| [a[0] as f32, a[1] as f32, a[2] as f32];
+        StepLog {
+            t_s: t_s as f32,
+            pos_m: f(s.pos_m),
+            rpy_rad: f(s.rpy_rad),
+            vel_body_mps: f(s.vel_body_mps),
+            angvel_rps: f(s.angvel_map_rps),
+            cmd_speed_mps: cmd.speed_mps as f32,
+            cmd_steer_rad: cmd.steer_rad as f32,
+            contacts: s.contacts,
+        }
+    }
+}
+
+/// A finished episode.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Episode {
+    /// Why it ended.
+    pub end: EndReason,
+    /// Simulated duration.
+    pub duration_s: f64,
+    /// Per-step log.
+    pub log: Vec<StepLog>,
+    /// Time at which the final immobilisation began (for stuck episodes).
+    pub stuck_since_s: Option<f64>,
+}
+
+/// Something that chooses the command for each step.
+pub trait Driver {
+    /// The command at simulated time `t_s` given the current state.
+    fn command(&mut self, t_s: f64, state: &CarState) -> Command;
+    /// Whether the driver considers its task done (a planner at its goal).
+    fn done(&self, _state: &CarState) -> bool {
+        false
+    }
+}
+
+/// The data-collection driver of the paper: constant speed, sinusoidal steering.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SinusoidDriver {
+    /// Speed command.
+    pub speed_mps: f64,
+    /// Steering amplitude.
+    pub amplitude_rad: f64,
+    /// Steering period.
+    pub period_s: f64,
+    /// Phase.
+    pub phase_rad: f64,
+}
+
+impl SinusoidDriver {
+    /// Draws amplitude, period and phase from the trial's stream.
+    pub fn draw(cfg: &TrialConfig, rng: &mut Rng) -> SinusoidDriver {
+        SinusoidDriver {
+            speed_mps: cfg.speed_mps,
+            amplitude_rad: rng.random_range(cfg.steer_amplitude_deg[0]..=cfg.steer_amplitude_deg[1]).to_radians(),
+            period_s: rng.random_range(cfg.steer_period_s[0]..=cfg.steer_period_s[1]),
+            phase_rad: rng.random_range(0.0..TAU),
+        }
+    }
+}
+
+impl Driver for SinusoidDriver {
+    fn command(&mut self, t_s: f64, _state: &CarState) -> Command {
+        Command { speed_mps: self.speed_mps, steer_rad: self.amplitude_rad * (TAU * t_s / self.period_s + self.phase_rad).sin() }
+    }
+}
+
+/// Runs one episode of `driver` from `spawn` on `map`. Never panics on bad physics: a
+/// non-finite state ends the episode with [`EndReason::NonFinite`].
+pub fn run_episode(map: &Map, vehicle: &VehicleConfig, sim: &SimConfig, trials: &TrialConfig, spawn: SpawnPose, driver: &mut dyn Driver) -> Episode {
+    let mut world = SimWorld::new(map, sim, vehicle.friction);
+    let mut car = Car::spawn(&mut world, vehicle, spawn.x_m, spawn.y_m, spawn.yaw_rad, |x, y| map.height_at(x, y));
+    let dt = world.dt_s();
+    let max_steps = (trials.time_limit_s / dt).round() as usize;
+    let mut log = Vec::with_capacity(max_steps);
+    let mut state = car.state(&world);
+    let mut stuck_since: Option<f64> = None;
+    let (half_l, half_w) = (vehicle.footprint_length_m / 2.0, vehicle.footprint_width_m / 2.0);
+    let rollover = trials.rollover_deg.to_radians();
+    let mut end = EndReason::TimeLimit;
+    for _ in 0..max_steps {
+        let cmd = driver.command(world.time_s, &state);
+        car.apply(&mut world, cmd, dt);
+        world.step();
+        state = car.state(&world);
+        let t = world.time_s;
+        if !state.is_finite() {
+            end = EndReason::NonFinite;
+            break;
+        }
+        log.push(StepLog::new(&state, cmd, t));
+        if state.tilt_rad > rollover {
+            end = EndReason::Rollover;
+            break;
+        }
+        let (cy, sy) = (state.rpy_rad[2].cos(), state.rpy_rad[2].sin());
+        let m = trials.edge_margin_m;
+        let off_map = [(1.0, 1.0), (1.0, -1.0), (-1.0, 1.0), (-1.0, -1.0)].iter().any(|(a, b)| {
+            let (f, l) = (a * half_l, b * half_w);
+            let (x, y) = (state.pos_m[0] + f * cy - l * sy, state.pos_m[1] + f * sy + l * cy);
+            x < m || y < m || x > map.size_x_m() - m || y > map.size_y_m() - m
+        });
+        if off_map {
+            end = EndReason::LeftMap;
+            break;
+        }
+        if driver.done(&state) {
+            end = EndReason::Goal;
+            break;
+        }
+        if state.vel_body_mps[0] < trials.stuck_speed_mps && cmd.speed_mps > trials.stuck_speed_mps {
+            let since = *stuck_since.get_or_insert(t);
+            if t - since >= trials.stuck_time_s {
+                end = EndReason::Stuck;
+                break;
+            }
+        } else {
+            stuck_since = None;
+        }
+    }
+    let duration_s = log.last().map_or(0.0, |s| s.t_s as f64);
+    Episode { end, duration_s, log, stuck_since_s: if end == EndReason::Stuck { stuck_since } else { None } }
+}

@@ -1,0 +1,11 @@
+//! The vehicle simulator: rapier3d's multibody car on a heightfield. This is the only module
+//! that imports rapier. Frames: the map frame is x east, y north, z up; rapier's is Y up, and
+//! the two are related by `rapier (X, Y, Z) = map (x, z, -y)` (a proper rotation).
+
+mod car;
+mod episode;
+mod world;
+
+pub use car::{Car, CarState, Command};
+pub use episode::{run_episode, Driver, EndReason, Episode, SinusoidDriver, StepLog};
+pub use world::SimWorld;

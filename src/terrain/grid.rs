@@ -1,0 +1,167 @@
+//! The map: a node-based elevation grid plus a semantic layer, in the map frame
+//! (x east, y north, z up; node `(ix, iy)` sits at `(ix * cell_m, iy * cell_m)`).
+
+use serde::{Deserialize, Serialize};
+
+use crate::config::Split;
+
+/// Semantic type of a cell (paper: dirt and vegetation).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[repr(u8)]
+pub enum Semantic {
+    /// Rigid ground.
+    Dirt = 0,
+    /// Soft vegetation with a height (see [`Map::veg_height_m`]).
+    Vegetation = 1,
+}
+
+/// A start pose of a trial in the map frame.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct SpawnPose {
+    /// Position east.
+    pub x_m: f64,
+    /// Position north.
+    pub y_m: f64,
+    /// Heading, counter-clockwise from east.
+    pub yaw_rad: f64,
+}
+
+/// An elevation map with its semantic layer. Owns its grids; everything else reads it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Map {
+    /// Map index in the scenario.
+    pub id: usize,
+    /// Split the map belongs to.
+    pub split: Split,
+    /// Nodes along x.
+    pub nx: usize,
+    /// Nodes along y.
+    pub ny: usize,
+    /// Node spacing.
+    pub cell_m: f64,
+    /// Elevation at each node, row-major (`iy * nx + ix`).
+    pub elevation_m: Vec<f32>,
+    /// Semantic type of each node.
+    pub semantic: Vec<Semantic>,
+    /// Vegetation height at each node (0 on dirt).
+    pub veg_height_m: Vec<f32>,
+    /// Start poses of the map's trials.
+    pub spawns: Vec<SpawnPose>,
+}
+
+impl Map {
+    /// A flat dirt map, used by tests and as a base for generated maps.
+    pub fn flat(id: usize, split: Split, nx: usize, ny: usize, cell_m: f64) -> Map {
+        Map {
+            id,
+            split,
+            nx,
+            ny,
+            cell_m,
+            elevation_m: vec![0.0; nx * ny],
+            semantic: vec![Semantic::Dirt; nx * ny],
+            veg_height_m: vec![0.0; nx * ny],
+            spawns: Vec::new(),
+        }
+    }
+
+    /// Extent along x.
+    pub fn size_x_m(&self) -> f64 {
+        (self.nx - 1) as f64 * self.cell_m
+    }
+
+    /// Extent along y.
+    pub fn size_y_m(&self) -> f64 {
+        (self.ny - 1) as f64 * self.cell_m
+    }
+
+    /// Elevation of node `(ix, iy)`.
+    #[inline]
+    pub fn node(&self, ix: usize, iy: usize) -> f32 {
+        self.elevation_m[iy * self.nx + ix]
+    }
+
+    /// Whether `(x, y)` lies on the map.
+    pub fn contains(&self, x_m: f64, y_m: f64) -> bool {
+        x_m >= 0.0 && y_m >= 0.0 && x_m <= self.size_x_m() && y_m <= self.size_y_m()
+    }
+
+    /// Grid coordinates of a point, clamped to the map: (ix, iy, fx, fy) with fractions in [0, 1].
+    #[inline]
+    fn locate(&self, x_m: f64, y_m: f64) -> (usize, usize, f64, f64) {
+        let gx = (x_m / self.cell_m).clamp(0.0, (self.nx - 1) as f64);
+        let gy = (y_m / self.cell_m).clamp(0.0, (self.ny - 1) as f64);
+        let ix = (gx.floor() as usize).min(self.nx - 2);
+        let iy = (gy.floor() as usize).min(self.ny - 2);
+        (ix, iy, gx - ix as f64, gy - iy as f64)
+    }
+
+    /// Bilinear elevation at a point (clamped to the map's edge outside it).
+    #[inline]
+    pub fn height_at(&self, x_m: f64, y_m: f64) -> f64 {
+        let (ix, iy, fx, fy) = self.locate(x_m, y_m);
+        let h00 = self.node(ix, iy) as f64;
+        let h10 = self.node(ix + 1, iy) as f64;
+        let h01 = self.node(ix, iy + 1) as f64;
+        let h11 = self.node(ix + 1, iy + 1) as f64;
+        (h00 * (1.0 - fx) + h10 * fx) * (1.0 - fy) + (h01 * (1.0 - fx) + h11 * fx) * fy
+    }
+
+    /// Vegetation height at a point (nearest node).
+    pub fn veg_height_at(&self, x_m: f64, y_m: f64) -> f64 {
+        let i = self.nearest(x_m, y_m);
+        self.veg_height_m[i] as f64
+    }
+
+    /// Semantic type at a point (nearest node).
+    pub fn semantic_at(&self, x_m: f64, y_m: f64) -> Semantic {
+        self.semantic[self.nearest(x_m, y_m)]
+    }
+
+    fn nearest(&self, x_m: f64, y_m: f64) -> usize {
+        let ix = ((x_m / self.cell_m).round().max(0.0) as usize).min(self.nx - 1);
+        let iy = ((y_m / self.cell_m).round().max(0.0) as usize).min(self.ny - 1);
+        iy * self.nx + ix
+    }
+
+    /// Slope of the terrain along the unit direction `(dx, dy)`, as an angle (signed: uphill
+    /// positive), from a central difference over `half_span_m` either side.
+    pub fn slope_along(&self, x_m: f64, y_m: f64, dx: f64, dy: f64, half_span_m: f64) -> f64 {
+        let ahead = self.height_at(x_m + dx * half_span_m, y_m + dy * half_span_m);
+        let behind = self.height_at(x_m - dx * half_span_m, y_m - dy * half_span_m);
+        ((ahead - behind) / (2.0 * half_span_m)).atan()
+    }
+
+    /// Index of the first non-finite elevation, if any (maps are checked where they enter).
+    pub fn first_non_finite(&self) -> Option<(usize, usize)> {
+        let bad = self.elevation_m.iter().chain(&self.veg_height_m).position(|h| !h.is_finite())?;
+        let i = bad % (self.nx * self.ny);
+        Some((i % self.nx, i / self.nx))
+    }
+
+    /// Highest elevation on the map.
+    pub fn max_height(&self) -> f64 {
+        self.elevation_m.iter().fold(f32::MIN, |a, &b| a.max(b)) as f64
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn bilinear_is_exact_on_a_plane_and_slope_matches() {
+        let mut m = Map::flat(0, Split::Train, 11, 11, 0.5);
+        for iy in 0..11 {
+            for ix in 0..11 {
+                m.elevation_m[iy * 11 + ix] = (0.3 * ix as f64 * 0.5 - 0.1 * iy as f64 * 0.5) as f32;
+            }
+        }
+        let h = m.height_at(1.23, 2.71);
+        assert!((h - (0.3 * 1.23 - 0.1 * 2.71)).abs() < 1e-6);
+        let s = m.slope_along(2.0, 2.0, 1.0, 0.0, 0.3);
+        assert!((s - 0.3f64.atan()).abs() < 1e-6);
+        let s = m.slope_along(2.0, 2.0, 0.0, -1.0, 0.3);
+        assert!((s - 0.1f64.atan()).abs() < 1e-6);
+    }
+}

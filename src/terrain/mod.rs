@@ -1,0 +1,10 @@
+//! Terrain: the elevation grid with its semantic layer, the seeded rock-map generator, and the
+//! import of user maps. Pure data and pure functions; nothing here knows about physics.
+
+mod generate;
+mod grid;
+mod import;
+
+pub use generate::{generate_map, spawn_poses};
+pub use grid::{Map, Semantic, SpawnPose};
+pub use import::{load_user_map, read_csv_grid, read_png_grid};
