@@ -203,7 +203,10 @@ pub struct SimConfig {
 
 impl Default for SimConfig {
     fn default() -> Self {
-        Self { dt_s: 0.01, solver_iterations: 4 }
+        Self {
+            dt_s: 0.01,
+            solver_iterations: 4,
+        }
     }
 }
 
@@ -324,27 +327,51 @@ impl Check<'_> {
         Error::config(self.file, key, reason)
     }
     fn finite(&self, key: &str, v: f64) -> Result<()> {
-        if v.is_finite() { Ok(()) } else { Err(self.err(key, format!("must be a finite number, got {v}"))) }
+        if v.is_finite() {
+            Ok(())
+        } else {
+            Err(self.err(key, format!("must be a finite number, got {v}")))
+        }
     }
     fn positive(&self, key: &str, v: f64) -> Result<()> {
         self.finite(key, v)?;
-        if v > 0.0 { Ok(()) } else { Err(self.err(key, format!("must be > 0, got {v}"))) }
+        if v > 0.0 {
+            Ok(())
+        } else {
+            Err(self.err(key, format!("must be > 0, got {v}")))
+        }
     }
     fn non_negative(&self, key: &str, v: f64) -> Result<()> {
         self.finite(key, v)?;
-        if v >= 0.0 { Ok(()) } else { Err(self.err(key, format!("must be >= 0, got {v}"))) }
+        if v >= 0.0 {
+            Ok(())
+        } else {
+            Err(self.err(key, format!("must be >= 0, got {v}")))
+        }
     }
     fn within(&self, key: &str, v: f64, lo: f64, hi: f64) -> Result<()> {
         self.finite(key, v)?;
-        if (lo..=hi).contains(&v) { Ok(()) } else { Err(self.err(key, format!("must be in [{lo}, {hi}], got {v}"))) }
+        if (lo..=hi).contains(&v) {
+            Ok(())
+        } else {
+            Err(self.err(key, format!("must be in [{lo}, {hi}], got {v}")))
+        }
     }
     fn range(&self, key: &str, r: [f64; 2], lo: f64, hi: f64) -> Result<()> {
         self.within(key, r[0], lo, hi)?;
         self.within(key, r[1], lo, hi)?;
-        if r[0] <= r[1] { Ok(()) } else { Err(self.err(key, format!("range [{}, {}] has min > max", r[0], r[1]))) }
+        if r[0] <= r[1] {
+            Ok(())
+        } else {
+            Err(self.err(key, format!("range [{}, {}] has min > max", r[0], r[1])))
+        }
     }
     fn at_least(&self, key: &str, v: usize, min: usize) -> Result<()> {
-        if v >= min { Ok(()) } else { Err(self.err(key, format!("must be at least {min}, got {v}"))) }
+        if v >= min {
+            Ok(())
+        } else {
+            Err(self.err(key, format!("must be at least {min}, got {v}")))
+        }
     }
 }
 
@@ -398,7 +425,9 @@ impl Scenario {
     /// Parses and validates scenario text; `file` names the source in errors.
     pub fn parse(text: &str, file: &str) -> Result<Scenario> {
         let sc: Scenario = toml::from_str(text).map_err(|e| {
-            let line = e.span().map(|s| text[..s.start.min(text.len())].lines().count().max(1));
+            let line = e
+                .span()
+                .map(|s| text[..s.start.min(text.len())].lines().count().max(1));
             let msg = e.message().replace('\n', " ");
             match line {
                 Some(l) => Error::config(file, format!("line {l}"), msg),
@@ -413,21 +442,46 @@ impl Scenario {
     pub fn validate(&self, file: &str) -> Result<()> {
         let c = Check { file };
         let name = &self.scenario.name;
-        if name.is_empty() || !name.chars().all(|ch| ch.is_ascii_alphanumeric() || ch == '-' || ch == '_') {
-            return Err(c.err("scenario.name", "must be non-empty and use only letters, digits, '-' and '_'"));
+        if name.is_empty()
+            || !name
+                .chars()
+                .all(|ch| ch.is_ascii_alphanumeric() || ch == '-' || ch == '_')
+        {
+            return Err(c.err(
+                "scenario.name",
+                "must be non-empty and use only letters, digits, '-' and '_'",
+            ));
         }
         let t = &self.terrain;
         c.positive("terrain.size_m", t.size_m)?;
         c.positive("terrain.cell_m", t.cell_m)?;
         if t.size_m / t.cell_m < 16.0 || t.size_m / t.cell_m > 4096.0 {
-            return Err(c.err("terrain.cell_m", "size_m / cell_m must be between 16 and 4096 cells"));
+            return Err(c.err(
+                "terrain.cell_m",
+                "size_m / cell_m must be between 16 and 4096 cells",
+            ));
         }
         c.positive("terrain.test_scale", t.test_scale)?;
-        c.range("terrain.ground_wavelength_m", t.ground_wavelength_m, 1e-3, 1e6)?;
-        c.range("terrain.ground_amplitude_m", t.ground_amplitude_m, 0.0, 100.0)?;
+        c.range(
+            "terrain.ground_wavelength_m",
+            t.ground_wavelength_m,
+            1e-3,
+            1e6,
+        )?;
+        c.range(
+            "terrain.ground_amplitude_m",
+            t.ground_amplitude_m,
+            0.0,
+            100.0,
+        )?;
         c.non_negative("terrain.texture_std_m", t.texture_std_m)?;
         c.positive("terrain.texture_lattice_m", t.texture_lattice_m)?;
-        c.range("terrain.rock_density_per_m2", t.rock_density_per_m2, 0.0, 10.0)?;
+        c.range(
+            "terrain.rock_density_per_m2",
+            t.rock_density_per_m2,
+            0.0,
+            10.0,
+        )?;
         c.positive("terrain.density_lattice_m", t.density_lattice_m)?;
         c.range("terrain.rock_radius_m", t.rock_radius_m, 1e-3, 100.0)?;
         c.range("terrain.rock_aspect", t.rock_aspect, 1e-3, 1.0)?;
@@ -435,12 +489,23 @@ impl Scenario {
         c.range("terrain.rock_height_m", t.rock_height_m, 0.0, 100.0)?;
         c.non_negative("terrain.spawn_pad_m", t.spawn_pad_m)?;
         c.non_negative("terrain.spawn_margin_m", t.spawn_margin_m)?;
-        let half_car = 0.5 * (self.vehicle.footprint_length_m.powi(2) + self.vehicle.footprint_width_m.powi(2)).sqrt();
+        let half_car = 0.5
+            * (self.vehicle.footprint_length_m.powi(2) + self.vehicle.footprint_width_m.powi(2))
+                .sqrt();
         if t.spawn_margin_m < half_car + self.trials.edge_margin_m {
-            return Err(c.err("terrain.spawn_margin_m", format!("must be at least {:.2} m so a spawned car is inside the map", half_car + self.trials.edge_margin_m)));
+            return Err(c.err(
+                "terrain.spawn_margin_m",
+                format!(
+                    "must be at least {:.2} m so a spawned car is inside the map",
+                    half_car + self.trials.edge_margin_m
+                ),
+            ));
         }
         if 2.0 * t.spawn_margin_m >= t.size_m {
-            return Err(c.err("terrain.spawn_margin_m", "leaves no room for spawn points (2 x margin >= size_m)"));
+            return Err(c.err(
+                "terrain.spawn_margin_m",
+                "leaves no room for spawn points (2 x margin >= size_m)",
+            ));
         }
 
         let v = &self.vehicle;
@@ -456,7 +521,10 @@ impl Scenario {
             ("vehicle.chassis_mass_kg", v.chassis_mass_kg),
             ("vehicle.wheel_mass_kg", v.wheel_mass_kg),
             ("vehicle.belly_clearance_m", v.belly_clearance_m),
-            ("vehicle.suspension_stiffness_n_per_m", v.suspension_stiffness_n_per_m),
+            (
+                "vehicle.suspension_stiffness_n_per_m",
+                v.suspension_stiffness_n_per_m,
+            ),
             ("vehicle.suspension_travel_m", v.suspension_travel_m),
             ("vehicle.max_wheel_torque_nm", v.max_wheel_torque_nm),
             ("vehicle.wheel_speed_gain_nms", v.wheel_speed_gain_nms),
@@ -465,7 +533,10 @@ impl Scenario {
         ] {
             c.positive(k, x)?;
         }
-        c.non_negative("vehicle.suspension_damping_ns_per_m", v.suspension_damping_ns_per_m)?;
+        c.non_negative(
+            "vehicle.suspension_damping_ns_per_m",
+            v.suspension_damping_ns_per_m,
+        )?;
         c.within("vehicle.max_steer_deg", v.max_steer_deg, 0.0, 60.0)?;
         if v.wheelbase_m > v.footprint_length_m || v.track_m > v.footprint_width_m {
             return Err(c.err("vehicle.wheelbase_m", "wheels must lie inside the footprint (wheelbase <= footprint length, track <= footprint width)"));
@@ -478,7 +549,12 @@ impl Scenario {
         let tr = &self.trials;
         c.positive("trials.speed_mps", tr.speed_mps)?;
         c.positive("trials.time_limit_s", tr.time_limit_s)?;
-        c.range("trials.steer_amplitude_deg", tr.steer_amplitude_deg, 0.0, v.max_steer_deg)?;
+        c.range(
+            "trials.steer_amplitude_deg",
+            tr.steer_amplitude_deg,
+            0.0,
+            v.max_steer_deg,
+        )?;
         c.range("trials.steer_period_s", tr.steer_period_s, 1e-3, 1e6)?;
         c.positive("trials.stuck_speed_mps", tr.stuck_speed_mps)?;
         c.positive("trials.stuck_time_s", tr.stuck_time_s)?;
@@ -493,10 +569,16 @@ impl Scenario {
         c.positive("dataset.patch_width_m", d.patch_width_m)?;
         c.positive("dataset.patch_cell_m", d.patch_cell_m)?;
         if d.patch_length_m < v.footprint_length_m || d.patch_width_m < v.footprint_width_m {
-            return Err(c.err("dataset.patch_length_m", "the feature patch must cover the footprint"));
+            return Err(c.err(
+                "dataset.patch_length_m",
+                "the feature patch must cover the footprint",
+            ));
         }
         if d.patch_length_m / d.patch_cell_m > 200.0 || d.patch_width_m / d.patch_cell_m > 200.0 {
-            return Err(c.err("dataset.patch_cell_m", "too fine: more than 200 cells along a patch side"));
+            return Err(c.err(
+                "dataset.patch_cell_m",
+                "too fine: more than 200 cells along a patch side",
+            ));
         }
         c.at_least("dataset.n_bins", d.n_bins, 2)?;
         c.within("dataset.theta_max_deg", d.theta_max_deg, 1.0, 90.0)?;
@@ -507,7 +589,13 @@ impl Scenario {
             c.positive(&format!("user_map[{i}].cell_m"), u.cell_m)?;
             c.positive(&format!("user_map[{i}].height_scale_m"), u.height_scale_m)?;
             if Split::parse(&u.split).is_none() {
-                return Err(c.err(&format!("user_map[{i}].split"), format!("must be \"train\", \"val\" or \"test\", got \"{}\"", u.split)));
+                return Err(c.err(
+                    &format!("user_map[{i}].split"),
+                    format!(
+                        "must be \"train\", \"val\" or \"test\", got \"{}\"",
+                        u.split
+                    ),
+                ));
             }
             let lower = u.path.to_ascii_lowercase();
             if !(lower.ends_with(".csv") || lower.ends_with(".png")) {
@@ -611,7 +699,10 @@ mod tests {
             ("[terrain]\nsize_m = -5.0\n", "terrain.size_m"),
             ("[terrain]\ncell_m = nan\n", "terrain.cell_m"),
             ("[trials]\nper_map = 0\n", "trials.per_map"),
-            ("[trials]\nsteer_period_s = [5.0, 2.0]\n", "trials.steer_period_s"),
+            (
+                "[trials]\nsteer_period_s = [5.0, 2.0]\n",
+                "trials.steer_period_s",
+            ),
             ("[sim]\ndt_s = 0.05\n", "sim.dt_s"),
         ] {
             let e = Scenario::parse(&format!("{MIN}{body}"), "x.toml").unwrap_err();

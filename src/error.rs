@@ -47,18 +47,32 @@ impl Error {
     }
 
     /// Shorthand for [`Error::InvalidConfig`].
-    pub fn config(file: impl Into<String>, key: impl Into<String>, reason: impl Into<String>) -> Self {
-        Error::InvalidConfig { file: file.into(), key: key.into(), reason: reason.into() }
+    pub fn config(
+        file: impl Into<String>,
+        key: impl Into<String>,
+        reason: impl Into<String>,
+    ) -> Self {
+        Error::InvalidConfig {
+            file: file.into(),
+            key: key.into(),
+            reason: reason.into(),
+        }
     }
 
     /// Shorthand for [`Error::BadInput`].
     pub fn bad_input(path: impl AsRef<Path>, reason: impl Into<String>) -> Self {
-        Error::BadInput { path: path.as_ref().to_path_buf(), reason: reason.into() }
+        Error::BadInput {
+            path: path.as_ref().to_path_buf(),
+            reason: reason.into(),
+        }
     }
 
     /// Shorthand for [`Error::Write`].
     pub fn write(path: impl AsRef<Path>, source: std::io::Error) -> Self {
-        Error::Write { path: path.as_ref().to_path_buf(), source }
+        Error::Write {
+            path: path.as_ref().to_path_buf(),
+            source,
+        }
     }
 }
 

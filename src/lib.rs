@@ -8,8 +8,13 @@
 pub mod config;
 pub mod error;
 pub mod rng;
-pub mod terrain;
 pub mod sim;
+pub mod terrain;
 
 pub use config::{Scenario, Split};
 pub use error::{Error, Result};
+pub mod cli;
+pub mod dataset;
+pub mod prior;
+pub mod report;
+pub mod storage;

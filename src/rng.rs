@@ -49,11 +49,26 @@ mod tests {
 
     #[test]
     fn streams_are_reproducible_and_distinct() {
-        let a: Vec<u64> = (0..4).map(|_| 0).scan(stream(7, Stage::Trial, 3), |r, _: u64| Some(r.random())).collect();
-        let b: Vec<u64> = (0..4).map(|_| 0).scan(stream(7, Stage::Trial, 3), |r, _: u64| Some(r.random())).collect();
+        let a: Vec<u64> = (0..4)
+            .map(|_| 0)
+            .scan(stream(7, Stage::Trial, 3), |r, _: u64| Some(r.random()))
+            .collect();
+        let b: Vec<u64> = (0..4)
+            .map(|_| 0)
+            .scan(stream(7, Stage::Trial, 3), |r, _: u64| Some(r.random()))
+            .collect();
         assert_eq!(a, b);
-        assert_ne!(child_seed(7, Stage::Trial, 3), child_seed(7, Stage::Trial, 4));
-        assert_ne!(child_seed(7, Stage::Trial, 3), child_seed(7, Stage::Terrain, 3));
-        assert_ne!(child_seed(7, Stage::Trial, 3), child_seed(8, Stage::Trial, 3));
+        assert_ne!(
+            child_seed(7, Stage::Trial, 3),
+            child_seed(7, Stage::Trial, 4)
+        );
+        assert_ne!(
+            child_seed(7, Stage::Trial, 3),
+            child_seed(7, Stage::Terrain, 3)
+        );
+        assert_ne!(
+            child_seed(7, Stage::Trial, 3),
+            child_seed(8, Stage::Trial, 3)
+        );
     }
 }

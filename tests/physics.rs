@@ -1,9 +1,9 @@
 //! Physical sanity of the simulated car (issue: each test asserts a number).
 
-use pietra::config::{SimConfig, TrialConfig, VehicleConfig};
-use pietra::sim::{run_episode, CarState, Command, Driver, Episode};
-use pietra::terrain::{Map, SpawnPose};
 use pietra::Split;
+use pietra::config::{SimConfig, TrialConfig, VehicleConfig};
+use pietra::sim::{CarState, Command, Driver, Episode, run_episode};
+use pietra::terrain::{Map, SpawnPose};
 
 struct Constant(Command);
 impl Driver for Constant {
@@ -17,22 +17,46 @@ fn plane(slope_x: f64, slope_y: f64) -> Map {
     let mut m = Map::flat(0, Split::Train, n, n, cell);
     for iy in 0..n {
         for ix in 0..n {
-            m.elevation_m[iy * n + ix] = (slope_x * ix as f64 * cell + slope_y * iy as f64 * cell) as f32;
+            m.elevation_m[iy * n + ix] =
+                (slope_x * ix as f64 * cell + slope_y * iy as f64 * cell) as f32;
         }
     }
     m
 }
 
 fn drive(map: &Map, speed: f64, steer_deg: f64, yaw: f64, time_s: f64) -> Episode {
-    let trials = TrialConfig { time_limit_s: time_s, stuck_time_s: 1e9, ..TrialConfig::default() };
-    let spawn = SpawnPose { x_m: 30.0, y_m: 30.0, yaw_rad: yaw };
-    let mut d = Constant(Command { speed_mps: speed, steer_rad: steer_deg.to_radians() });
-    run_episode(map, &VehicleConfig::default(), &SimConfig::default(), &trials, spawn, &mut d)
+    let trials = TrialConfig {
+        time_limit_s: time_s,
+        stuck_time_s: 1e9,
+        ..TrialConfig::default()
+    };
+    let spawn = SpawnPose {
+        x_m: 30.0,
+        y_m: 30.0,
+        yaw_rad: yaw,
+    };
+    let mut d = Constant(Command {
+        speed_mps: speed,
+        steer_rad: steer_deg.to_radians(),
+    });
+    run_episode(
+        map,
+        &VehicleConfig::default(),
+        &SimConfig::default(),
+        &trials,
+        spawn,
+        &mut d,
+    )
 }
 
 /// Mean of a quantity over the log entries with t in [t0, t1].
 fn mean(e: &Episode, t0: f32, t1: f32, f: impl Fn(&pietra::sim::StepLog) -> f32) -> f64 {
-    let v: Vec<f64> = e.log.iter().filter(|s| s.t_s >= t0 && s.t_s <= t1).map(|s| f(s) as f64).collect();
+    let v: Vec<f64> = e
+        .log
+        .iter()
+        .filter(|s| s.t_s >= t0 && s.t_s <= t1)
+        .map(|s| f(s) as f64)
+        .collect();
     assert!(!v.is_empty());
     v.iter().sum::<f64>() / v.len() as f64
 }
@@ -44,7 +68,10 @@ fn flat_ground_speed_tracks_command_within_2_percent() {
         let e = drive(&m, speed, 0.0, 0.3, 8.0);
         let v = mean(&e, 4.0, 8.0, |s| s.vel_body_mps[0]);
         eprintln!("speed {speed}: achieved {v:.4}");
-        assert!((v / speed - 1.0).abs() < 0.02, "speed {speed}: achieved {v}");
+        assert!(
+            (v / speed - 1.0).abs() < 0.02,
+            "speed {speed}: achieved {v}"
+        );
     }
 }
 
@@ -63,7 +90,12 @@ fn flat_ground_yaw_rate_matches_kinematic_bicycle_within_3_percent() {
 
 #[test]
 fn uphill_is_slower_and_slower_the_steeper() {
-    let flat = mean(&drive(&plane(0.0, 0.0), 2.0, 0.0, 0.0, 8.0), 4.0, 8.0, |s| s.vel_body_mps[0]);
+    let flat = mean(
+        &drive(&plane(0.0, 0.0), 2.0, 0.0, 0.0, 8.0),
+        4.0,
+        8.0,
+        |s| s.vel_body_mps[0],
+    );
     let mut last = flat;
     for deg in [10.0f64, 20.0, 25.0] {
         let e = drive(&plane(deg.to_radians().tan(), 0.0), 2.0, 0.0, 0.0, 8.0);
@@ -87,13 +119,35 @@ fn standing_across_a_side_slope_rolls_by_the_slope_angle() {
 
 #[test]
 fn nothing_goes_non_finite_on_a_rough_map() {
-    let cfg = pietra::config::TerrainConfig { size_m: 30.0, spawn_margin_m: 8.0, test_scale: 2.0, ..Default::default() };
+    let cfg = pietra::config::TerrainConfig {
+        size_m: 30.0,
+        spawn_margin_m: 8.0,
+        test_scale: 2.0,
+        ..Default::default()
+    };
     let m = pietra::terrain::generate_map(&cfg, 11, 0, Split::Test, 2);
     for s in &m.spawns {
-        let trials = TrialConfig { time_limit_s: 10.0, ..TrialConfig::default() };
-        let mut d = Constant(Command { speed_mps: 2.0, steer_rad: 0.2 });
-        let e = run_episode(&m, &VehicleConfig::default(), &SimConfig::default(), &trials, *s, &mut d);
+        let trials = TrialConfig {
+            time_limit_s: 10.0,
+            ..TrialConfig::default()
+        };
+        let mut d = Constant(Command {
+            speed_mps: 2.0,
+            steer_rad: 0.2,
+        });
+        let e = run_episode(
+            &m,
+            &VehicleConfig::default(),
+            &SimConfig::default(),
+            &trials,
+            *s,
+            &mut d,
+        );
         assert_ne!(e.end, pietra::sim::EndReason::NonFinite);
-        assert!(e.log.iter().all(|l| l.pos_m.iter().chain(&l.rpy_rad).all(|v| v.is_finite())));
+        assert!(
+            e.log
+                .iter()
+                .all(|l| l.pos_m.iter().chain(&l.rpy_rad).all(|v| v.is_finite()))
+        );
     }
 }

@@ -11,7 +11,7 @@
 use rapier3d::math::{Mat3, Rot3 as Quat, Vec3};
 use rapier3d::prelude::*;
 
-use super::world::{to_map, to_rapier, SimWorld, CAR, GROUND};
+use super::world::{CAR, GROUND, SimWorld, to_map, to_rapier};
 use crate::config::VehicleConfig;
 
 /// A drive command: speed of the rear-axle centre (eq. bicycle's v) and bicycle steering angle.
@@ -45,7 +45,12 @@ pub struct CarState {
 impl CarState {
     /// Whether every number is finite.
     pub fn is_finite(&self) -> bool {
-        self.pos_m.iter().chain(&self.rpy_rad).chain(&self.vel_body_mps).chain(&self.angvel_map_rps).all(|v| v.is_finite())
+        self.pos_m
+            .iter()
+            .chain(&self.rpy_rad)
+            .chain(&self.vel_body_mps)
+            .chain(&self.angvel_map_rps)
+            .all(|v| v.is_finite())
     }
 }
 
@@ -69,7 +74,11 @@ pub fn wheel_offsets(cfg: &VehicleConfig) -> [[f64; 2]; 4] {
 
 /// Map-frame rotation of a rapier rotation: C R C^T with C the frame change of `world.rs`.
 fn map_rotation(q: Quat) -> Mat3 {
-    let c = Mat3::from_cols(Vec3::new(1.0, 0.0, 0.0), Vec3::new(0.0, 0.0, 1.0), Vec3::new(0.0, -1.0, 0.0));
+    let c = Mat3::from_cols(
+        Vec3::new(1.0, 0.0, 0.0),
+        Vec3::new(0.0, 0.0, 1.0),
+        Vec3::new(0.0, -1.0, 0.0),
+    );
     c * Mat3::from_quat(q) * c.transpose()
 }
 
@@ -79,7 +88,14 @@ const STEER_DAMPING: f32 = 90.0;
 impl Car {
     /// Adds a car to `world`, at rest, with its wheels just above the terrain at map pose
     /// `(x, y, yaw)`; `ground_h` gives the terrain height at a map point.
-    pub fn spawn(world: &mut SimWorld, cfg: &VehicleConfig, x_m: f64, y_m: f64, yaw_rad: f64, ground_h: impl Fn(f64, f64) -> f64) -> Car {
+    pub fn spawn(
+        world: &mut SimWorld,
+        cfg: &VehicleConfig,
+        x_m: f64,
+        y_m: f64,
+        yaw_rad: f64,
+        ground_h: impl Fn(f64, f64) -> f64,
+    ) -> Car {
         let (cy, sy) = (yaw_rad.cos(), yaw_rad.sin());
         let offsets = wheel_offsets(cfg);
         let mut top = ground_h(x_m, y_m);
@@ -95,11 +111,21 @@ impl Car {
         let groups = InteractionGroups::new(CAR, GROUND, InteractionTestMode::And);
 
         let chassis = pw.bodies.insert(
-            RigidBodyBuilder::dynamic().pose(Pose::from_parts(to_rapier(x_m, y_m, z0), rot)).can_sleep(false).build(),
+            RigidBodyBuilder::dynamic()
+                .pose(Pose::from_parts(to_rapier(x_m, y_m, z0), rot))
+                .can_sleep(false)
+                .build(),
         );
-        let half = Vector::new(cfg.chassis_length_m as f32 / 2.0, cfg.chassis_height_m as f32 / 2.0, cfg.chassis_width_m as f32 / 2.0);
+        let half = Vector::new(
+            cfg.chassis_length_m as f32 / 2.0,
+            cfg.chassis_height_m as f32 / 2.0,
+            cfg.chassis_width_m as f32 / 2.0,
+        );
         pw.colliders.insert_with_parent(
-            ColliderBuilder::cuboid(half.x, half.y, half.z).mass(cfg.chassis_mass_kg as f32).friction(cfg.friction as f32).collision_groups(groups),
+            ColliderBuilder::cuboid(half.x, half.y, half.z)
+                .mass(cfg.chassis_mass_kg as f32)
+                .friction(cfg.friction as f32)
+                .collision_groups(groups),
             chassis,
             &mut pw.bodies,
         );
@@ -123,26 +149,54 @@ impl Car {
             let anchor = Vector::new(f as f32, wheel_y, -(l as f32));
             let world_anchor = to_rapier(x_m, y_m, z0) + rot * anchor;
             let pose_at = Pose::from_parts(world_anchor, rot);
-            let susp = pw.bodies.insert(RigidBodyBuilder::dynamic().pose(pose_at).additional_mass_properties(link_props).can_sleep(false).build());
-            let sj = PrismaticJointBuilder::new(Vector::NEG_Y).local_anchor1(anchor).limits([-travel, travel]);
-            let sh = pw.multibody_joints.insert(chassis, susp, sj, true).expect("a fresh link always joins the chassis tree");
+            let susp = pw.bodies.insert(
+                RigidBodyBuilder::dynamic()
+                    .pose(pose_at)
+                    .additional_mass_properties(link_props)
+                    .can_sleep(false)
+                    .build(),
+            );
+            let sj = PrismaticJointBuilder::new(Vector::NEG_Y)
+                .local_anchor1(anchor)
+                .limits([-travel, travel]);
+            let sh = pw
+                .multibody_joints
+                .insert(chassis, susp, sj, true)
+                .expect("a fresh link always joins the chassis tree");
             susp_joints.push(sh);
             let front = i == 0 || i == 3;
             let hub = if front {
-                let knuckle = pw.bodies.insert(RigidBodyBuilder::dynamic().pose(pose_at).additional_mass_properties(link_props).can_sleep(false).build());
+                let knuckle = pw.bodies.insert(
+                    RigidBodyBuilder::dynamic()
+                        .pose(pose_at)
+                        .additional_mass_properties(link_props)
+                        .can_sleep(false)
+                        .build(),
+                );
                 let max = cfg.max_steer_deg.to_radians() as f32;
                 let kj = RevoluteJointBuilder::new(Vector::Y)
                     .motor_position(0.0, STEER_STIFFNESS, STEER_DAMPING)
                     .limits([-max * 1.2, max * 1.2]);
-                let kh = pw.multibody_joints.insert(susp, knuckle, kj, true).expect("knuckle joins the tree");
+                let kh = pw
+                    .multibody_joints
+                    .insert(susp, knuckle, kj, true)
+                    .expect("knuckle joins the tree");
                 steer_joints.push(kh);
                 knuckle
             } else {
                 susp
             };
-            let wheel = pw.bodies.insert(RigidBodyBuilder::dynamic().pose(pose_at).can_sleep(false).build());
+            let wheel = pw.bodies.insert(
+                RigidBodyBuilder::dynamic()
+                    .pose(pose_at)
+                    .can_sleep(false)
+                    .build(),
+            );
             let wc = pw.colliders.insert_with_parent(
-                ColliderBuilder::ball(cfg.wheel_radius_m as f32).mass(cfg.wheel_mass_kg as f32).friction(cfg.friction as f32).collision_groups(groups),
+                ColliderBuilder::ball(cfg.wheel_radius_m as f32)
+                    .mass(cfg.wheel_mass_kg as f32)
+                    .friction(cfg.friction as f32)
+                    .collision_groups(groups),
                 wheel,
                 &mut pw.bodies,
             );
@@ -151,7 +205,10 @@ impl Car {
                 .motor_model(MotorModel::ForceBased)
                 .motor_velocity(0.0, cfg.wheel_speed_gain_nms as f32)
                 .motor_max_force(cfg.max_wheel_torque_nm as f32);
-            let wh = pw.multibody_joints.insert(hub, wheel, wj, true).expect("wheel joins the tree");
+            let wh = pw
+                .multibody_joints
+                .insert(hub, wheel, wj, true)
+                .expect("wheel joins the tree");
             wheel_colliders.push(wc);
             wheel_joints.push(wh);
         }
@@ -215,14 +272,21 @@ impl Car {
         for (h, s) in self.wheel_joints.iter().zip(speeds) {
             if let Some((mb, id)) = mbj.get_mut(*h) {
                 if let Some(link) = mb.link_mut(id) {
-                    link.joint.data.set_motor_velocity(JointAxis::AngX, (s / r) as f32, gain);
+                    link.joint
+                        .data
+                        .set_motor_velocity(JointAxis::AngX, (s / r) as f32, gain);
                 }
             }
         }
         for (h, a) in self.steer_joints.iter().zip([steer_l, steer_r]) {
             if let Some((mb, id)) = mbj.get_mut(*h) {
                 if let Some(link) = mb.link_mut(id) {
-                    link.joint.data.set_motor_position(JointAxis::AngX, a as f32, STEER_STIFFNESS, STEER_DAMPING);
+                    link.joint.data.set_motor_position(
+                        JointAxis::AngX,
+                        a as f32,
+                        STEER_STIFFNESS,
+                        STEER_DAMPING,
+                    );
                 }
             }
         }
@@ -242,7 +306,11 @@ impl Car {
         let dot = |a: Vec3, b: [f64; 3]| a.x as f64 * b[0] + a.y as f64 * b[1] + a.z as f64 * b[2];
         let mut contacts = 0u8;
         for (i, wc) in self.wheel_colliders.iter().enumerate() {
-            if pw.narrow_phase.contact_pair(*wc, world.ground).is_some_and(|p| p.has_any_active_contact()) {
+            if pw
+                .narrow_phase
+                .contact_pair(*wc, world.ground)
+                .is_some_and(|p| p.has_any_active_contact())
+            {
                 contacts |= 1 << i;
             }
         }

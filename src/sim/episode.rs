@@ -30,7 +30,14 @@ pub enum EndReason {
 
 impl EndReason {
     /// All reasons, in code order.
-    pub const ALL: [EndReason; 6] = [EndReason::TimeLimit, EndReason::Rollover, EndReason::Stuck, EndReason::LeftMap, EndReason::NonFinite, EndReason::Goal];
+    pub const ALL: [EndReason; 6] = [
+        EndReason::TimeLimit,
+        EndReason::Rollover,
+        EndReason::Stuck,
+        EndReason::LeftMap,
+        EndReason::NonFinite,
+        EndReason::Goal,
+    ];
     /// Name used in CSV files.
     pub fn name(self) -> &'static str {
         match self {
@@ -126,7 +133,9 @@ impl SinusoidDriver {
     pub fn draw(cfg: &TrialConfig, rng: &mut Rng) -> SinusoidDriver {
         SinusoidDriver {
             speed_mps: cfg.speed_mps,
-            amplitude_rad: rng.random_range(cfg.steer_amplitude_deg[0]..=cfg.steer_amplitude_deg[1]).to_radians(),
+            amplitude_rad: rng
+                .random_range(cfg.steer_amplitude_deg[0]..=cfg.steer_amplitude_deg[1])
+                .to_radians(),
             period_s: rng.random_range(cfg.steer_period_s[0]..=cfg.steer_period_s[1]),
             phase_rad: rng.random_range(0.0..TAU),
         }
@@ -135,21 +144,41 @@ impl SinusoidDriver {
 
 impl Driver for SinusoidDriver {
     fn command(&mut self, t_s: f64, _state: &CarState) -> Command {
-        Command { speed_mps: self.speed_mps, steer_rad: self.amplitude_rad * (TAU * t_s / self.period_s + self.phase_rad).sin() }
+        Command {
+            speed_mps: self.speed_mps,
+            steer_rad: self.amplitude_rad * (TAU * t_s / self.period_s + self.phase_rad).sin(),
+        }
     }
 }
 
 /// Runs one episode of `driver` from `spawn` on `map`. Never panics on bad physics: a
 /// non-finite state ends the episode with [`EndReason::NonFinite`].
-pub fn run_episode(map: &Map, vehicle: &VehicleConfig, sim: &SimConfig, trials: &TrialConfig, spawn: SpawnPose, driver: &mut dyn Driver) -> Episode {
+pub fn run_episode(
+    map: &Map,
+    vehicle: &VehicleConfig,
+    sim: &SimConfig,
+    trials: &TrialConfig,
+    spawn: SpawnPose,
+    driver: &mut dyn Driver,
+) -> Episode {
     let mut world = SimWorld::new(map, sim, vehicle.friction);
-    let mut car = Car::spawn(&mut world, vehicle, spawn.x_m, spawn.y_m, spawn.yaw_rad, |x, y| map.height_at(x, y));
+    let mut car = Car::spawn(
+        &mut world,
+        vehicle,
+        spawn.x_m,
+        spawn.y_m,
+        spawn.yaw_rad,
+        |x, y| map.height_at(x, y),
+    );
     let dt = world.dt_s();
     let max_steps = (trials.time_limit_s / dt).round() as usize;
     let mut log = Vec::with_capacity(max_steps);
     let mut state = car.state(&world);
     let mut stuck_since: Option<f64> = None;
-    let (half_l, half_w) = (vehicle.footprint_length_m / 2.0, vehicle.footprint_width_m / 2.0);
+    let (half_l, half_w) = (
+        vehicle.footprint_length_m / 2.0,
+        vehicle.footprint_width_m / 2.0,
+    );
     let rollover = trials.rollover_deg.to_radians();
     let mut end = EndReason::TimeLimit;
     for _ in 0..max_steps {
@@ -169,11 +198,16 @@ pub fn run_episode(map: &Map, vehicle: &VehicleConfig, sim: &SimConfig, trials: 
         }
         let (cy, sy) = (state.rpy_rad[2].cos(), state.rpy_rad[2].sin());
         let m = trials.edge_margin_m;
-        let off_map = [(1.0, 1.0), (1.0, -1.0), (-1.0, 1.0), (-1.0, -1.0)].iter().any(|(a, b)| {
-            let (f, l) = (a * half_l, b * half_w);
-            let (x, y) = (state.pos_m[0] + f * cy - l * sy, state.pos_m[1] + f * sy + l * cy);
-            x < m || y < m || x > map.size_x_m() - m || y > map.size_y_m() - m
-        });
+        let off_map = [(1.0, 1.0), (1.0, -1.0), (-1.0, 1.0), (-1.0, -1.0)]
+            .iter()
+            .any(|(a, b)| {
+                let (f, l) = (a * half_l, b * half_w);
+                let (x, y) = (
+                    state.pos_m[0] + f * cy - l * sy,
+                    state.pos_m[1] + f * sy + l * cy,
+                );
+                x < m || y < m || x > map.size_x_m() - m || y > map.size_y_m() - m
+            });
         if off_map {
             end = EndReason::LeftMap;
             break;
@@ -182,7 +216,8 @@ pub fn run_episode(map: &Map, vehicle: &VehicleConfig, sim: &SimConfig, trials: 
             end = EndReason::Goal;
             break;
         }
-        if state.vel_body_mps[0] < trials.stuck_speed_mps && cmd.speed_mps > trials.stuck_speed_mps {
+        if state.vel_body_mps[0] < trials.stuck_speed_mps && cmd.speed_mps > trials.stuck_speed_mps
+        {
             let since = *stuck_since.get_or_insert(t);
             if t - since >= trials.stuck_time_s {
                 end = EndReason::Stuck;
@@ -193,5 +228,14 @@ pub fn run_episode(map: &Map, vehicle: &VehicleConfig, sim: &SimConfig, trials: 
         }
     }
     let duration_s = log.last().map_or(0.0, |s| s.t_s as f64);
-    Episode { end, duration_s, log, stuck_since_s: if end == EndReason::Stuck { stuck_since } else { None } }
+    Episode {
+        end,
+        duration_s,
+        log,
+        stuck_since_s: if end == EndReason::Stuck {
+            stuck_since
+        } else {
+            None
+        },
+    }
 }

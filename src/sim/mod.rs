@@ -6,6 +6,6 @@ mod car;
 mod episode;
 mod world;
 
-pub use car::{Car, CarState, Command};
-pub use episode::{run_episode, Driver, EndReason, Episode, SinusoidDriver, StepLog};
+pub use car::{Car, CarState, Command, wheel_offsets};
+pub use episode::{Driver, EndReason, Episode, SinusoidDriver, StepLog, run_episode};
 pub use world::SimWorld;

@@ -50,13 +50,26 @@ impl SimWorld {
         }
         let heights = parry3d::utils::Array2::new(ny, nx, data);
         let (sx, sy) = (map.size_x_m() as f32, map.size_y_m() as f32);
-        let ground = ColliderBuilder::heightfield_with_flags(heights, Vector::new(sx, 1.0, sy), HeightFieldFlags::FIX_INTERNAL_EDGES)
-            .translation(Vector::new(sx / 2.0, 0.0, -sy / 2.0))
-            .friction(friction as f32)
-            .collision_groups(InteractionGroups::new(GROUND, CAR, InteractionTestMode::And))
-            .build();
+        let ground = ColliderBuilder::heightfield_with_flags(
+            heights,
+            Vector::new(sx, 1.0, sy),
+            HeightFieldFlags::FIX_INTERNAL_EDGES,
+        )
+        .translation(Vector::new(sx / 2.0, 0.0, -sy / 2.0))
+        .friction(friction as f32)
+        .collision_groups(InteractionGroups::new(
+            GROUND,
+            CAR,
+            InteractionTestMode::And,
+        ))
+        .build();
         let ground = pw.colliders.insert(ground);
-        SimWorld { pw, ground, time_s: 0.0, steps: 0 }
+        SimWorld {
+            pw,
+            ground,
+            time_s: 0.0,
+            steps: 0,
+        }
     }
 
     /// Advances the physics by one step of `sim.dt_s`.

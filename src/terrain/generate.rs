@@ -11,7 +11,13 @@ use crate::config::{Split, TerrainConfig};
 use crate::rng::{self, Stage};
 
 /// Start poses for `n` trials on a map of side `size_m`, kept `margin_m` from the edges.
-pub fn spawn_poses(seed: u64, map_id: usize, n: usize, size_m: f64, margin_m: f64) -> Vec<SpawnPose> {
+pub fn spawn_poses(
+    seed: u64,
+    map_id: usize,
+    n: usize,
+    size_m: f64,
+    margin_m: f64,
+) -> Vec<SpawnPose> {
     let mut r = rng::stream(seed, Stage::Spawn, map_id as u64);
     (0..n)
         .map(|_| SpawnPose {
@@ -33,7 +39,11 @@ impl ValueNoise {
     fn new(size_m: f64, spacing_m: f64, mut draw: impl FnMut() -> f64) -> Self {
         let nx = (size_m / spacing_m).ceil() as usize + 2;
         let values = (0..nx * nx).map(|_| draw()).collect();
-        Self { nx, values, spacing_m }
+        Self {
+            nx,
+            values,
+            spacing_m,
+        }
     }
 
     fn at(&self, x_m: f64, y_m: f64) -> f64 {
@@ -45,13 +55,20 @@ impl ValueNoise {
         let fx = s((gx - ix as f64).clamp(0.0, 1.0));
         let fy = s((gy - iy as f64).clamp(0.0, 1.0));
         let v = |i: usize, j: usize| self.values[j * self.nx + i];
-        (v(ix, iy) * (1.0 - fx) + v(ix + 1, iy) * fx) * (1.0 - fy) + (v(ix, iy + 1) * (1.0 - fx) + v(ix + 1, iy + 1) * fx) * fy
+        (v(ix, iy) * (1.0 - fx) + v(ix + 1, iy) * fx) * (1.0 - fy)
+            + (v(ix, iy + 1) * (1.0 - fx) + v(ix + 1, iy + 1) * fx) * fy
     }
 }
 
 /// Generates map `id` of `split`: elevation, an all-dirt semantic layer, and its spawn poses.
 /// Test maps are scaled by `test_scale` (the distribution shift of the paper).
-pub fn generate_map(cfg: &TerrainConfig, seed: u64, id: usize, split: Split, n_spawns: usize) -> Map {
+pub fn generate_map(
+    cfg: &TerrainConfig,
+    seed: u64,
+    id: usize,
+    split: Split,
+    n_spawns: usize,
+) -> Map {
     let n = (cfg.size_m / cfg.cell_m).round() as usize + 1;
     let cell_m = cfg.size_m / (n - 1) as f64;
     let mut map = Map::flat(id, split, n, n, cell_m);
@@ -69,7 +86,9 @@ pub fn generate_map(cfg: &TerrainConfig, seed: u64, id: usize, split: Split, n_s
         })
         .collect();
     // Fine texture, normalised to the requested std (interpolation shrinks the lattice's std).
-    let texture = ValueNoise::new(cfg.size_m, cfg.texture_lattice_m, || StandardNormal.sample(&mut r));
+    let texture = ValueNoise::new(cfg.size_m, cfg.texture_lattice_m, || {
+        StandardNormal.sample(&mut r)
+    });
     let mut tex = vec![0.0f64; n * n];
     for iy in 0..n {
         for ix in 0..n {
@@ -78,7 +97,11 @@ pub fn generate_map(cfg: &TerrainConfig, seed: u64, id: usize, split: Split, n_s
     }
     let mean = tex.iter().sum::<f64>() / tex.len() as f64;
     let std = (tex.iter().map(|t| (t - mean).powi(2)).sum::<f64>() / tex.len() as f64).sqrt();
-    let tex_gain = if std > 0.0 { cfg.texture_std_m / std } else { 0.0 };
+    let tex_gain = if std > 0.0 {
+        cfg.texture_std_m / std
+    } else {
+        0.0
+    };
 
     let mut ground = vec![0.0f64; n * n];
     for iy in 0..n {
@@ -94,7 +117,9 @@ pub fn generate_map(cfg: &TerrainConfig, seed: u64, id: usize, split: Split, n_s
 
     // Boulders: density varies smoothly between the configured bounds (clustered and sparse
     // areas); candidates are thinned by the local density; overlaps combine by max.
-    let density = ValueNoise::new(cfg.size_m, cfg.density_lattice_m, || r.random_range(0.0..1.0));
+    let density = ValueNoise::new(cfg.size_m, cfg.density_lattice_m, || {
+        r.random_range(0.0..1.0)
+    });
     let [d_lo, d_hi] = cfg.rock_density_per_m2;
     let n_candidates = (d_hi * cfg.size_m * cfg.size_m).ceil() as usize;
     let mut rocks = vec![0.0f64; n * n];
@@ -113,7 +138,10 @@ pub fn generate_map(cfg: &TerrainConfig, seed: u64, id: usize, split: Split, n_s
         if d_hi <= 0.0 || accept * d_hi >= local {
             continue;
         }
-        let on_pad = map.spawns.iter().any(|s| (s.x_m - cx).hypot(s.y_m - cy) < cfg.spawn_pad_m + radius);
+        let on_pad = map
+            .spawns
+            .iter()
+            .any(|s| (s.x_m - cx).hypot(s.y_m - cy) < cfg.spawn_pad_m + radius);
         if on_pad {
             continue;
         }
@@ -139,7 +167,11 @@ pub fn generate_map(cfg: &TerrainConfig, seed: u64, id: usize, split: Split, n_s
         }
     }
 
-    let scale = if split == Split::Test { cfg.test_scale } else { 1.0 };
+    let scale = if split == Split::Test {
+        cfg.test_scale
+    } else {
+        1.0
+    };
     for i in 0..n * n {
         map.elevation_m[i] = ((ground[i] + rocks[i]) * scale) as f32;
     }
@@ -151,7 +183,12 @@ mod tests {
     use super::*;
 
     fn small() -> TerrainConfig {
-        TerrainConfig { size_m: 20.0, cell_m: 0.1, spawn_margin_m: 5.0, ..TerrainConfig::default() }
+        TerrainConfig {
+            size_m: 20.0,
+            cell_m: 0.1,
+            spawn_margin_m: 5.0,
+            ..TerrainConfig::default()
+        }
     }
 
     #[test]
@@ -169,7 +206,11 @@ mod tests {
         let cfg = small();
         let m = generate_map(&cfg, 5, 0, Split::Train, 3);
         let bound = cfg.ground_waves as f64 * cfg.ground_amplitude_m[1] + 6.0 * cfg.texture_std_m;
-        assert!(m.max_height() > bound, "no boulder rose above the ground: max {}", m.max_height());
+        assert!(
+            m.max_height() > bound,
+            "no boulder rose above the ground: max {}",
+            m.max_height()
+        );
         for s in &m.spawns {
             // Inside a pad only ground remains.
             for (dx, dy) in [(0.0, 0.0), (1.0, 1.0), (-1.5, 0.5)] {

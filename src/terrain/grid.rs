@@ -134,7 +134,11 @@ impl Map {
 
     /// Index of the first non-finite elevation, if any (maps are checked where they enter).
     pub fn first_non_finite(&self) -> Option<(usize, usize)> {
-        let bad = self.elevation_m.iter().chain(&self.veg_height_m).position(|h| !h.is_finite())?;
+        let bad = self
+            .elevation_m
+            .iter()
+            .chain(&self.veg_height_m)
+            .position(|h| !h.is_finite())?;
         let i = bad % (self.nx * self.ny);
         Some((i % self.nx, i / self.nx))
     }
@@ -154,7 +158,8 @@ mod tests {
         let mut m = Map::flat(0, Split::Train, 11, 11, 0.5);
         for iy in 0..11 {
             for ix in 0..11 {
-                m.elevation_m[iy * 11 + ix] = (0.3 * ix as f64 * 0.5 - 0.1 * iy as f64 * 0.5) as f32;
+                m.elevation_m[iy * 11 + ix] =
+                    (0.3 * ix as f64 * 0.5 - 0.1 * iy as f64 * 0.5) as f32;
             }
         }
         let h = m.height_at(1.23, 2.71);

@@ -23,18 +23,32 @@ pub struct RawGrid {
 
 /// Reads a CSV grid of numbers (no header; every row the same length; all values finite).
 pub fn read_csv_grid(path: &Path) -> Result<RawGrid> {
-    let file = std::fs::File::open(path).map_err(|e| Error::bad_input(path, format!("cannot open map: {e}")))?;
-    let mut rdr = csv::ReaderBuilder::new().has_headers(false).trim(csv::Trim::All).from_reader(file);
+    let file = std::fs::File::open(path)
+        .map_err(|e| Error::bad_input(path, format!("cannot open map: {e}")))?;
+    let mut rdr = csv::ReaderBuilder::new()
+        .has_headers(false)
+        .trim(csv::Trim::All)
+        .from_reader(file);
     let mut rows = Vec::new();
     for (i, rec) in rdr.records().enumerate() {
         let rec = rec.map_err(|e| Error::bad_input(path, format!("row {}: {e}", i + 1)))?;
         let mut row = Vec::with_capacity(rec.len());
         for (j, field) in rec.iter().enumerate() {
-            let v: f64 = field
-                .parse()
-                .map_err(|_| Error::bad_input(path, format!("row {}, column {}: '{field}' is not a number", i + 1, j + 1)))?;
+            let v: f64 = field.parse().map_err(|_| {
+                Error::bad_input(
+                    path,
+                    format!("row {}, column {}: '{field}' is not a number", i + 1, j + 1),
+                )
+            })?;
             if !v.is_finite() {
-                return Err(Error::bad_input(path, format!("row {}, column {}: value is not finite ({field})", i + 1, j + 1)));
+                return Err(Error::bad_input(
+                    path,
+                    format!(
+                        "row {}, column {}: value is not finite ({field})",
+                        i + 1,
+                        j + 1
+                    ),
+                ));
             }
             row.push(v);
         }
@@ -42,37 +56,63 @@ pub fn read_csv_grid(path: &Path) -> Result<RawGrid> {
     }
     let ncols = rows.first().map_or(0, |r| r.len());
     if let Some((i, r)) = rows.iter().enumerate().find(|(_, r)| r.len() != ncols) {
-        return Err(Error::bad_input(path, format!("row {} has {} values, the first row has {ncols}", i + 1, r.len())));
+        return Err(Error::bad_input(
+            path,
+            format!(
+                "row {} has {} values, the first row has {ncols}",
+                i + 1,
+                r.len()
+            ),
+        ));
     }
     Ok(RawGrid { ncols, rows })
 }
 
 /// Reads a 16-bit greyscale PNG (8-bit greyscale is accepted too) as pixel values.
 pub fn read_png_grid(path: &Path) -> Result<RawGrid> {
-    let file = std::fs::File::open(path).map_err(|e| Error::bad_input(path, format!("cannot open map: {e}")))?;
+    let file = std::fs::File::open(path)
+        .map_err(|e| Error::bad_input(path, format!("cannot open map: {e}")))?;
     let decoder = png::Decoder::new(BufReader::new(file));
-    let mut reader = decoder.read_info().map_err(|e| Error::bad_input(path, format!("not a readable PNG: {e}")))?;
+    let mut reader = decoder
+        .read_info()
+        .map_err(|e| Error::bad_input(path, format!("not a readable PNG: {e}")))?;
     let info = reader.info();
     let (w, h) = (info.width as usize, info.height as usize);
     let (color, depth) = (info.color_type, info.bit_depth);
     if color != png::ColorType::Grayscale {
-        return Err(Error::bad_input(path, format!("PNG must be greyscale, found {color:?}")));
+        return Err(Error::bad_input(
+            path,
+            format!("PNG must be greyscale, found {color:?}"),
+        ));
     }
     let bytes_per = match depth {
         png::BitDepth::Sixteen => 2,
         png::BitDepth::Eight => 1,
-        d => return Err(Error::bad_input(path, format!("PNG must be 8 or 16 bit, found {d:?}"))),
+        d => {
+            return Err(Error::bad_input(
+                path,
+                format!("PNG must be 8 or 16 bit, found {d:?}"),
+            ));
+        }
     };
-    let size = reader.output_buffer_size().ok_or_else(|| Error::bad_input(path, "PNG is too large"))?;
+    let size = reader
+        .output_buffer_size()
+        .ok_or_else(|| Error::bad_input(path, "PNG is too large"))?;
     let mut buf = vec![0u8; size];
-    let out = reader.next_frame(&mut buf).map_err(|e| Error::bad_input(path, format!("corrupt PNG: {e}")))?;
+    let out = reader
+        .next_frame(&mut buf)
+        .map_err(|e| Error::bad_input(path, format!("corrupt PNG: {e}")))?;
     let stride = out.line_size;
     let rows = (0..h)
         .map(|r| {
             (0..w)
                 .map(|c| {
                     let o = r * stride + c * bytes_per;
-                    if bytes_per == 2 { u16::from_be_bytes([buf[o], buf[o + 1]]) as f64 / 65535.0 } else { buf[o] as f64 / 255.0 }
+                    if bytes_per == 2 {
+                        u16::from_be_bytes([buf[o], buf[o + 1]]) as f64 / 65535.0
+                    } else {
+                        buf[o] as f64 / 255.0
+                    }
                 })
                 .collect()
         })
@@ -84,17 +124,31 @@ pub fn read_png_grid(path: &Path) -> Result<RawGrid> {
 pub fn load_user_map(sc: &Scenario, index: usize, id: usize) -> Result<Map> {
     let u: &UserMapConfig = &sc.user_maps[index];
     let path = sc.resolve(&u.path);
-    let grid = if u.path.to_ascii_lowercase().ends_with(".png") { read_png_grid(&path)? } else { read_csv_grid(&path)? };
+    let grid = if u.path.to_ascii_lowercase().ends_with(".png") {
+        read_png_grid(&path)?
+    } else {
+        read_csv_grid(&path)?
+    };
     let (ny, nx) = (grid.rows.len(), grid.ncols);
     let min_side = 2.0 * sc.terrain.spawn_margin_m;
-    if nx < 2 || ny < 2 || (nx - 1) as f64 * u.cell_m <= min_side || (ny - 1) as f64 * u.cell_m <= min_side {
+    if nx < 2
+        || ny < 2
+        || (nx - 1) as f64 * u.cell_m <= min_side
+        || (ny - 1) as f64 * u.cell_m <= min_side
+    {
         return Err(Error::bad_input(
             &path,
-            format!("map is {nx} x {ny} samples at {} m: it must be larger than 2 x terrain.spawn_margin_m = {min_side} m", u.cell_m),
+            format!(
+                "map is {nx} x {ny} samples at {} m: it must be larger than 2 x terrain.spawn_margin_m = {min_side} m",
+                u.cell_m
+            ),
         ));
     }
     if nx != ny {
-        return Err(Error::bad_input(&path, format!("map must be square (spawn points are drawn on a square), got {nx} x {ny}")));
+        return Err(Error::bad_input(
+            &path,
+            format!("map must be square (spawn points are drawn on a square), got {nx} x {ny}"),
+        ));
     }
     let split = Split::parse(&u.split).unwrap_or(Split::Test);
     let mut map = Map::flat(id, split, nx, ny, u.cell_m);
@@ -105,9 +159,21 @@ pub fn load_user_map(sc: &Scenario, index: usize, id: usize) -> Result<Map> {
         }
     }
     if let Some((ix, iy)) = map.first_non_finite() {
-        return Err(Error::bad_input(&path, format!("elevation at column {ix}, row {} is not finite after scaling", ny - 1 - iy)));
+        return Err(Error::bad_input(
+            &path,
+            format!(
+                "elevation at column {ix}, row {} is not finite after scaling",
+                ny - 1 - iy
+            ),
+        ));
     }
-    map.spawns = spawn_poses(sc.scenario.seed, id, sc.trials.per_map, map.size_x_m(), sc.terrain.spawn_margin_m);
+    map.spawns = spawn_poses(
+        sc.scenario.seed,
+        id,
+        sc.trials.per_map,
+        map.size_x_m(),
+        sc.terrain.spawn_margin_m,
+    );
     Ok(map)
 }
 
@@ -120,10 +186,19 @@ mod tests {
     fn csv_errors_name_the_problem() {
         let dir = tempfile::tempdir().unwrap();
         let p = dir.path().join("m.csv");
-        std::fs::File::create(&p).unwrap().write_all(b"1,2,3\n4,nan,6\n").unwrap();
+        std::fs::File::create(&p)
+            .unwrap()
+            .write_all(b"1,2,3\n4,nan,6\n")
+            .unwrap();
         let e = read_csv_grid(&p).err().unwrap().to_string();
-        assert!(e.contains("row 2, column 2") && e.contains("not finite"), "{e}");
-        std::fs::File::create(&p).unwrap().write_all(b"1,2,3\n4,5\n").unwrap();
+        assert!(
+            e.contains("row 2, column 2") && e.contains("not finite"),
+            "{e}"
+        );
+        std::fs::File::create(&p)
+            .unwrap()
+            .write_all(b"1,2,3\n4,5\n")
+            .unwrap();
         let e = read_csv_grid(&p).err().unwrap().to_string();
         assert!(e.contains("row 2 has 2 values"), "{e}");
         let e = read_csv_grid(&dir.path().join("none.csv")).err().unwrap();

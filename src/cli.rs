@@ -1,0 +1,362 @@
+//! The command line: parse, validate once, run a stage, report. Timing and progress bars live
+//! here (the library never reads the clock).
+
+use clap::{Args, Parser, Subcommand};
+use indicatif::{MultiProgress, ProgressBar, ProgressDrawTarget, ProgressStyle};
+use std::collections::HashMap;
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
+use std::sync::Mutex;
+use std::time::Instant;
+
+use crate::config::{Scenario, Split};
+use crate::dataset::{self, GenerateSummary, Progress};
+use crate::error::{Error, Result};
+use crate::prior::ParamBins;
+use crate::report::{self, Table};
+use crate::sim::EndReason;
+
+/// `pietra`: the PIETRA simulation-and-benchmark harness.
+#[derive(Debug, Parser)]
+#[command(name = "pietra", version, about, long_about = None)]
+pub struct Cli {
+    #[command(subcommand)]
+    command: Option<Command>,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Stage 1: rock maps, driving trials in the simulator, and the traversability dataset.
+    Generate(GenerateArgs),
+}
+
+#[derive(Debug, Args, Clone)]
+struct Common {
+    /// Scenario file describing the run.
+    #[arg(long, default_value = "scenarios/quick.toml")]
+    scenario: PathBuf,
+    /// Output folder (default: results/<scenario name>).
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Worker threads (default: all cores). Results do not depend on it.
+    #[arg(long)]
+    threads: Option<usize>,
+}
+
+#[derive(Debug, Args, Clone)]
+struct GenerateArgs {
+    #[command(flatten)]
+    common: Common,
+    /// Also write a Rerun recording (.rrd) of terrain and trajectories to this file.
+    #[arg(long)]
+    rerun: Option<PathBuf>,
+}
+
+/// Parses the arguments, runs the command, prints errors; returns the process exit code.
+pub fn main() -> i32 {
+    let cli = match Cli::try_parse() {
+        Ok(c) => c,
+        Err(e) => {
+            let code = if e.use_stderr() { 2 } else { 0 };
+            let _ = e.print();
+            return code;
+        }
+    };
+    match run(cli) {
+        Ok(()) => 0,
+        Err(e) => {
+            eprintln!("error: {e}");
+            e.exit_code()
+        }
+    }
+}
+
+fn run(cli: Cli) -> Result<()> {
+    let cmd = cli.command.unwrap_or(Command::Generate(GenerateArgs {
+        common: Common {
+            scenario: "scenarios/quick.toml".into(),
+            out: None,
+            threads: None,
+        },
+        rerun: None,
+    }));
+    match cmd {
+        Command::Generate(a) => {
+            let (sc, out) = setup(&a.common)?;
+            run_generate(&sc, &out, a.rerun.as_deref())
+        }
+    }
+}
+
+fn setup(c: &Common) -> Result<(Scenario, PathBuf)> {
+    if let Some(n) = c.threads {
+        if n == 0 {
+            return Err(Error::config(
+                "<arguments>",
+                "--threads",
+                "must be at least 1",
+            ));
+        }
+        // Only fails if a pool already exists (never: this runs once, first).
+        let _ = rayon::ThreadPoolBuilder::new()
+            .num_threads(n)
+            .build_global();
+    }
+    let sc = Scenario::load(&c.scenario)?;
+    let out = c
+        .out
+        .clone()
+        .unwrap_or_else(|| PathBuf::from("results").join(&sc.scenario.name));
+    if out.exists() && !out.is_dir() {
+        return Err(Error::bad_input(&out, "--out exists and is not a folder"));
+    }
+    Ok((sc, out))
+}
+
+/// Progress bars, one per phase; hidden when stderr is not a terminal.
+struct Bars {
+    multi: MultiProgress,
+    bars: Mutex<HashMap<String, ProgressBar>>,
+}
+
+impl Bars {
+    fn new() -> Bars {
+        let target = if std::io::stderr().is_terminal() {
+            ProgressDrawTarget::stderr()
+        } else {
+            ProgressDrawTarget::hidden()
+        };
+        Bars {
+            multi: MultiProgress::with_draw_target(target),
+            bars: Mutex::new(HashMap::new()),
+        }
+    }
+}
+
+impl Progress for Bars {
+    fn begin(&self, phase: &str, total: u64) {
+        let b = self.multi.add(ProgressBar::new(total));
+        let style = ProgressStyle::with_template(
+            "{prefix:>8} [{bar:36}] {pos}/{len} {elapsed_precise} ETA {eta}",
+        )
+        .map(|s| s.progress_chars("=> "));
+        if let Ok(s) = style {
+            b.set_style(s);
+        }
+        b.set_prefix(phase.to_string());
+        self.bars
+            .lock()
+            .unwrap_or_else(|p| p.into_inner())
+            .insert(phase.to_string(), b);
+    }
+    fn advance(&self, phase: &str, n: u64) {
+        if let Some(b) = self
+            .bars
+            .lock()
+            .unwrap_or_else(|p| p.into_inner())
+            .get(phase)
+        {
+            b.inc(n);
+        }
+    }
+    fn end(&self, phase: &str) {
+        if let Some(b) = self
+            .bars
+            .lock()
+            .unwrap_or_else(|p| p.into_inner())
+            .remove(phase)
+        {
+            b.finish_and_clear();
+        }
+    }
+}
+
+/// Replaces the rows of `stage` in `<out>/timings.csv`, keeping the other stages' rows.
+fn write_timings(out: &Path, stage: &str, rows: &[(&str, f64, String)]) -> Result<()> {
+    let path = out.join("timings.csv");
+    let mut t = Table::new(&["stage", "what", "wall_s", "note"]);
+    if let Ok(mut r) = csv::Reader::from_path(&path) {
+        for rec in r.records().flatten() {
+            if rec.len() == 4 && &rec[0] != stage {
+                t.row(rec.iter().map(|s| s.to_string()).collect());
+            }
+        }
+    }
+    for (what, s, note) in rows {
+        t.row(vec![
+            stage.to_string(),
+            what.to_string(),
+            format!("{s:.3}"),
+            note.clone(),
+        ]);
+    }
+    t.write(&path)
+}
+
+fn run_generate(sc: &Scenario, out: &Path, rerun: Option<&Path>) -> Result<()> {
+    let t0 = Instant::now();
+    let bars = Bars::new();
+    let summary: GenerateSummary = dataset::generate(sc, out, &bars)?;
+    let t_sim = t0.elapsed().as_secs_f64();
+    let bins = ParamBins::from_config(&sc.dataset);
+    let rep = report::write_dataset_report(out, &summary.dataset, &bins)?;
+    let rerun_file = rerun
+        .map(Path::to_path_buf)
+        .or_else(|| sc.rerun.file.as_ref().map(|f| out.join(f)));
+    if let Some(path) = &rerun_file {
+        record_generate(sc, out, &summary.dataset, path)?;
+    }
+    let wall = t0.elapsed().as_secs_f64();
+    let steps_per_s = if t_sim > 0.0 {
+        summary.physics_steps as f64 / t_sim
+    } else {
+        0.0
+    };
+    write_timings(
+        out,
+        "generate",
+        &[
+            (
+                "maps_and_trials",
+                t_sim,
+                format!(
+                    "{} trials run, {} physics steps, {:.0} steps/s on {} threads",
+                    summary.trials_run,
+                    summary.physics_steps,
+                    steps_per_s,
+                    rayon::current_num_threads()
+                ),
+            ),
+            ("total", wall, String::new()),
+        ],
+    )?;
+    print_generate(
+        sc,
+        out,
+        &summary,
+        &rep,
+        wall,
+        steps_per_s,
+        rerun_file.as_deref(),
+    );
+    Ok(())
+}
+
+#[cfg(feature = "rerun")]
+fn record_generate(sc: &Scenario, out: &Path, d: &dataset::Dataset, path: &Path) -> Result<()> {
+    let maps: Vec<usize> = if sc.rerun.maps.is_empty() {
+        Split::ALL
+            .iter()
+            .filter_map(|sp| d.index.splits.iter().position(|s| s == sp))
+            .collect()
+    } else {
+        sc.rerun.maps.clone()
+    };
+    let rec = report::rerun::Recorder::create(path, "pietra-generate")?;
+    for id in maps {
+        if id >= d.index.splits.len() {
+            return Err(Error::config(
+                sc.source.display().to_string(),
+                "rerun.maps",
+                format!(
+                    "map {id} does not exist (the scenario has {} maps)",
+                    d.index.splits.len()
+                ),
+            ));
+        }
+        let map = dataset::load_map(out, id, Some(d.index.fingerprint))?;
+        let prefix = format!("world/map_{id:03}");
+        rec.log_terrain(&format!("{prefix}/terrain"), &map, 0.5)?;
+        rec.log_trials(&prefix, d, id)?;
+    }
+    rec.finish()
+}
+
+#[cfg(not(feature = "rerun"))]
+fn record_generate(_sc: &Scenario, _out: &Path, _d: &dataset::Dataset, path: &Path) -> Result<()> {
+    Err(Error::bad_input(
+        path,
+        "this build has no Rerun support (built without the `rerun` feature)",
+    ))
+}
+
+fn print_generate(
+    sc: &Scenario,
+    out: &Path,
+    s: &GenerateSummary,
+    rep: &report::DatasetReport,
+    wall: f64,
+    steps_per_s: f64,
+    rerun: Option<&Path>,
+) {
+    let d = &s.dataset;
+    println!(
+        "pietra generate: scenario '{}' -> {}",
+        sc.scenario.name,
+        out.display()
+    );
+    println!(
+        "  maps made {} / reused {}; trials run {} ({} maps), {} physics steps at {:.0} steps/s; wall {:.1} s",
+        s.maps_made,
+        d.index.splits.len() - s.maps_made,
+        s.trials_run,
+        s.maps_simulated,
+        s.physics_steps,
+        steps_per_s,
+        wall
+    );
+    println!(
+        "  ID threshold tau = {:.4} m (p{} of training unevenness)",
+        d.index.tau_unevenness_m, d.index.id_percentile
+    );
+    println!(
+        "  {:<6} {:>5} {:>8} {:>8} {:>8} {:>8} {:>6}",
+        "split", "maps", "episodes", "samples", "ID", "OOD", "OOD%"
+    );
+    for r in &rep.splits {
+        let pct = if r.n_samples > 0 {
+            100.0 * r.n_ood as f64 / r.n_samples as f64
+        } else {
+            f64::NAN
+        };
+        println!(
+            "  {:<6} {:>5} {:>8} {:>8} {:>8} {:>8} {:>6.1}",
+            r.split.name(),
+            r.n_maps,
+            r.n_episodes,
+            r.n_samples,
+            r.n_id,
+            r.n_ood,
+            pct
+        );
+    }
+    print!("  endings:");
+    for sp in Split::ALL {
+        let parts: Vec<String> = EndReason::ALL
+            .iter()
+            .filter_map(|e| {
+                rep.endings
+                    .get(&(sp, *e))
+                    .map(|c| format!("{} {c}", e.name()))
+            })
+            .collect();
+        if !parts.is_empty() {
+            print!("  {}: {}", sp.name(), parts.join(", "));
+        }
+    }
+    println!();
+    println!("  targets (mean / p05 / p50 / p95):");
+    for row in rep.targets.rows() {
+        println!(
+            "    {:<22} {:<5} n={:<7} {} / {} / {} / {}",
+            row[0], row[1], row[2], row[3], row[6], row[8], row[10]
+        );
+    }
+    println!(
+        "  wrote {0}/dataset/ (summary.csv, episodes.csv, endings.csv, targets.csv, target_bins.csv, unevenness.png, index.json, map_*.bin), {0}/maps/, {0}/trajectories/, {0}/timings.csv",
+        out.display()
+    );
+    if let Some(p) = rerun {
+        println!("  Rerun recording: {}", p.display());
+    }
+}

@@ -1,0 +1,199 @@
+//! The `generate` stage: maps, trials, samples, the ID threshold and the index. Resumable: a
+//! map whose files exist and match the scenario's fingerprint is not redone.
+
+use rayon::prelude::*;
+use std::path::Path;
+
+use super::features::FeatureLayout;
+use super::samples::{Samples, episode_samples};
+use super::stats::percentile;
+use super::store::{
+    DATASET_VERSION, Dataset, EpisodeRecord, Index, load_map, load_samples, save_map, save_samples,
+};
+use crate::config::{Scenario, Split};
+use crate::error::{Error, Result};
+use crate::rng::{self, Stage};
+use crate::sim::{SinusoidDriver, run_episode};
+use crate::terrain::{Map, generate_map, load_user_map};
+
+/// Progress reporting, implemented by the CLI (progress bars); the library never reads the
+/// clock, so timing lives there too.
+pub trait Progress: Sync {
+    /// A phase with `total` units begins.
+    fn begin(&self, _phase: &str, _total: u64) {}
+    /// `n` units of the phase are done.
+    fn advance(&self, _phase: &str, _n: u64) {}
+    /// The phase is over.
+    fn end(&self, _phase: &str) {}
+}
+
+/// Reports nothing.
+pub struct Silent;
+impl Progress for Silent {}
+
+/// What `generate` did.
+#[derive(Debug, Clone)]
+pub struct GenerateSummary {
+    /// The finished dataset.
+    pub dataset: Dataset,
+    /// Maps generated or imported in this run (the others were reused).
+    pub maps_made: usize,
+    /// Maps whose trials ran in this run.
+    pub maps_simulated: usize,
+    /// Trials run in this run.
+    pub trials_run: usize,
+    /// Physics steps simulated in this run.
+    pub physics_steps: u64,
+}
+
+/// Runs the generate stage of `sc` into `out`.
+pub fn generate(sc: &Scenario, out: &Path, progress: &dyn Progress) -> Result<GenerateSummary> {
+    let fp = sc.data_fingerprint();
+    let layout = FeatureLayout::new(&sc.dataset, &sc.vehicle);
+    let n_maps = sc.n_maps();
+    let n_gen = sc.terrain.n_train + sc.terrain.n_val + sc.terrain.n_test;
+
+    // User maps are read (and refused if bad) before anything is written.
+    let mut user = Vec::new();
+    for i in 0..sc.user_maps.len() {
+        user.push(load_user_map(sc, i, n_gen + i)?);
+    }
+
+    progress.begin("maps", n_maps as u64);
+    let maps: Vec<(Map, bool)> = (0..n_maps)
+        .into_par_iter()
+        .map(|id| -> Result<(Map, bool)> {
+            let res = match load_map(out, id, Some(fp)) {
+                Ok(m) => (m, false),
+                Err(_) => {
+                    let m = if id < n_gen {
+                        generate_map(
+                            &sc.terrain,
+                            sc.scenario.seed,
+                            id,
+                            sc.split_of(id),
+                            sc.trials.per_map,
+                        )
+                    } else {
+                        user[id - n_gen].clone()
+                    };
+                    save_map(&m, out, fp)?;
+                    (m, true)
+                }
+            };
+            progress.advance("maps", 1);
+            Ok(res)
+        })
+        .collect::<Result<_>>()?;
+    progress.end("maps");
+    let maps_made = maps.iter().filter(|(_, made)| *made).count();
+
+    progress.begin("trials", (n_maps * sc.trials.per_map) as u64);
+    let per_map: Vec<(Samples, Vec<EpisodeRecord>, u64, bool)> = maps
+        .par_iter()
+        .map(|(map, _)| -> Result<_> {
+            if let Ok((s, e, _, _)) = load_samples(out, map.id, Some(fp), Some(&layout)) {
+                progress.advance("trials", e.len() as u64);
+                return Ok((s, e, 0, false));
+            }
+            let runs: Vec<_> = (0..sc.trials.per_map)
+                .into_par_iter()
+                .map(|trial| {
+                    let mut r = rng::stream(
+                        sc.scenario.seed,
+                        Stage::Trial,
+                        (map.id as u64) << 32 | trial as u64,
+                    );
+                    let mut driver = SinusoidDriver::draw(&sc.trials, &mut r);
+                    let drawn = driver;
+                    let ep = run_episode(
+                        map,
+                        &sc.vehicle,
+                        &sc.sim,
+                        &sc.trials,
+                        map.spawns[trial],
+                        &mut driver,
+                    );
+                    let s =
+                        episode_samples(map, trial as u32, &ep, &layout, &sc.dataset, &sc.vehicle);
+                    let rec = EpisodeRecord {
+                        map: map.id,
+                        split: map.split,
+                        trial,
+                        end: ep.end,
+                        duration_s: ep.duration_s,
+                        steps: ep.log.len(),
+                        driver: drawn,
+                        n_samples: s.len(),
+                    };
+                    progress.advance("trials", 1);
+                    (rec, ep, s)
+                })
+                .collect();
+            let mut samples = Samples::default();
+            let mut eps = Vec::with_capacity(runs.len());
+            let mut steps = 0u64;
+            for (rec, ep, s) in runs {
+                samples.extend(&s);
+                steps += ep.log.len() as u64;
+                eps.push((rec, ep));
+            }
+            save_samples(out, map, fp, &layout, &samples, &eps)?;
+            Ok((
+                samples,
+                eps.into_iter().map(|(r, _)| r).collect(),
+                steps,
+                true,
+            ))
+        })
+        .collect::<Result<_>>()?;
+    progress.end("trials");
+
+    let mut train_u: Vec<f64> = Vec::new();
+    for ((map, _), (s, _, _, _)) in maps.iter().zip(&per_map) {
+        if map.split == Split::Train {
+            train_u.extend(s.unevenness.iter().map(|&u| u as f64));
+        }
+    }
+    if train_u.is_empty() {
+        return Err(Error::Internal("no training samples were extracted: every training episode ended before the warm-up; check [trials] and [dataset] warmup_s".into()));
+    }
+    let tau = percentile(&mut train_u, sc.dataset.id_percentile);
+    let index = Index {
+        version: DATASET_VERSION,
+        fingerprint: fp,
+        scenario: sc.scenario.name.clone(),
+        splits: maps.iter().map(|(m, _)| m.split).collect(),
+        layout,
+        tau_unevenness_m: tau,
+        id_percentile: sc.dataset.id_percentile,
+    };
+    Dataset::write_index(out, &index)?;
+
+    let mut samples = Samples::default();
+    let mut split = Vec::new();
+    let mut episodes = Vec::new();
+    let (mut maps_simulated, mut trials_run, mut physics_steps) = (0, 0, 0);
+    for ((map, _), (s, e, steps, ran)) in maps.iter().zip(per_map) {
+        split.extend(std::iter::repeat_n(map.split, s.len()));
+        samples.extend(&s);
+        if ran {
+            maps_simulated += 1;
+            trials_run += e.len();
+            physics_steps += steps;
+        }
+        episodes.extend(e);
+    }
+    Ok(GenerateSummary {
+        dataset: Dataset {
+            index,
+            samples,
+            split,
+            episodes,
+        },
+        maps_made,
+        maps_simulated,
+        trials_run,
+        physics_steps,
+    })
+}

@@ -1,0 +1,16 @@
+//! The dataset: samples extracted from the driving trials, their storage, the ID/OOD rule and
+//! the statistics that `generate` prints and writes.
+
+mod build;
+mod features;
+mod samples;
+mod stats;
+mod store;
+
+pub use build::{GenerateSummary, Progress, Silent, generate};
+pub use features::{
+    FeatureLayout, N_CHANNELS, N_PRIOR_INPUTS, PriorInputs, extract_patch, prior_inputs,
+};
+pub use samples::{MASK_ALL, Samples, episode_samples};
+pub use stats::{TargetStats, percentile, target_stats};
+pub use store::{DATASET_VERSION, Dataset, EpisodeRecord, load_map};

@@ -1,0 +1,431 @@
+//! Files of the generate stage under `<out>/`: `maps/map_NNN.bin`, `dataset/map_NNN.bin`,
+//! `trajectories/map_NNN.bin` (all [`Container`]s) and `dataset/index.json`.
+
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+
+use super::features::{FeatureLayout, N_PRIOR_INPUTS};
+use super::samples::Samples;
+use crate::config::Split;
+use crate::error::{Error, Result};
+use crate::sim::{EndReason, Episode, SinusoidDriver};
+use crate::storage::{Container, Data};
+use crate::terrain::{Map, Semantic, SpawnPose};
+
+/// Version of the dataset's content (bump when features, targets or files change meaning).
+pub const DATASET_VERSION: u32 = 1;
+
+/// Path of map `id`'s elevation file.
+pub fn map_path(out: &Path, id: usize) -> PathBuf {
+    out.join("maps").join(format!("map_{id:03}.bin"))
+}
+/// Path of map `id`'s samples.
+pub fn samples_path(out: &Path, id: usize) -> PathBuf {
+    out.join("dataset").join(format!("map_{id:03}.bin"))
+}
+/// Path of map `id`'s step logs.
+pub fn trajectories_path(out: &Path, id: usize) -> PathBuf {
+    out.join("trajectories").join(format!("map_{id:03}.bin"))
+}
+/// Path of the dataset index.
+pub fn index_path(out: &Path) -> PathBuf {
+    out.join("dataset").join("index.json")
+}
+
+#[derive(Serialize, Deserialize)]
+struct MapMeta {
+    id: usize,
+    split: Split,
+    nx: usize,
+    ny: usize,
+    cell_m: f64,
+    spawns: Vec<SpawnPose>,
+}
+
+/// Writes a map file.
+pub fn save_map(map: &Map, out: &Path, fingerprint: u64) -> Result<()> {
+    let meta = MapMeta {
+        id: map.id,
+        split: map.split,
+        nx: map.nx,
+        ny: map.ny,
+        cell_m: map.cell_m,
+        spawns: map.spawns.clone(),
+    };
+    let mut c = Container::new(
+        "map",
+        fingerprint,
+        serde_json::to_value(&meta).map_err(|e| Error::Internal(e.to_string()))?,
+    );
+    c.push(
+        "elevation_m",
+        map.ny,
+        map.nx,
+        Data::F32(map.elevation_m.clone()),
+    );
+    c.push(
+        "semantic",
+        map.ny,
+        map.nx,
+        Data::U8(map.semantic.iter().map(|s| *s as u8).collect()),
+    );
+    c.push(
+        "veg_height_m",
+        map.ny,
+        map.nx,
+        Data::F32(map.veg_height_m.clone()),
+    );
+    c.write(&map_path(out, map.id))
+}
+
+/// Reads map `id` from `out`; `fingerprint` (if given) must match the file's.
+pub fn load_map(out: &Path, id: usize, fingerprint: Option<u64>) -> Result<Map> {
+    let path = map_path(out, id);
+    let c = Container::read(&path, "map")?;
+    if fingerprint.is_some_and(|f| f != c.fingerprint) {
+        return Err(Error::bad_input(
+            &path,
+            "made by another scenario (fingerprint differs)",
+        ));
+    }
+    let meta: MapMeta = serde_json::from_value(c.meta.clone())
+        .map_err(|e| Error::bad_input(&path, format!("corrupt metadata: {e}")))?;
+    if meta.id != id || meta.nx < 2 || meta.ny < 2 || !(meta.cell_m > 0.0) {
+        return Err(Error::bad_input(&path, "corrupt map header"));
+    }
+    let n = Some(meta.ny);
+    let semantic = c
+        .u8s("semantic", n, meta.nx, &path)?
+        .iter()
+        .map(|&s| match s {
+            0 => Ok(Semantic::Dirt),
+            1 => Ok(Semantic::Vegetation),
+            _ => Err(Error::bad_input(
+                &path,
+                format!("unknown semantic code {s}"),
+            )),
+        })
+        .collect::<Result<Vec<_>>>()?;
+    let map = Map {
+        id,
+        split: meta.split,
+        nx: meta.nx,
+        ny: meta.ny,
+        cell_m: meta.cell_m,
+        elevation_m: c.f32s("elevation_m", n, meta.nx, &path)?.to_vec(),
+        semantic,
+        veg_height_m: c.f32s("veg_height_m", n, meta.nx, &path)?.to_vec(),
+        spawns: meta.spawns,
+    };
+    if let Some((ix, iy)) = map.first_non_finite() {
+        return Err(Error::bad_input(
+            &path,
+            format!("non-finite elevation at node ({ix}, {iy})"),
+        ));
+    }
+    Ok(map)
+}
+
+/// One trial's outcome as stored.
+#[derive(Debug, Clone, PartialEq)]
+pub struct EpisodeRecord {
+    /// Map.
+    pub map: usize,
+    /// Split of the map.
+    pub split: Split,
+    /// Trial index.
+    pub trial: usize,
+    /// Why it ended.
+    pub end: EndReason,
+    /// Simulated duration.
+    pub duration_s: f64,
+    /// Physics steps.
+    pub steps: usize,
+    /// Driver parameters.
+    pub driver: SinusoidDriver,
+    /// Samples extracted.
+    pub n_samples: usize,
+}
+
+#[derive(Serialize, Deserialize)]
+struct SamplesMeta {
+    version: u32,
+    map: usize,
+    split: Split,
+    layout: FeatureLayout,
+}
+
+/// Writes map `map`'s samples and episode records, and its step logs.
+pub fn save_samples(
+    out: &Path,
+    map: &Map,
+    fingerprint: u64,
+    layout: &FeatureLayout,
+    s: &Samples,
+    eps: &[(EpisodeRecord, Episode)],
+) -> Result<()> {
+    let n = s.len();
+    let meta = SamplesMeta {
+        version: DATASET_VERSION,
+        map: map.id,
+        split: map.split,
+        layout: *layout,
+    };
+    let mut c = Container::new(
+        "dataset-map",
+        fingerprint,
+        serde_json::to_value(&meta).map_err(|e| Error::Internal(e.to_string()))?,
+    );
+    c.push("trial", n, 1, Data::U32(s.trial.clone()));
+    c.push("t_s", n, 1, Data::F32(s.t_s.clone()));
+    c.push("pose", n, 6, Data::F32(s.pose.clone()));
+    c.push("features", n, layout.len(), Data::F32(s.features.clone()));
+    c.push("prior", n, N_PRIOR_INPUTS, Data::F32(s.prior.clone()));
+    c.push("targets", n, 4, Data::F32(s.targets.clone()));
+    c.push("mask", n, 1, Data::U8(s.mask.clone()));
+    c.push("unevenness", n, 1, Data::F32(s.unevenness.clone()));
+    let ne = eps.len();
+    c.push(
+        "ep_end",
+        ne,
+        1,
+        Data::U8(eps.iter().map(|(r, _)| r.end as u8).collect()),
+    );
+    c.push(
+        "ep_steps",
+        ne,
+        1,
+        Data::U32(eps.iter().map(|(r, _)| r.steps as u32).collect()),
+    );
+    c.push(
+        "ep_samples",
+        ne,
+        1,
+        Data::U32(eps.iter().map(|(r, _)| r.n_samples as u32).collect()),
+    );
+    c.push(
+        "ep_f32",
+        ne,
+        4,
+        Data::F32(
+            eps.iter()
+                .flat_map(|(r, _)| {
+                    [
+                        r.duration_s as f32,
+                        r.driver.amplitude_rad as f32,
+                        r.driver.period_s as f32,
+                        r.driver.phase_rad as f32,
+                    ]
+                })
+                .collect(),
+        ),
+    );
+
+    // Step logs: one row per physics step of every trial.
+    let mut trial = Vec::new();
+    let mut vals = Vec::new();
+    let mut contacts = Vec::new();
+    for (r, e) in eps {
+        for l in &e.log {
+            trial.push(r.trial as u32);
+            vals.push(l.t_s);
+            vals.extend_from_slice(&l.pos_m);
+            vals.extend_from_slice(&l.rpy_rad);
+            vals.extend_from_slice(&l.vel_body_mps);
+            vals.extend_from_slice(&l.angvel_rps);
+            vals.push(l.cmd_speed_mps);
+            vals.push(l.cmd_steer_rad);
+            contacts.push(l.contacts);
+        }
+    }
+    let mut tc = Container::new(
+        "trajectories",
+        fingerprint,
+        serde_json::json!({"map": map.id, "columns": ["t_s","x_m","y_m","z_m","roll_rad","pitch_rad","yaw_rad","v_fwd_mps","v_left_mps","v_up_mps","wx_rps","wy_rps","wz_rps","cmd_speed_mps","cmd_steer_rad"]}),
+    );
+    let ns = trial.len();
+    tc.push("trial", ns, 1, Data::U32(trial));
+    tc.push("log", ns, 15, Data::F32(vals));
+    tc.push("contacts", ns, 1, Data::U8(contacts));
+    // The trajectories first: the samples file marks the map as done.
+    tc.write(&trajectories_path(out, map.id))?;
+    c.write(&samples_path(out, map.id))
+}
+
+/// Reads map `id`'s samples and episode records; checks fingerprint, version and layout.
+pub fn load_samples(
+    out: &Path,
+    id: usize,
+    fingerprint: Option<u64>,
+    layout: Option<&FeatureLayout>,
+) -> Result<(Samples, Vec<EpisodeRecord>, Split, FeatureLayout)> {
+    let path = samples_path(out, id);
+    let c = Container::read(&path, "dataset-map")?;
+    if fingerprint.is_some_and(|f| f != c.fingerprint) {
+        return Err(Error::bad_input(
+            &path,
+            "made by another scenario (fingerprint differs)",
+        ));
+    }
+    let meta: SamplesMeta = serde_json::from_value(c.meta.clone())
+        .map_err(|e| Error::bad_input(&path, format!("corrupt metadata: {e}")))?;
+    if meta.version != DATASET_VERSION {
+        return Err(Error::bad_input(
+            &path,
+            format!(
+                "dataset version {}, this build reads {DATASET_VERSION}",
+                meta.version
+            ),
+        ));
+    }
+    if meta.map != id || layout.is_some_and(|l| *l != meta.layout) {
+        return Err(Error::bad_input(
+            &path,
+            "map id or feature layout does not match the scenario",
+        ));
+    }
+    let trial = c.u32s("trial", None, 1, &path)?.to_vec();
+    let n = Some(trial.len());
+    let s = Samples {
+        map: vec![id as u32; trial.len()],
+        trial,
+        t_s: c.f32s("t_s", n, 1, &path)?.to_vec(),
+        pose: c.f32s("pose", n, 6, &path)?.to_vec(),
+        features: c.f32s("features", n, meta.layout.len(), &path)?.to_vec(),
+        prior: c.f32s("prior", n, N_PRIOR_INPUTS, &path)?.to_vec(),
+        targets: c.f32s("targets", n, 4, &path)?.to_vec(),
+        mask: c.u8s("mask", n, 1, &path)?.to_vec(),
+        unevenness: c.f32s("unevenness", n, 1, &path)?.to_vec(),
+    };
+    if s.features
+        .iter()
+        .chain(&s.targets)
+        .chain(&s.unevenness)
+        .chain(&s.prior)
+        .any(|v| !v.is_finite())
+    {
+        return Err(Error::bad_input(&path, "non-finite values in samples"));
+    }
+    let ends = c.u8s("ep_end", None, 1, &path)?;
+    let ne = Some(ends.len());
+    let steps = c.u32s("ep_steps", ne, 1, &path)?;
+    let ns = c.u32s("ep_samples", ne, 1, &path)?;
+    let f = c.f32s("ep_f32", ne, 4, &path)?;
+    let mut eps = Vec::with_capacity(ends.len());
+    for i in 0..ends.len() {
+        let end = EndReason::from_code(ends[i])
+            .ok_or_else(|| Error::bad_input(&path, format!("unknown end reason {}", ends[i])))?;
+        eps.push(EpisodeRecord {
+            map: id,
+            split: meta.split,
+            trial: i,
+            end,
+            duration_s: f[4 * i] as f64,
+            steps: steps[i] as usize,
+            driver: SinusoidDriver {
+                speed_mps: f64::NAN,
+                amplitude_rad: f[4 * i + 1] as f64,
+                period_s: f[4 * i + 2] as f64,
+                phase_rad: f[4 * i + 3] as f64,
+            },
+            n_samples: ns[i] as usize,
+        });
+    }
+    Ok((s, eps, meta.split, meta.layout))
+}
+
+/// `dataset/index.json`: written last, it marks the dataset as complete.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct Index {
+    /// [`DATASET_VERSION`].
+    pub version: u32,
+    /// Scenario fingerprint.
+    pub fingerprint: u64,
+    /// Scenario name.
+    pub scenario: String,
+    /// Split of each map.
+    pub splits: Vec<Split>,
+    /// Feature layout.
+    pub layout: FeatureLayout,
+    /// ID threshold on unevenness (MATH.md: percentile of the training samples).
+    pub tau_unevenness_m: f64,
+    /// The percentile used.
+    pub id_percentile: f64,
+}
+
+/// The whole dataset of a run, loaded from `<out>/dataset/`.
+#[derive(Debug, Clone)]
+pub struct Dataset {
+    /// The index.
+    pub index: Index,
+    /// All samples of all maps, in map order.
+    pub samples: Samples,
+    /// Split of each sample.
+    pub split: Vec<Split>,
+    /// All episode records, in map and trial order.
+    pub episodes: Vec<EpisodeRecord>,
+}
+
+impl Dataset {
+    /// Whether sample `i` is in distribution (unevenness <= tau).
+    pub fn is_id(&self, i: usize) -> bool {
+        self.samples.unevenness[i] as f64 <= self.index.tau_unevenness_m
+    }
+
+    /// Writes the index.
+    pub fn write_index(out: &Path, index: &Index) -> Result<()> {
+        let text =
+            serde_json::to_string_pretty(index).map_err(|e| Error::Internal(e.to_string()))?;
+        crate::storage::write_atomic(&index_path(out), text.as_bytes())
+    }
+
+    /// Loads the dataset of a finished `generate` run; `fingerprint` (if given) must match.
+    pub fn load(out: &Path, fingerprint: Option<u64>) -> Result<Dataset> {
+        let ip = index_path(out);
+        let text = std::fs::read_to_string(&ip).map_err(|e| {
+            Error::bad_input(
+                &ip,
+                format!("cannot read dataset index (run `pietra generate` first): {e}"),
+            )
+        })?;
+        let index: Index = serde_json::from_str(&text)
+            .map_err(|e| Error::bad_input(&ip, format!("corrupt index: {e}")))?;
+        if index.version != DATASET_VERSION {
+            return Err(Error::bad_input(
+                &ip,
+                format!(
+                    "dataset version {}, this build reads {DATASET_VERSION}",
+                    index.version
+                ),
+            ));
+        }
+        if fingerprint.is_some_and(|f| f != index.fingerprint) {
+            return Err(Error::bad_input(
+                &ip,
+                "made by another scenario (fingerprint differs): re-run `pietra generate`",
+            ));
+        }
+        let mut samples = Samples::default();
+        let mut split = Vec::new();
+        let mut episodes = Vec::new();
+        for (id, sp) in index.splits.iter().enumerate() {
+            let (s, e, file_split, _) =
+                load_samples(out, id, Some(index.fingerprint), Some(&index.layout))?;
+            if file_split != *sp {
+                return Err(Error::bad_input(
+                    samples_path(out, id),
+                    "split does not match the index",
+                ));
+            }
+            split.extend(std::iter::repeat_n(*sp, s.len()));
+            samples.extend(&s);
+            episodes.extend(e);
+        }
+        Ok(Dataset {
+            index,
+            samples,
+            split,
+            episodes,
+        })
+    }
+}

@@ -1,0 +1,140 @@
+//! Figures with plotters (bitmap backend, DejaVu Sans embedded: no system fonts needed).
+
+use plotters::prelude::*;
+use std::path::Path;
+use std::sync::Once;
+
+use crate::config::Split;
+use crate::error::{Error, Result};
+use crate::storage::write_atomic;
+
+static FONT: Once = Once::new();
+
+fn register_font() {
+    FONT.call_once(|| {
+        // The embedded font always parses; if it ever did not, plotters falls back to no text.
+        let _ = plotters::style::register_font(
+            "sans-serif",
+            FontStyle::Normal,
+            dejavu::sans::regular(),
+        );
+    });
+}
+
+fn plot_err(e: impl std::fmt::Display) -> Error {
+    Error::Internal(format!("drawing a figure failed: {e}"))
+}
+
+/// Renders into an RGB buffer and writes the PNG atomically.
+fn render_png(
+    path: &Path,
+    w: u32,
+    h: u32,
+    draw: impl FnOnce(&DrawingArea<BitMapBackend<'_>, plotters::coord::Shift>) -> Result<()>,
+) -> Result<()> {
+    register_font();
+    let mut buf = vec![0u8; (w * h * 3) as usize];
+    {
+        let root = BitMapBackend::with_buffer(&mut buf, (w, h)).into_drawing_area();
+        root.fill(&WHITE).map_err(plot_err)?;
+        draw(&root)?;
+        root.present().map_err(plot_err)?;
+    }
+    let mut png_bytes = Vec::new();
+    {
+        let mut enc = png::Encoder::new(&mut png_bytes, w, h);
+        enc.set_color(png::ColorType::Rgb);
+        enc.set_depth(png::BitDepth::Eight);
+        let mut wr = enc.write_header().map_err(plot_err)?;
+        wr.write_image_data(&buf).map_err(plot_err)?;
+    }
+    write_atomic(path, &png_bytes)
+}
+
+/// The paper's data-distribution figure: histograms of footprint unevenness for the train,
+/// validation and test splits, with the ID threshold tau.
+pub fn unevenness_histogram(path: &Path, per_split: &[(Split, Vec<f64>)], tau: f64) -> Result<()> {
+    let max_u = per_split
+        .iter()
+        .flat_map(|(_, v)| v.iter().copied())
+        .fold(tau, f64::max)
+        .max(1e-3)
+        * 1.02;
+    let n_bins = 60;
+    let w = max_u / n_bins as f64;
+    let dens: Vec<(Split, Vec<f64>)> = per_split
+        .iter()
+        .map(|(sp, v)| {
+            let mut c = vec![0.0; n_bins];
+            for &u in v {
+                c[((u / w) as usize).min(n_bins - 1)] += 1.0;
+            }
+            let n = v.len().max(1) as f64;
+            (*sp, c.into_iter().map(|x| x / (n * w)).collect())
+        })
+        .collect();
+    let y_max = dens
+        .iter()
+        .flat_map(|(_, c)| c.iter().copied())
+        .fold(0.0, f64::max)
+        .max(1e-9)
+        * 1.1;
+    render_png(path, 900, 540, |root| {
+        let mut chart = ChartBuilder::on(root)
+            .caption(
+                "Terrain unevenness by split (std of elevation in the footprint)",
+                ("sans-serif", 22),
+            )
+            .margin(12)
+            .x_label_area_size(44)
+            .y_label_area_size(60)
+            .build_cartesian_2d(0.0..max_u, 0.0..y_max)
+            .map_err(plot_err)?;
+        chart
+            .configure_mesh()
+            .x_desc("unevenness [m]")
+            .y_desc("density")
+            .label_style(("sans-serif", 15))
+            .draw()
+            .map_err(plot_err)?;
+        let colours = [
+            RGBColor(31, 119, 180),
+            RGBColor(44, 160, 44),
+            RGBColor(214, 39, 40),
+        ];
+        for ((sp, c), col) in dens.iter().zip(colours) {
+            let n = per_split
+                .iter()
+                .find(|(s, _)| s == sp)
+                .map_or(0, |(_, v)| v.len());
+            let pts: Vec<(f64, f64)> = c
+                .iter()
+                .enumerate()
+                .flat_map(|(k, &y)| [(k as f64 * w, y), ((k + 1) as f64 * w, y)])
+                .collect();
+            chart
+                .draw_series(LineSeries::new(pts, col.stroke_width(2)))
+                .map_err(plot_err)?
+                .label(format!("{} (n = {n})", sp.name()))
+                .legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 18, y)], col.stroke_width(2))
+                });
+        }
+        chart
+            .draw_series(LineSeries::new(
+                vec![(tau, 0.0), (tau, y_max)],
+                BLACK.stroke_width(2),
+            ))
+            .map_err(plot_err)?
+            .label(format!("ID threshold tau = {tau:.3} m"))
+            .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], BLACK.stroke_width(2)));
+        chart
+            .configure_series_labels()
+            .background_style(WHITE.mix(0.8))
+            .border_style(BLACK)
+            .label_font(("sans-serif", 15))
+            .draw()
+            .map_err(plot_err)?;
+        Ok(())
+    })
+}
