@@ -159,6 +159,12 @@ impl Progress for Bars {
             b.inc(n);
         }
     }
+    fn note(&self, msg: &str) {
+        let _ = self.multi.println(format!("note: {msg}"));
+        if self.multi.is_hidden() {
+            eprintln!("note: {msg}");
+        }
+    }
     fn end(&self, phase: &str) {
         if let Some(b) = self
             .bars

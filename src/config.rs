@@ -30,6 +30,9 @@ pub struct Scenario {
     /// Sample extraction.
     #[serde(default)]
     pub dataset: DatasetConfig,
+    /// Physics priors.
+    #[serde(default)]
+    pub prior: PriorConfig,
     /// Rerun recordings.
     #[serde(default)]
     pub rerun: RerunConfig,
@@ -197,7 +200,9 @@ impl Default for VehicleConfig {
 pub struct SimConfig {
     /// Physics time step (DESIGN.md: 100 Hz or more).
     pub dt_s: f64,
-    /// Rapier solver iterations per step (rapier's default is 4).
+    /// Rapier solver iterations (TGS substeps) per step. Rapier's default of 4 under-resolves
+    /// tyre friction at high drive torque (on a 25 degree climb the car makes 1.53 m/s against
+    /// 1.79 m/s with 16, the converged value); 8 is within 3 % of converged (README, "Simulator").
     pub solver_iterations: usize,
 }
 
@@ -205,7 +210,7 @@ impl Default for SimConfig {
     fn default() -> Self {
         Self {
             dt_s: 0.01,
-            solver_iterations: 4,
+            solver_iterations: 8,
         }
     }
 }
@@ -289,6 +294,32 @@ impl Default for DatasetConfig {
             theta_max_deg: 45.0,
             min_yaw_rate_cmd: 0.05,
             id_percentile: 50.0,
+        }
+    }
+}
+
+/// `[prior]`: the physics priors (paper, Learning Benchmark: 30 and 15 degrees, w_unif = 0.2).
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct PriorConfig {
+    /// Slope at which the linear-traction prior reaches zero (eq. dirt_traction_prior).
+    pub s_max_linear_deg: f64,
+    /// Slope at which the angular-traction prior reaches zero.
+    pub s_max_angular_deg: f64,
+    /// Vegetation height at which the traction prior reaches zero (eq. veg_traction_prior; the
+    /// paper's arena value).
+    pub h_max_m: f64,
+    /// Weight of the uniform PMF mixed into the prior (eq. phys_prior_with_uniform_baseline).
+    pub w_unif: f64,
+}
+
+impl Default for PriorConfig {
+    fn default() -> Self {
+        Self {
+            s_max_linear_deg: 30.0,
+            s_max_angular_deg: 15.0,
+            h_max_m: 0.2,
+            w_unif: 0.2,
         }
     }
 }
@@ -584,6 +615,12 @@ impl Scenario {
         c.within("dataset.theta_max_deg", d.theta_max_deg, 1.0, 90.0)?;
         c.positive("dataset.min_yaw_rate_cmd", d.min_yaw_rate_cmd)?;
         c.within("dataset.id_percentile", d.id_percentile, 0.0, 100.0)?;
+
+        let p = &self.prior;
+        c.within("prior.s_max_linear_deg", p.s_max_linear_deg, 1e-3, 90.0)?;
+        c.within("prior.s_max_angular_deg", p.s_max_angular_deg, 1e-3, 90.0)?;
+        c.positive("prior.h_max_m", p.h_max_m)?;
+        c.within("prior.w_unif", p.w_unif, 0.0, 1.0)?;
 
         for (i, u) in self.user_maps.iter().enumerate() {
             c.positive(&format!("user_map[{i}].cell_m"), u.cell_m)?;

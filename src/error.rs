@@ -24,6 +24,15 @@ pub enum Error {
         /// What is wrong with it.
         reason: String,
     },
+    /// A value handed to a checked numerical function is invalid (wrong length, not a PMF,
+    /// alpha out of range...).
+    #[error("invalid {what}: {reason}")]
+    InvalidInput {
+        /// What was being checked.
+        what: String,
+        /// Why it is refused.
+        reason: String,
+    },
     /// Writing an output failed (disk full, permissions): not the user's input at fault.
     #[error("cannot write {}: {source}", path.display())]
     Write {
@@ -41,7 +50,7 @@ impl Error {
     /// Exit code of the CLI for this error: 2 for bad input, 1 for an internal failure.
     pub fn exit_code(&self) -> i32 {
         match self {
-            Error::InvalidConfig { .. } | Error::BadInput { .. } => 2,
+            Error::InvalidConfig { .. } | Error::BadInput { .. } | Error::InvalidInput { .. } => 2,
             Error::Write { .. } | Error::Internal(_) => 1,
         }
     }

@@ -15,6 +15,8 @@ pub use config::{Scenario, Split};
 pub use error::{Error, Result};
 pub mod cli;
 pub mod dataset;
+pub mod loss;
 pub mod prior;
 pub mod report;
+pub mod risk;
 pub mod storage;

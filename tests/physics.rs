@@ -151,3 +151,38 @@ fn nothing_goes_non_finite_on_a_rough_map() {
         );
     }
 }
+
+#[test]
+fn default_solver_iterations_resolve_friction_on_a_steep_climb() {
+    // Regression: with rapier's default 4 substeps the 25 degree climb lost 15 % of its speed to
+    // unconverged friction; the default must stay within 5 % of a 16-substep reference.
+    let m = plane(25f64.to_radians().tan(), 0.0);
+    let speed = |iters: usize| {
+        let trials = TrialConfig {
+            time_limit_s: 8.0,
+            stuck_time_s: 1e9,
+            ..TrialConfig::default()
+        };
+        let sim = SimConfig {
+            solver_iterations: iters,
+            ..SimConfig::default()
+        };
+        let spawn = SpawnPose {
+            x_m: 30.0,
+            y_m: 30.0,
+            yaw_rad: 0.0,
+        };
+        let mut d = Constant(Command {
+            speed_mps: 2.0,
+            steer_rad: 0.0,
+        });
+        let e = run_episode(&m, &VehicleConfig::default(), &sim, &trials, spawn, &mut d);
+        mean(&e, 4.0, 8.0, |s| s.vel_body_mps[0])
+    };
+    let (default, reference) = (speed(SimConfig::default().solver_iterations), speed(16));
+    eprintln!("25 deg climb: default {default:.3} m/s, 16 iterations {reference:.3} m/s");
+    assert!(
+        (default / reference - 1.0).abs() < 0.05,
+        "{default} vs {reference}"
+    );
+}

@@ -25,6 +25,8 @@ pub trait Progress: Sync {
     fn advance(&self, _phase: &str, _n: u64) {}
     /// The phase is over.
     fn end(&self, _phase: &str) {}
+    /// Something worth telling the user (a corrupt file being redone, say).
+    fn note(&self, _msg: &str) {}
 }
 
 /// Reports nothing.
@@ -65,7 +67,10 @@ pub fn generate(sc: &Scenario, out: &Path, progress: &dyn Progress) -> Result<Ge
         .map(|id| -> Result<(Map, bool)> {
             let res = match load_map(out, id, Some(fp)) {
                 Ok(m) => (m, false),
-                Err(_) => {
+                Err(e) => {
+                    if crate::dataset::store::map_path(out, id).exists() {
+                        progress.note(&format!("{e}; making it again"));
+                    }
                     let m = if id < n_gen {
                         generate_map(
                             &sc.terrain,
@@ -92,9 +97,15 @@ pub fn generate(sc: &Scenario, out: &Path, progress: &dyn Progress) -> Result<Ge
     let per_map: Vec<(Samples, Vec<EpisodeRecord>, u64, bool)> = maps
         .par_iter()
         .map(|(map, _)| -> Result<_> {
-            if let Ok((s, e, _, _)) = load_samples(out, map.id, Some(fp), Some(&layout)) {
-                progress.advance("trials", e.len() as u64);
-                return Ok((s, e, 0, false));
+            match load_samples(out, map.id, Some(fp), Some(&layout)) {
+                Ok((s, e, _, _)) => {
+                    progress.advance("trials", e.len() as u64);
+                    return Ok((s, e, 0, false));
+                }
+                Err(e) if crate::dataset::store::samples_path(out, map.id).exists() => {
+                    progress.note(&format!("{e}; running the map's trials again"))
+                }
+                Err(_) => {}
             }
             let runs: Vec<_> = (0..sc.trials.per_map)
                 .into_par_iter()

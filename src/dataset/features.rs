@@ -220,8 +220,8 @@ mod tests {
         // Heading north: the slope (along x) is across the car.
         let u = extract_patch(&m, &lay, 10.0, 10.0, std::f64::consts::FRAC_PI_2, &mut out);
         // A tilted plane is not level: across the car the footprint cells sit at lateral offsets
-        // +-0.1 .. +-0.7 m, so the std of their heights is 0.2 * sqrt(mean of squares).
-        let expect = 0.2 * ((0.01f64 + 0.09 + 0.25 + 0.49) / 4.0).sqrt();
+        // +-0.1 .. +-0.9 m, so the std of their heights is 0.2 * sqrt(mean of squares).
+        let expect = 0.2 * ((0.01f64 + 0.09 + 0.25 + 0.49 + 0.81) / 5.0).sqrt();
         assert!((u - expect).abs() < 1e-4, "{u} vs {expect}");
         let p = prior_inputs(&m, &lay, &v, 10.0, 10.0, 0.0);
         for s in p.slope_rad {

@@ -5,7 +5,7 @@ mod build;
 mod features;
 mod samples;
 mod stats;
-mod store;
+pub(crate) mod store;
 
 pub use build::{GenerateSummary, Progress, Silent, generate};
 pub use features::{

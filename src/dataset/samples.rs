@@ -119,7 +119,7 @@ pub fn episode_samples(
         return out;
     };
     let dt = first.t_s as f64; // log[k].t = (k + 1) dt
-    let half = ((d.smooth_window_s / 2.0 / dt).round() as usize).max(0);
+    let half = (d.smooth_window_s / 2.0 / dt).round() as usize;
     let period = 1.0 / d.sample_hz;
     let theta_max = d.theta_max_deg.to_radians();
     let mut feat = vec![0.0f32; layout.len()];
@@ -136,13 +136,13 @@ pub fn episode_samples(
         if idx + half >= ep.log.len() {
             break;
         }
-        if let Some(since) = ep.stuck_since_s {
-            if t >= since {
-                if stuck_sample_taken {
-                    break;
-                }
-                stuck_sample_taken = true;
+        if let Some(since) = ep.stuck_since_s
+            && t >= since
+        {
+            if stuck_sample_taken {
+                break;
             }
+            stuck_sample_taken = true;
         }
         let lo = idx.saturating_sub(half);
         let w = window(&ep.log, lo, idx + half + 1, v.wheelbase_m);

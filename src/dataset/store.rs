@@ -90,7 +90,7 @@ pub fn load_map(out: &Path, id: usize, fingerprint: Option<u64>) -> Result<Map> 
     }
     let meta: MapMeta = serde_json::from_value(c.meta.clone())
         .map_err(|e| Error::bad_input(&path, format!("corrupt metadata: {e}")))?;
-    if meta.id != id || meta.nx < 2 || meta.ny < 2 || !(meta.cell_m > 0.0) {
+    if meta.id != id || meta.nx < 2 || meta.ny < 2 || meta.cell_m.is_nan() || meta.cell_m <= 0.0 {
         return Err(Error::bad_input(&path, "corrupt map header"));
     }
     let n = Some(meta.ny);

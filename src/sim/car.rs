@@ -270,24 +270,24 @@ impl Car {
         let gain = self.cfg.wheel_speed_gain_nms as f32;
         let mbj = &mut world.pw.multibody_joints;
         for (h, s) in self.wheel_joints.iter().zip(speeds) {
-            if let Some((mb, id)) = mbj.get_mut(*h) {
-                if let Some(link) = mb.link_mut(id) {
-                    link.joint
-                        .data
-                        .set_motor_velocity(JointAxis::AngX, (s / r) as f32, gain);
-                }
+            if let Some((mb, id)) = mbj.get_mut(*h)
+                && let Some(link) = mb.link_mut(id)
+            {
+                link.joint
+                    .data
+                    .set_motor_velocity(JointAxis::AngX, (s / r) as f32, gain);
             }
         }
         for (h, a) in self.steer_joints.iter().zip([steer_l, steer_r]) {
-            if let Some((mb, id)) = mbj.get_mut(*h) {
-                if let Some(link) = mb.link_mut(id) {
-                    link.joint.data.set_motor_position(
-                        JointAxis::AngX,
-                        a as f32,
-                        STEER_STIFFNESS,
-                        STEER_DAMPING,
-                    );
-                }
+            if let Some((mb, id)) = mbj.get_mut(*h)
+                && let Some(link) = mb.link_mut(id)
+            {
+                link.joint.data.set_motor_position(
+                    JointAxis::AngX,
+                    a as f32,
+                    STEER_STIFFNESS,
+                    STEER_DAMPING,
+                );
             }
         }
     }

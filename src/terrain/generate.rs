@@ -204,17 +204,34 @@ mod tests {
     #[test]
     fn rocks_rise_above_ground_and_pads_stay_clear() {
         let cfg = small();
+        let bare = TerrainConfig {
+            rock_density_per_m2: [0.0, 0.0],
+            ..cfg.clone()
+        };
         let m = generate_map(&cfg, 5, 0, Split::Train, 3);
-        let bound = cfg.ground_waves as f64 * cfg.ground_amplitude_m[1] + 6.0 * cfg.texture_std_m;
+        let g = generate_map(&bare, 5, 0, Split::Train, 3);
+        let rock: Vec<f64> = m
+            .elevation_m
+            .iter()
+            .zip(&g.elevation_m)
+            .map(|(a, b)| (a - b) as f64)
+            .collect();
+        let max = rock.iter().fold(0.0f64, |a, &b| a.max(b));
         assert!(
-            m.max_height() > bound,
-            "no boulder rose above the ground: max {}",
-            m.max_height()
+            max >= 0.2 && max <= cfg.rock_height_m[1] + 1e-6,
+            "tallest boulder {max}"
         );
+        assert!(rock.iter().all(|&h| h >= -1e-6), "boulders only add height");
+        let covered = rock.iter().filter(|&&h| h > 0.01).count() as f64 / rock.len() as f64;
+        assert!(covered > 0.02 && covered < 0.6, "boulders cover {covered}");
+        let n = m.nx;
         for s in &m.spawns {
-            // Inside a pad only ground remains.
-            for (dx, dy) in [(0.0, 0.0), (1.0, 1.0), (-1.5, 0.5)] {
-                assert!(m.height_at(s.x_m + dx, s.y_m + dy).abs() <= bound);
+            for (dx, dy) in [(0.0, 0.0), (1.0, 1.0), (-1.5, 0.5), (2.0, -2.0)] {
+                let (ix, iy) = (
+                    ((s.x_m + dx) / m.cell_m) as usize,
+                    ((s.y_m + dy) / m.cell_m) as usize,
+                );
+                assert_eq!(rock[iy * n + ix], 0.0, "a boulder on the spawn pad");
             }
         }
     }

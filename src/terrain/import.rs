@@ -27,6 +27,7 @@ pub fn read_csv_grid(path: &Path) -> Result<RawGrid> {
         .map_err(|e| Error::bad_input(path, format!("cannot open map: {e}")))?;
     let mut rdr = csv::ReaderBuilder::new()
         .has_headers(false)
+        .flexible(true)
         .trim(csv::Trim::All)
         .from_reader(file);
     let mut rows = Vec::new();

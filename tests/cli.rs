@@ -1,0 +1,224 @@
+//! End-to-end tests of the real binary on the smoke scenario: outputs, determinism across runs
+//! and thread counts, resumption, and bad input.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn bin() -> &'static str {
+    env!("CARGO_BIN_EXE_pietra")
+}
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+fn run(args: &[&str]) -> Output {
+    Command::new(bin())
+        .args(args)
+        .current_dir(root())
+        .output()
+        .expect("binary runs")
+}
+
+fn generate(out: &Path, threads: usize) -> Output {
+    let o = run(&[
+        "generate",
+        "--scenario",
+        "scenarios/smoke.toml",
+        "--out",
+        out.to_str().unwrap(),
+        "--threads",
+        &threads.to_string(),
+    ]);
+    assert!(
+        o.status.success(),
+        "generate failed: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    o
+}
+
+/// Every output file except wall-clock timings, by relative path.
+fn outputs(dir: &Path) -> BTreeMap<String, Vec<u8>> {
+    let mut m = BTreeMap::new();
+    for sub in ["dataset", "maps", "trajectories"] {
+        for e in std::fs::read_dir(dir.join(sub)).unwrap() {
+            let p = e.unwrap().path();
+            m.insert(
+                format!("{sub}/{}", p.file_name().unwrap().to_string_lossy()),
+                std::fs::read(&p).unwrap(),
+            );
+        }
+    }
+    m
+}
+
+fn read_csv(p: &Path) -> (Vec<String>, Vec<Vec<String>>) {
+    let mut r = csv::Reader::from_path(p).unwrap();
+    let h = r.headers().unwrap().iter().map(String::from).collect();
+    let rows = r
+        .records()
+        .map(|x| x.unwrap().iter().map(String::from).collect())
+        .collect();
+    (h, rows)
+}
+
+#[test]
+fn smoke_generate_end_to_end_is_deterministic_across_runs_and_threads() {
+    let tmp = tempfile::tempdir().unwrap();
+    let (a, b) = (tmp.path().join("a"), tmp.path().join("b"));
+    generate(&a, 1);
+    generate(&b, 2);
+    let (oa, ob) = (outputs(&a), outputs(&b));
+    assert!(
+        oa.len() >= 3 + 3 + 3 + 7,
+        "files: {:?}",
+        oa.keys().collect::<Vec<_>>()
+    );
+    for (k, v) in &oa {
+        assert!(ob.get(k) == Some(v), "{k} differs between 1 and 2 threads");
+    }
+    assert_eq!(oa.keys().collect::<Vec<_>>(), ob.keys().collect::<Vec<_>>());
+
+    // Public columns.
+    let (h, rows) = read_csv(&a.join("dataset/summary.csv"));
+    for col in ["split", "n_samples", "n_id", "n_ood"] {
+        assert!(h.iter().any(|c| c == col), "summary.csv lacks {col}");
+    }
+    assert_eq!(
+        rows.iter().map(|r| r[0].as_str()).collect::<Vec<_>>(),
+        ["train", "val", "test"]
+    );
+    let col = |name: &str| h.iter().position(|c| c == name).unwrap();
+    for r in &rows {
+        let (n, id, ood): (usize, usize, usize) = (
+            r[col("n_samples")].parse().unwrap(),
+            r[col("n_id")].parse().unwrap(),
+            r[col("n_ood")].parse().unwrap(),
+        );
+        assert!(n > 0 && id + ood == n);
+    }
+    let (h, rows) = read_csv(&a.join("dataset/episodes.csv"));
+    for c in ["map", "split", "trial", "end_reason", "duration_s"] {
+        assert!(h.iter().any(|x| x == c), "episodes.csv lacks {c}");
+    }
+    assert_eq!(rows.len(), 9);
+
+    // The targets are not degenerate (a broken simulator gives traction 1 and roll 0 always).
+    let d = pietra::dataset::Dataset::load(&a, None).unwrap();
+    let t = &d.samples.targets;
+    let psi1: Vec<f32> = t.chunks(4).map(|c| c[0]).collect();
+    let roll_max = t.chunks(4).map(|c| c[2]).fold(0.0f32, f32::max);
+    let mean = psi1.iter().sum::<f32>() / psi1.len() as f32;
+    let std = (psi1.iter().map(|v| (v - mean).powi(2)).sum::<f32>() / psi1.len() as f32).sqrt();
+    assert!(std > 0.01, "psi1 barely varies: std {std}");
+    assert!(roll_max.to_degrees() > 1.0, "roll never exceeds 1 degree");
+    assert!(d.samples.features.iter().all(|v| v.is_finite()));
+}
+
+#[test]
+fn rerun_skips_finished_maps_and_redoes_corrupt_ones() {
+    let tmp = tempfile::tempdir().unwrap();
+    let a = tmp.path().join("a");
+    generate(&a, 2);
+    let before = outputs(&a);
+    let o = generate(&a, 2);
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        text.contains("maps made 0 / reused 3; trials run 0"),
+        "{text}"
+    );
+    assert_eq!(outputs(&a), before);
+    // A corrupt samples file is noticed and the map's trials run again, to the same bytes.
+    let p = a.join("dataset/map_001.bin");
+    let mut bytes = std::fs::read(&p).unwrap();
+    let mid = bytes.len() / 2;
+    bytes[mid] ^= 0xff;
+    std::fs::write(&p, bytes).unwrap();
+    let o = generate(&a, 2);
+    assert!(String::from_utf8_lossy(&o.stdout).contains("trials run 3 (1 maps)"));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("checksum"));
+    assert_eq!(outputs(&a), before);
+}
+
+fn expect_bad_input(args: &[&str], needle: &str, out: &Path) {
+    let o = run(args);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "args {args:?}: stderr {err}");
+    assert!(err.contains(needle), "stderr should name '{needle}': {err}");
+    assert_eq!(err.trim_end().lines().count(), 1, "one line: {err}");
+    assert!(
+        !out.exists(),
+        "{} was written despite the error",
+        out.display()
+    );
+}
+
+#[test]
+fn bad_input_gives_one_line_exit_2_and_writes_nothing() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("out");
+    let o = out.to_str().unwrap();
+    let base = std::fs::read_to_string(root().join("scenarios/smoke.toml")).unwrap();
+    let cases: &[(&str, &str, &str)] = &[
+        ("unknown", "[sim]\nwarp_drive = true\n", "warp_drive"),
+        ("negative", "", "terrain.size_m"),
+        ("zero", "", "trials.per_map"),
+        ("nan", "[dataset]\nsample_hz = nan\n", "dataset.sample_hz"),
+        (
+            "missing_map",
+            "[[user_map]]\npath = \"no_such_map.csv\"\ncell_m = 0.1\nheight_scale_m = 1.0\nsplit = \"test\"\n",
+            "no_such_map.csv",
+        ),
+    ];
+    for (name, extra, needle) in cases {
+        let text = match *name {
+            "negative" => base.replace("size_m = 24.0", "size_m = -24.0"),
+            "zero" => base.replace("per_map = 3", "per_map = 0"),
+            _ => format!("{base}{extra}"),
+        };
+        let sc = tmp.path().join(format!("{name}.toml"));
+        std::fs::write(&sc, text).unwrap();
+        expect_bad_input(
+            &["generate", "--scenario", sc.to_str().unwrap(), "--out", o],
+            needle,
+            &out,
+        );
+    }
+    // A map file with a NaN.
+    let csv = tmp.path().join("nan_map.csv");
+    let row = vec!["0.0"; 200].join(",");
+    let mut grid: Vec<String> = vec![row.clone(); 200];
+    grid[17] = row.replacen("0.0", "NaN", 1);
+    std::fs::write(&csv, grid.join("\n")).unwrap();
+    let sc = tmp.path().join("nanmap.toml");
+    std::fs::write(&sc, format!("{base}[[user_map]]\npath = \"nan_map.csv\"\ncell_m = 0.2\nheight_scale_m = 1.0\nsplit = \"test\"\n")).unwrap();
+    expect_bad_input(
+        &["generate", "--scenario", sc.to_str().unwrap(), "--out", o],
+        "row 18, column 1",
+        &out,
+    );
+    // A missing scenario file.
+    expect_bad_input(
+        &["generate", "--scenario", "scenarios/none.toml", "--out", o],
+        "none.toml",
+        &out,
+    );
+}
+
+#[test]
+fn corrupt_dataset_file_is_refused_with_its_name() {
+    let tmp = tempfile::tempdir().unwrap();
+    let a = tmp.path().join("a");
+    generate(&a, 2);
+    let p = a.join("dataset/map_002.bin");
+    let bytes = std::fs::read(&p).unwrap();
+    std::fs::write(&p, &bytes[..bytes.len() - 100]).unwrap();
+    let e = pietra::dataset::Dataset::load(&a, None).unwrap_err();
+    assert_eq!(e.exit_code(), 2);
+    assert!(e.to_string().contains("map_002.bin"), "{e}");
+    std::fs::remove_file(a.join("dataset/index.json")).unwrap();
+    let e = pietra::dataset::Dataset::load(&a, None).unwrap_err();
+    assert!(e.to_string().contains("index.json"), "{e}");
+}
