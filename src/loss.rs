@@ -45,12 +45,14 @@ pub fn upi(beta: &[f32], y: &[f32], p_phys: &[f32], kappa: f32) -> f32 {
 }
 
 /// The PI baseline's loss: `EMD2(p, y) + kappa * EMD2(p, p_phys)` on the softmax output.
+/// Proven by `loss::tests::upi_is_the_weighted_sum`.
 pub fn pi_loss(p: &[f32], y: &[f32], p_phys: &[f32], kappa: f32) -> f32 {
     (emd2(p, y) as f64 + kappa as f64 * emd2(p, p_phys) as f64) as f32
 }
 
 /// `ln Gamma(x)` for `x > 0`: the recurrence shifts the argument to at least 6, then the
-/// Stirling series (error below 1e-12 there).
+/// Stirling series (error below 1e-12 there). Proven by
+/// `loss::tests::special_functions_match_the_reference_crate`.
 pub fn ln_gamma(mut x: f64) -> f64 {
     debug_assert!(x > 0.0);
     let mut acc = 0.0;
@@ -65,6 +67,7 @@ pub fn ln_gamma(mut x: f64) -> f64 {
 }
 
 /// The digamma function `psi(x)` for `x > 0` (recurrence, then the asymptotic series).
+/// Proven by `loss::tests::special_functions_match_the_reference_crate`.
 pub fn digamma(mut x: f64) -> f64 {
     debug_assert!(x > 0.0);
     let mut acc = 0.0;
@@ -78,7 +81,8 @@ pub fn digamma(mut x: f64) -> f64 {
         - z * (1.0 / 12.0 - z * (1.0 / 120.0 - z * (1.0 / 252.0 - z * (1.0 / 240.0 - z / 132.0))))
 }
 
-/// The trigamma function `psi'(x)` for `x > 0`.
+/// The trigamma function `psi'(x)` for `x > 0`. Proven against finite differences of
+/// [`digamma`] by `loss::tests::special_functions_match_the_reference_crate`.
 pub fn trigamma(mut x: f64) -> f64 {
     debug_assert!(x > 0.0);
     let mut acc = 0.0;
@@ -107,7 +111,8 @@ pub fn dirichlet_entropy(beta: &[f32]) -> f32 {
 }
 
 /// Gradient of [`dirichlet_entropy`]:
-/// `dH / d beta_j = (beta_0 - B) psi'(beta_0) - (beta_j - 1) psi'(beta_j)`.
+/// `dH / d beta_j = (beta_0 - B) psi'(beta_0) - (beta_j - 1) psi'(beta_j)`. Proven by
+/// `loss::tests::entropy_gradient_matches_finite_differences`.
 pub fn dirichlet_entropy_grad(beta: &[f32], out: &mut [f32]) {
     debug_assert_eq!(beta.len(), out.len());
     let b0: f64 = beta.iter().map(|&b| b as f64).sum();

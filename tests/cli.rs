@@ -222,3 +222,29 @@ fn corrupt_dataset_file_is_refused_with_its_name() {
     let e = pietra::dataset::Dataset::load(&a, None).unwrap_err();
     assert!(e.to_string().contains("index.json"), "{e}");
 }
+
+#[cfg(feature = "rerun")]
+#[test]
+fn rerun_recording_is_written() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("r");
+    let rrd = tmp.path().join("gen.rrd");
+    let o = run(&[
+        "generate",
+        "--scenario",
+        "scenarios/smoke.toml",
+        "--out",
+        out.to_str().unwrap(),
+        "--rerun",
+        rrd.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let bytes = std::fs::read(&rrd).unwrap();
+    assert_eq!(&bytes[..4], b"RRF2", "not a Rerun file");
+    // Three terrain meshes (about 2,400 vertices each) and nine trials.
+    assert!(
+        bytes.len() > 50_000,
+        "recording is only {} bytes",
+        bytes.len()
+    );
+}
