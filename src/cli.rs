@@ -28,6 +28,14 @@ pub struct Cli {
 enum Command {
     /// Stage 1: rock maps, driving trials in the simulator, and the traversability dataset.
     Generate(GenerateArgs),
+    /// Stage 2: the learning benchmark (runs `generate` first if the dataset is missing).
+    Learn(LearnArgs),
+}
+
+#[derive(Debug, Args, Clone)]
+struct LearnArgs {
+    #[command(flatten)]
+    common: Common,
 }
 
 #[derive(Debug, Args, Clone)]
@@ -84,6 +92,10 @@ fn run(cli: Cli) -> Result<()> {
         Command::Generate(a) => {
             let (sc, out) = setup(&a.common)?;
             run_generate(&sc, &out, a.rerun.as_deref())
+        }
+        Command::Learn(a) => {
+            let (sc, out) = setup(&a.common)?;
+            run_learn(&sc, &out)
         }
     }
 }
@@ -244,6 +256,59 @@ fn run_generate(sc: &Scenario, out: &Path, rerun: Option<&Path>) -> Result<()> {
         wall,
         steps_per_s,
         rerun_file.as_deref(),
+    );
+    Ok(())
+}
+
+fn run_learn(sc: &Scenario, out: &Path) -> Result<()> {
+    let fp = sc.data_fingerprint();
+    let d = match dataset::Dataset::load(out, Some(fp)) {
+        Ok(d) => d,
+        // Missing, stale or damaged: `generate` (resumable) makes what is missing or wrong.
+        Err(_) => {
+            run_generate(sc, out, None)?;
+            dataset::Dataset::load(out, Some(fp))?
+        }
+    };
+    let t0 = Instant::now();
+    let bars = Bars::new();
+    let o = crate::bench::learning::learn(sc, out, &d, &bars)?;
+    let t_train = t0.elapsed().as_secs_f64();
+    let summary = report::write_learning_report(out, &o)?;
+    let wall = t0.elapsed().as_secs_f64();
+    write_timings(
+        out,
+        "learn",
+        &[
+            (
+                "trainings",
+                t_train,
+                format!(
+                    "{} trained, {} reused, on {} threads",
+                    o.trained,
+                    o.runs.len() - o.trained,
+                    rayon::current_num_threads()
+                ),
+            ),
+            ("total", wall, String::new()),
+        ],
+    )?;
+    println!(
+        "pietra learn: scenario '{}' -> {}/learning",
+        sc.scenario.name,
+        out.display()
+    );
+    println!(
+        "  {} trainings ({} run now, {} reused); wall {:.1} s",
+        o.runs.len(),
+        o.trained,
+        o.runs.len() - o.trained,
+        wall
+    );
+    println!("  test EMD2 of the selected point per method (mean +- std over seeds):");
+    print!("{summary}");
+    println!(
+        "  wrote runs.csv, table1.csv/.md, table2.csv/.md, binned.csv, binned.png, auroc.csv, calibration.csv, runs/, models/"
     );
     Ok(())
 }

@@ -33,6 +33,9 @@ pub struct Scenario {
     /// Physics priors.
     #[serde(default)]
     pub prior: PriorConfig,
+    /// The learning benchmark.
+    #[serde(default)]
+    pub learning: LearningConfig,
     /// Rerun recordings.
     #[serde(default)]
     pub rerun: RerunConfig,
@@ -320,6 +323,72 @@ impl Default for PriorConfig {
             s_max_angular_deg: 15.0,
             h_max_m: 0.2,
             w_unif: 0.2,
+        }
+    }
+}
+
+/// `[learning]`: the learning benchmark (paper, Learning Benchmark and Implementation Details).
+/// The sweep grids default to the paper's hardware values (lr 1e-4, entropy 1e-4, kappa 0.1);
+/// `paper.toml` lists the paper's full grids.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct LearningConfig {
+    /// Methods to train, by table name: PIETRA, EVORA, PI, Vanilla, UPI, PP.
+    pub methods: Vec<String>,
+    /// Learning rates swept (paper: 1e-3, 1e-4, 1e-5).
+    pub lr: Vec<f64>,
+    /// Physics-loss weights swept where a physics loss exists (paper: 0.1, 0.5, 1.0).
+    pub kappa: Vec<f64>,
+    /// Entropy weights swept for evidential methods (paper: 1e-3, 1e-4, 1e-5).
+    pub w_ent: Vec<f64>,
+    /// Training seeds per sweep point (paper: 5).
+    pub seeds: usize,
+    /// Minibatch size.
+    pub batch_size: usize,
+    /// Joint-training epochs at most.
+    pub max_epochs: usize,
+    /// Early-stopping patience in epochs.
+    pub patience: usize,
+    /// NatPN's flow-only warm-up epochs.
+    pub warmup_epochs: usize,
+    /// NatPN's flow-only fine-tuning epochs.
+    pub finetune_epochs: usize,
+    /// Hidden sizes of the encoder.
+    pub encoder_hidden: Vec<usize>,
+    /// Latent dimension D (NatPN: 16).
+    pub latent_dim: usize,
+    /// Hidden size of each decoder.
+    pub decoder_hidden: usize,
+    /// Radial flow layers (NatPN: 8).
+    pub flow_layers: usize,
+    /// Hidden size of the evidence-scale MLP.
+    pub scaler_hidden: usize,
+    /// Unevenness bins of the error-vs-unevenness figure.
+    pub unevenness_bins: usize,
+}
+
+impl Default for LearningConfig {
+    fn default() -> Self {
+        Self {
+            methods: ["PIETRA", "EVORA", "PI", "Vanilla", "UPI", "PP"]
+                .iter()
+                .map(|s| s.to_string())
+                .collect(),
+            lr: vec![1e-4],
+            kappa: vec![0.1],
+            w_ent: vec![1e-4],
+            seeds: 5,
+            batch_size: 128,
+            max_epochs: 200,
+            patience: 15,
+            warmup_epochs: 3,
+            finetune_epochs: 3,
+            encoder_hidden: vec![256, 256],
+            latent_dim: 16,
+            decoder_hidden: 64,
+            flow_layers: 8,
+            scaler_hidden: 32,
+            unevenness_bins: 10,
         }
     }
 }
@@ -621,6 +690,42 @@ impl Scenario {
         c.within("prior.s_max_angular_deg", p.s_max_angular_deg, 1e-3, 90.0)?;
         c.positive("prior.h_max_m", p.h_max_m)?;
         c.within("prior.w_unif", p.w_unif, 0.0, 1.0)?;
+
+        let l = &self.learning;
+        for (i, m) in l.methods.iter().enumerate() {
+            if !["PIETRA", "EVORA", "PI", "Vanilla", "UPI", "PP"].contains(&m.as_str()) {
+                return Err(c.err(
+                    &format!("learning.methods[{i}]"),
+                    format!("unknown method \"{m}\" (PIETRA, EVORA, PI, Vanilla, UPI, PP)"),
+                ));
+            }
+        }
+        for (k, v) in [
+            ("learning.lr", &l.lr),
+            ("learning.kappa", &l.kappa),
+            ("learning.w_ent", &l.w_ent),
+        ] {
+            if v.is_empty() {
+                return Err(c.err(k, "needs at least one value"));
+            }
+            for x in v.iter() {
+                c.non_negative(k, *x)?;
+            }
+        }
+        for x in &l.lr {
+            c.positive("learning.lr", *x)?;
+        }
+        c.at_least("learning.seeds", l.seeds, 1)?;
+        c.at_least("learning.batch_size", l.batch_size, 1)?;
+        c.at_least("learning.max_epochs", l.max_epochs, 1)?;
+        c.at_least("learning.patience", l.patience, 1)?;
+        c.at_least("learning.latent_dim", l.latent_dim, 1)?;
+        c.at_least("learning.decoder_hidden", l.decoder_hidden, 1)?;
+        c.at_least("learning.scaler_hidden", l.scaler_hidden, 1)?;
+        c.at_least("learning.unevenness_bins", l.unevenness_bins, 1)?;
+        if l.encoder_hidden.contains(&0) {
+            return Err(c.err("learning.encoder_hidden", "sizes must be at least 1"));
+        }
 
         for (i, u) in self.user_maps.iter().enumerate() {
             c.positive(&format!("user_map[{i}].cell_m"), u.cell_m)?;

@@ -13,10 +13,13 @@ pub mod terrain;
 
 pub use config::{Scenario, Split};
 pub use error::{Error, Result};
+pub mod bench;
 pub mod cli;
 pub mod dataset;
 pub mod loss;
+pub mod model;
 pub mod prior;
 pub mod report;
 pub mod risk;
 pub mod storage;
+pub mod train;

@@ -9,14 +9,19 @@ use crate::error::{Error, Result};
 /// Squared Earth Mover's distance between PMFs (eq. emd2): `sum_k (P_k - Y_k)^2` with `P, Y`
 /// the cumulative sums. Proven by `loss::tests::emd2_hand_example`.
 pub fn emd2(p: &[f32], y: &[f32]) -> f32 {
+    emd2_f64(p, y) as f32
+}
+
+/// [`emd2`] on any float slices, returning f64 (the reference for finite differences).
+pub fn emd2_f64<T: Copy + Into<f64>>(p: &[T], y: &[T]) -> f64 {
     debug_assert_eq!(p.len(), y.len());
     let (mut cp, mut cy, mut s) = (0.0f64, 0.0f64, 0.0f64);
     for (&a, &b) in p.iter().zip(y) {
-        cp += a as f64;
-        cy += b as f64;
+        cp += a.into();
+        cy += b.into();
         s += (cp - cy) * (cp - cy);
     }
-    s as f32
+    s
 }
 
 /// `E_{p ~ Dir(beta)} EMD2(p, y)` in closed form (eq. uemd2_def; MATH.md): each cumulative sum
@@ -25,17 +30,22 @@ pub fn emd2(p: &[f32], y: &[f32]) -> f32 {
 /// (this form avoids the cancellation of the expanded one). Proven by
 /// `loss::tests::uemd2_matches_monte_carlo` and the proptest `uemd2_bounds_emd2_of_mean`.
 pub fn uemd2(beta: &[f32], y: &[f32]) -> f32 {
-    debug_assert_eq!(beta.len(), y.len());
     debug_assert!(beta.iter().all(|b| *b > 0.0 && b.is_finite()));
-    let b0: f64 = beta.iter().map(|&b| b as f64).sum();
+    uemd2_f64(beta, y) as f32
+}
+
+/// [`uemd2`] on any float slices, returning f64 (the reference for finite differences).
+pub fn uemd2_f64<T: Copy + Into<f64>>(beta: &[T], y: &[T]) -> f64 {
+    debug_assert_eq!(beta.len(), y.len());
+    let b0: f64 = beta.iter().map(|&b| b.into()).sum();
     let (mut c, mut cy, mut s) = (0.0f64, 0.0f64, 0.0f64);
     for (&b, &t) in beta.iter().zip(y) {
-        c += b as f64;
-        cy += t as f64;
+        c += b.into();
+        cy += t.into();
         let m = c / b0;
         s += (m - cy) * (m - cy) + m * (1.0 - m) / (b0 + 1.0);
     }
-    s as f32
+    s
 }
 
 /// The UPI loss (eq. upi): `UEMD2(beta, y) + kappa * UEMD2(beta, p_phys)`. Proven by
@@ -100,14 +110,19 @@ pub fn trigamma(mut x: f64) -> f64 {
 /// `entropy_gradient_matches_finite_differences`.
 pub fn dirichlet_entropy(beta: &[f32]) -> f32 {
     debug_assert!(!beta.is_empty() && beta.iter().all(|b| *b > 0.0 && b.is_finite()));
-    let b0: f64 = beta.iter().map(|&b| b as f64).sum();
+    dirichlet_entropy_f64(beta) as f32
+}
+
+/// [`dirichlet_entropy`] on any float slice, returning f64.
+pub fn dirichlet_entropy_f64<T: Copy + Into<f64>>(beta: &[T]) -> f64 {
+    let b0: f64 = beta.iter().map(|&b| b.into()).sum();
     let n = beta.len() as f64;
     let mut h = -ln_gamma(b0) + (b0 - n) * digamma(b0);
     for &b in beta {
-        let b = b as f64;
+        let b: f64 = b.into();
         h += ln_gamma(b) - (b - 1.0) * digamma(b);
     }
-    h as f32
+    h
 }
 
 /// Gradient of [`dirichlet_entropy`]:
@@ -383,5 +398,69 @@ mod tests {
             prop_assert!(uemd2(&beta, &y) >= emd2(&mean, &y) - 1e-6);
             prop_assert!(emd2(&mean, &y) >= 0.0);
         }
+    }
+}
+
+/// The same losses on batches of burn tensors, differentiable (the learning stage trains with
+/// them). Shapes: PMFs and concentrations `[n, B]`, results `[n]`. `tests/tensor_losses.rs` checks
+/// them against the scalar references above and their gradients against finite differences.
+pub mod tensor {
+    use burn::tensor::Tensor;
+
+    /// Batched [`super::emd2`].
+    pub fn emd2(p: Tensor<2>, y: Tensor<2>) -> Tensor<1> {
+        (p.cumsum(1) - y.cumsum(1))
+            .square()
+            .sum_dim(1)
+            .squeeze_dim(1)
+    }
+
+    /// Batched [`super::uemd2`] (closed form: squared bias plus Dirichlet variance).
+    pub fn uemd2(beta: Tensor<2>, y: Tensor<2>) -> Tensor<1> {
+        let b0 = beta.clone().sum_dim(1);
+        let m = beta.cumsum(1) / b0.clone();
+        let var = m.clone() * (m.clone().neg().add_scalar(1.0)) / b0.add_scalar(1.0);
+        ((m - y.cumsum(1)).square() + var).sum_dim(1).squeeze_dim(1)
+    }
+
+    /// `ln Gamma(x)` element-wise for `x > 0` from differentiable primitives: the recurrence
+    /// shifts the argument by 6, then the Stirling series (DEPS.md: burn has no lgamma).
+    pub fn ln_gamma<const D: usize>(x: Tensor<D>) -> Tensor<D> {
+        let mut shift = x.clone().log();
+        for k in 1..6 {
+            shift = shift + x.clone().add_scalar(k as f64).log();
+        }
+        let z = x.add_scalar(6.0);
+        let zi = z.clone().recip();
+        let zi2 = zi.clone().square();
+        let series =
+            zi.clone() * (zi2.clone() * (zi2.clone() * (1.0 / 1260.0) - 1.0 / 360.0) + 1.0 / 12.0);
+        (z.clone().sub_scalar(0.5)) * z.clone().log() - z
+            + 0.5 * (2.0 * std::f64::consts::PI).ln()
+            + series
+            - shift
+    }
+
+    /// The digamma function element-wise for `x > 0` (recurrence by 6, asymptotic series); its
+    /// autodiff derivative is the trigamma function.
+    pub fn digamma<const D: usize>(x: Tensor<D>) -> Tensor<D> {
+        let mut shift = x.clone().recip();
+        for k in 1..6 {
+            shift = shift + x.clone().add_scalar(k as f64).recip();
+        }
+        let z = x.add_scalar(6.0);
+        let zi2 = z.clone().recip().square();
+        let series =
+            zi2.clone() * (zi2.clone() * (zi2.clone() * (1.0 / 252.0) - 1.0 / 120.0) + 1.0 / 12.0);
+        z.clone().log() - z.recip() * 0.5 - series - shift
+    }
+
+    /// Batched [`super::dirichlet_entropy`].
+    pub fn dirichlet_entropy(beta: Tensor<2>) -> Tensor<1> {
+        let n_bins = beta.dims()[1] as f64;
+        let b0 = beta.clone().sum_dim(1).squeeze_dim::<1>(1);
+        let per_bin = ln_gamma(beta.clone()) - beta.clone().sub_scalar(1.0) * digamma(beta);
+        per_bin.sum_dim(1).squeeze_dim(1) - ln_gamma(b0.clone())
+            + b0.clone().sub_scalar(n_bins) * digamma(b0)
     }
 }

@@ -248,3 +248,122 @@ fn rerun_recording_is_written() {
         bytes.len()
     );
 }
+
+fn learn(out: &Path, threads: usize) -> Output {
+    let o = run(&[
+        "learn",
+        "--scenario",
+        "scenarios/smoke.toml",
+        "--out",
+        out.to_str().unwrap(),
+        "--threads",
+        &threads.to_string(),
+    ]);
+    assert!(
+        o.status.success(),
+        "learn failed: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    o
+}
+
+#[test]
+fn smoke_learn_end_to_end_is_deterministic_resumable_and_names_its_methods() {
+    let tmp = tempfile::tempdir().unwrap();
+    let (a, b) = (tmp.path().join("a"), tmp.path().join("b"));
+    learn(&a, 1);
+    learn(&b, 2);
+    let files = [
+        "runs.csv",
+        "table1.csv",
+        "table2.csv",
+        "table1.md",
+        "table2.md",
+        "binned.csv",
+        "auroc.csv",
+        "calibration.csv",
+    ];
+    for f in files {
+        let (x, y) = (
+            std::fs::read(a.join("learning").join(f)).unwrap(),
+            std::fs::read(b.join("learning").join(f)).unwrap(),
+        );
+        assert!(x == y, "learning/{f} differs between 1 and 2 threads");
+    }
+    let (h, rows) = read_csv(&a.join("learning/table1.csv"));
+    assert_eq!(
+        h,
+        [
+            "method",
+            "overall_mean",
+            "overall_std",
+            "id_mean",
+            "id_std",
+            "ood_mean",
+            "ood_std"
+        ]
+    );
+    assert_eq!(
+        rows.iter().map(|r| r[0].as_str()).collect::<Vec<_>>(),
+        [
+            "PIETRA",
+            "PI",
+            "Vanilla",
+            "EVORA",
+            "Physics prior",
+            "Uniform prior"
+        ]
+    );
+    let (_, rows) = read_csv(&a.join("learning/table2.csv"));
+    assert_eq!(
+        rows.iter().map(|r| r[0].as_str()).collect::<Vec<_>>(),
+        ["PP+UPI", "UPI", "PP", "Phys-if-OOD", "EVORA"]
+    );
+    // Every trained method beats the uniform prior on the test maps.
+    let (_, rows) = read_csv(&a.join("learning/table1.csv"));
+    let uniform: f64 = rows[5][1].parse().unwrap();
+    for r in &rows[..4] {
+        let v: f64 = r[1].parse().unwrap();
+        assert!(
+            v < uniform,
+            "{} ({v}) does not beat the uniform prior ({uniform})",
+            r[0]
+        );
+    }
+    // A second run trains nothing and writes the same tables.
+    let o = learn(&a, 2);
+    assert!(
+        String::from_utf8_lossy(&o.stdout).contains("(0 run now, 12 reused)"),
+        "{}",
+        String::from_utf8_lossy(&o.stdout)
+    );
+    for f in files {
+        assert!(
+            std::fs::read(a.join("learning").join(f)).unwrap()
+                == std::fs::read(b.join("learning").join(f)).unwrap()
+        );
+    }
+    // Model files load; a corrupt or truncated one is refused with its name.
+    let models: Vec<PathBuf> = std::fs::read_dir(a.join("learning/models"))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .collect();
+    assert_eq!(models.len(), 12);
+    let (net, cfg, meta) = pietra::model::load_model(&models[0], None).unwrap();
+    assert_eq!(cfg.n_bins, 12);
+    assert!(meta["method"].is_string());
+    drop(net);
+    let mut bytes = std::fs::read(&models[0]).unwrap();
+    let n = bytes.len();
+    bytes[n / 3] ^= 0x40;
+    std::fs::write(&models[0], &bytes).unwrap();
+    let e = pietra::model::load_model(&models[0], None).unwrap_err();
+    assert_eq!(e.exit_code(), 2);
+    assert!(
+        e.to_string()
+            .contains(models[0].file_name().unwrap().to_str().unwrap()),
+        "{e}"
+    );
+    std::fs::write(&models[1], &std::fs::read(&models[1]).unwrap()[..n / 2]).unwrap();
+    assert!(pietra::model::load_model(&models[1], None).is_err());
+}

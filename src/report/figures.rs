@@ -138,3 +138,72 @@ pub fn unevenness_histogram(path: &Path, per_split: &[(Split, Vec<f64>)], tau: f
         Ok(())
     })
 }
+
+/// The paper's error-vs-unevenness figure: test error per method in bins of footprint
+/// unevenness, with the ID threshold.
+pub fn error_vs_unevenness(
+    path: &Path,
+    curves: &[(String, Vec<(f64, f64)>)],
+    tau: f64,
+) -> Result<()> {
+    let x_max = curves
+        .iter()
+        .flat_map(|(_, p)| p.iter().map(|q| q.0))
+        .fold(tau, f64::max)
+        * 1.05;
+    let y_max = curves
+        .iter()
+        .flat_map(|(_, p)| p.iter().map(|q| q.1))
+        .fold(0.0, f64::max)
+        .max(1e-6)
+        * 1.1;
+    render_png(path, 900, 540, |root| {
+        let mut chart = ChartBuilder::on(root)
+            .caption("Test error vs terrain unevenness", ("sans-serif", 22))
+            .margin(12)
+            .x_label_area_size(44)
+            .y_label_area_size(60)
+            .build_cartesian_2d(0.0..x_max, 0.0..y_max)
+            .map_err(plot_err)?;
+        chart
+            .configure_mesh()
+            .x_desc("unevenness (std of elevation in footprint) [m]")
+            .y_desc("EMD2")
+            .label_style(("sans-serif", 15))
+            .draw()
+            .map_err(plot_err)?;
+        for (i, (name, pts)) in curves.iter().enumerate() {
+            let col = Palette99::pick(i).to_rgba();
+            chart
+                .draw_series(LineSeries::new(pts.clone(), col.stroke_width(2)))
+                .map_err(plot_err)?
+                .label(name.clone())
+                .legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 18, y)], col.stroke_width(2))
+                });
+            chart
+                .draw_series(
+                    pts.iter()
+                        .map(|&(x, y)| Circle::new((x, y), 3, col.filled())),
+                )
+                .map_err(plot_err)?;
+        }
+        chart
+            .draw_series(LineSeries::new(
+                vec![(tau, 0.0), (tau, y_max)],
+                BLACK.stroke_width(1),
+            ))
+            .map_err(plot_err)?
+            .label(format!("ID threshold {tau:.3} m"))
+            .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], BLACK.stroke_width(1)));
+        chart
+            .configure_series_labels()
+            .position(SeriesLabelPosition::UpperLeft)
+            .background_style(WHITE.mix(0.8))
+            .border_style(BLACK)
+            .label_font(("sans-serif", 14))
+            .draw()
+            .map_err(plot_err)?;
+        Ok(())
+    })
+}

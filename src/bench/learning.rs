@@ -1,0 +1,391 @@
+//! The learning benchmark (paper sec. sim_learning_results and sim_ablation): every method over
+//! its sweep grid and seeds, selection on validation, test errors Overall / ID / OOD, the priors,
+//! the ablations, error binned by unevenness, and beyond the paper the ID/OOD AUROC of the
+//! evidence and the calibration of the predicted tails.
+//!
+//! Resumable: each finished training writes `learning/runs/<key>.bin` (its results) and
+//! `learning/models/<key>.bin` (its weights) atomically; a re-run skips them.
+
+use rayon::prelude::*;
+use std::path::{Path, PathBuf};
+
+use crate::config::{LearningConfig, Scenario};
+use crate::dataset::{Dataset, Progress};
+use crate::error::{Error, Result};
+use crate::loss::emd2;
+use crate::model::{NetConfig, save_model};
+use crate::prior::{ParamBins, PhysicsPrior, uniform_pmf};
+use crate::rng::{self, Stage};
+use crate::storage::{Container, Data};
+use crate::train::{Method, Prepared, TrainConfig, predict, train};
+
+/// Risk levels of the calibration check.
+pub const ALPHAS: [f32; 10] = [0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 1.0];
+
+/// One training of the sweep.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Job {
+    /// Method.
+    pub method: Method,
+    /// Learning rate.
+    pub lr: f64,
+    /// Physics-loss weight (0 where the method has none).
+    pub kappa: f64,
+    /// Entropy weight (0 for plain networks).
+    pub w_ent: f64,
+    /// Seed index.
+    pub seed: usize,
+}
+
+impl Job {
+    /// File-name key.
+    pub fn key(&self) -> String {
+        format!(
+            "{}_lr{:e}_k{}_e{:e}_s{}",
+            self.method.name(),
+            self.lr,
+            self.kappa,
+            self.w_ent,
+            self.seed
+        )
+    }
+    /// The sweep point (everything but the seed).
+    pub fn point(&self) -> (Method, u64, u64, u64) {
+        (
+            self.method,
+            self.lr.to_bits(),
+            self.kappa.to_bits(),
+            self.w_ent.to_bits(),
+        )
+    }
+}
+
+/// Parses a method's table name.
+pub fn method_by_name(s: &str) -> Option<Method> {
+    [
+        Method::Pietra,
+        Method::Evora,
+        Method::Pi,
+        Method::Vanilla,
+        Method::AblationUpi,
+        Method::AblationPp,
+    ]
+    .into_iter()
+    .find(|m| m.name() == s)
+}
+
+/// All trainings of the scenario, in a fixed order.
+pub fn jobs(l: &LearningConfig) -> Vec<Job> {
+    let mut out = Vec::new();
+    for name in &l.methods {
+        let Some(method) = method_by_name(name) else {
+            continue;
+        };
+        for &lr in &l.lr {
+            let kappas = if method.physics_loss() {
+                l.kappa.clone()
+            } else {
+                vec![0.0]
+            };
+            for &kappa in &kappas {
+                let ents = if method.evidential() {
+                    l.w_ent.clone()
+                } else {
+                    vec![0.0]
+                };
+                for &w_ent in &ents {
+                    for seed in 0..l.seeds {
+                        out.push(Job {
+                            method,
+                            lr,
+                            kappa,
+                            w_ent,
+                            seed,
+                        });
+                    }
+                }
+            }
+        }
+    }
+    out
+}
+
+/// The outcome of one training, evaluated.
+#[derive(Debug, Clone)]
+pub struct RunResult {
+    /// The job.
+    pub job: Job,
+    /// Epochs of joint training.
+    pub epochs: usize,
+    /// Validation error (mean over parameters).
+    pub val_error: f64,
+    /// Test error per sample and parameter `[n_test, 4]` (NaN where masked).
+    pub test_err: Vec<f32>,
+    /// For EVORA: the same with the physics prior used where the latent density is below the
+    /// lowest seen in training (the Phys-if-OOD ablation).
+    pub test_err_phys_if_ood: Option<Vec<f32>>,
+    /// Log evidence per test sample (NaN for plain networks).
+    pub log_evidence: Vec<f32>,
+    /// Tail coverage `[4, ALPHAS.len()]`.
+    pub coverage: Vec<f32>,
+}
+
+/// Per-sample EMD2 of `pmf` (`[n, 4, B]`) against the one-hot targets of `idx`.
+pub fn pmf_errors(pmf: &[f32], data: &Prepared, idx: &[usize]) -> Vec<f32> {
+    let b = data.n_bins;
+    let mut out = Vec::with_capacity(idx.len() * 4);
+    for (r, &i) in idx.iter().enumerate() {
+        for k in 0..4 {
+            out.push(if data.mask[i * 4 + k] > 0.0 {
+                emd2(
+                    &pmf[(r * 4 + k) * b..(r * 4 + k + 1) * b],
+                    &data.y[(i * 4 + k) * b..(i * 4 + k + 1) * b],
+                )
+            } else {
+                f32::NAN
+            });
+        }
+    }
+    out
+}
+
+/// How often the true bin lies in the predicted worst-alpha tail (left for traction, right for
+/// roll and pitch): the smallest run of bins from the worst end holding at least alpha of mass.
+pub fn tail_coverage(pmf: &[f32], data: &Prepared, idx: &[usize]) -> Vec<f32> {
+    let b = data.n_bins;
+    let mut hits = vec![0usize; 4 * ALPHAS.len()];
+    let mut counts = [0usize; 4];
+    for (r, &i) in idx.iter().enumerate() {
+        for k in 0..4 {
+            if data.mask[i * 4 + k] <= 0.0 {
+                continue;
+            }
+            counts[k] += 1;
+            let p = &pmf[(r * 4 + k) * b..(r * 4 + k + 1) * b];
+            let y = &data.y[(i * 4 + k) * b..(i * 4 + k + 1) * b];
+            let true_bin = y.iter().position(|&v| v > 0.5).unwrap_or(0);
+            let order: Vec<usize> = if k < 2 {
+                (0..b).collect()
+            } else {
+                (0..b).rev().collect()
+            };
+            for (a, &alpha) in ALPHAS.iter().enumerate() {
+                let mut mass = 0.0f32;
+                for &bin in &order {
+                    mass += p[bin];
+                    if bin == true_bin {
+                        hits[k * ALPHAS.len() + a] += 1;
+                        break;
+                    }
+                    if mass >= alpha - 1e-6 {
+                        break;
+                    }
+                }
+            }
+        }
+    }
+    hits.iter()
+        .enumerate()
+        .map(|(j, &h)| h as f32 / counts[j / ALPHAS.len()].max(1) as f32)
+        .collect()
+}
+
+fn run_path(out: &Path, job: &Job) -> PathBuf {
+    out.join("learning")
+        .join("runs")
+        .join(format!("{}.bin", job.key()))
+}
+
+fn model_path(out: &Path, job: &Job) -> PathBuf {
+    out.join("learning")
+        .join("models")
+        .join(format!("{}.bin", job.key()))
+}
+
+fn save_run(path: &Path, r: &RunResult, fingerprint: u64, n_test: usize) -> Result<()> {
+    let meta =
+        serde_json::json!({"key": r.job.key(), "epochs": r.epochs, "val_error": r.val_error});
+    let mut c = Container::new("learning-run", fingerprint, meta);
+    c.push("test_err", n_test, 4, Data::F32(r.test_err.clone()));
+    if let Some(p) = &r.test_err_phys_if_ood {
+        c.push("test_err_phys_if_ood", n_test, 4, Data::F32(p.clone()));
+    }
+    c.push("log_evidence", n_test, 1, Data::F32(r.log_evidence.clone()));
+    c.push("coverage", 4, ALPHAS.len(), Data::F32(r.coverage.clone()));
+    c.write(path)
+}
+
+fn load_run(path: &Path, job: &Job, fingerprint: u64, n_test: usize) -> Result<RunResult> {
+    let c = Container::read(path, "learning-run")?;
+    if c.fingerprint != fingerprint || c.meta["key"] != serde_json::json!(job.key()) {
+        return Err(Error::bad_input(
+            path,
+            "made by another scenario or sweep point",
+        ));
+    }
+    let num = |k: &str| {
+        c.meta[k]
+            .as_f64()
+            .ok_or_else(|| Error::bad_input(path, format!("metadata lacks {k}")))
+    };
+    Ok(RunResult {
+        job: job.clone(),
+        epochs: num("epochs")? as usize,
+        val_error: num("val_error")?,
+        test_err: c.f32s("test_err", Some(n_test), 4, path)?.to_vec(),
+        test_err_phys_if_ood: c
+            .f32s("test_err_phys_if_ood", Some(n_test), 4, path)
+            .ok()
+            .map(|v| v.to_vec()),
+        log_evidence: c.f32s("log_evidence", Some(n_test), 1, path)?.to_vec(),
+        coverage: c.f32s("coverage", Some(4), ALPHAS.len(), path)?.to_vec(),
+    })
+}
+
+/// The network sizes of a scenario.
+pub fn net_config(l: &LearningConfig, data: &Prepared) -> NetConfig {
+    NetConfig {
+        n_features: data.n_features,
+        encoder_hidden: l.encoder_hidden.clone(),
+        latent_dim: l.latent_dim,
+        decoder_hidden: l.decoder_hidden,
+        n_bins: data.n_bins,
+        flow_layers: l.flow_layers,
+        scaler_hidden: l.scaler_hidden,
+    }
+}
+
+/// Trains and evaluates one job.
+fn run_job(
+    job: &Job,
+    sc: &Scenario,
+    data: &Prepared,
+    net_cfg: &NetConfig,
+    out: &Path,
+    fingerprint: u64,
+) -> Result<RunResult> {
+    let l = &sc.learning;
+    let cfg = TrainConfig {
+        lr: job.lr,
+        kappa: job.kappa,
+        w_ent: job.w_ent,
+        batch_size: l.batch_size,
+        max_epochs: l.max_epochs,
+        patience: l.patience,
+        warmup_epochs: l.warmup_epochs,
+        finetune_epochs: l.finetune_epochs,
+    };
+    // One stream per sweep point and seed: the method, hyperparameters and seed pick it.
+    let key_hash = crate::config::fnv1a64(job.key().as_bytes());
+    let mut r = rng::stream(sc.scenario.seed, Stage::Train, key_hash);
+    let t = train(job.method, &cfg, net_cfg, data, &mut r);
+    let pred = predict(&t, data, &data.test);
+    let test_err = pmf_errors(&pred.pmf, data, &data.test);
+    let test_err_phys_if_ood = (job.method == Method::Evora).then(|| {
+        let b = data.n_bins;
+        let mut pmf = pred.pmf.clone();
+        for (r, &i) in data.test.iter().enumerate() {
+            if (pred.log_q[r] as f64) < t.min_train_log_q {
+                pmf[r * 4 * b..(r + 1) * 4 * b]
+                    .copy_from_slice(&data.prior[i * 4 * b..(i + 1) * 4 * b]);
+            }
+        }
+        pmf_errors(&pmf, data, &data.test)
+    });
+    let coverage = tail_coverage(&pred.pmf, data, &data.test);
+    let meta = serde_json::json!({"method": job.method.name(), "train": cfg, "norm_mean": data.norm.0, "norm_std": data.norm.1, "epochs": t.epochs, "val_error": t.best_val, "min_train_log_q": t.min_train_log_q});
+    save_model(&model_path(out, job), &t.net, net_cfg, meta, fingerprint)?;
+    let res = RunResult {
+        job: job.clone(),
+        epochs: t.epochs,
+        val_error: t.best_val,
+        test_err,
+        test_err_phys_if_ood,
+        log_evidence: pred.log_evidence,
+        coverage,
+    };
+    save_run(&run_path(out, job), &res, fingerprint, data.test.len())?;
+    Ok(res)
+}
+
+/// Everything the learning stage produced, for the report.
+pub struct LearnOutcome {
+    /// Every run, in job order.
+    pub runs: Vec<RunResult>,
+    /// Runs trained in this invocation (the rest were reused).
+    pub trained: usize,
+    /// Test errors of the physics prior `[n_test, 4]`.
+    pub physics_err: Vec<f32>,
+    /// Test errors of the uniform prior.
+    pub uniform_err: Vec<f32>,
+    /// Whether each test sample is ID.
+    pub test_is_id: Vec<bool>,
+    /// Unevenness of each test sample.
+    pub test_unevenness: Vec<f32>,
+    /// The ID threshold.
+    pub tau: f64,
+}
+
+/// Runs the learning benchmark of `sc` on the dataset in `out`.
+pub fn learn(
+    sc: &Scenario,
+    out: &Path,
+    d: &Dataset,
+    progress: &dyn Progress,
+) -> Result<LearnOutcome> {
+    let bins = ParamBins::from_config(&sc.dataset);
+    let phys = PhysicsPrior::new(&sc.prior, bins);
+    let data = Prepared::new(d, &bins, &phys);
+    if data.train.is_empty() || data.val.is_empty() || data.test.is_empty() {
+        return Err(Error::Internal(format!(
+            "the dataset has {} training, {} validation and {} test samples: every split needs some",
+            data.train.len(),
+            data.val.len(),
+            data.test.len()
+        )));
+    }
+    let fp = d.index.fingerprint
+        ^ crate::config::fnv1a64(
+            serde_json::to_string(&sc.learning)
+                .unwrap_or_default()
+                .as_bytes(),
+        )
+        ^ crate::config::fnv1a64(
+            serde_json::to_string(&sc.prior)
+                .unwrap_or_default()
+                .as_bytes(),
+        );
+    let net_cfg = net_config(&sc.learning, &data);
+    let all = jobs(&sc.learning);
+    progress.begin("trainings", all.len() as u64);
+    let results: Vec<(RunResult, bool)> = all
+        .par_iter()
+        .map(|job| -> Result<(RunResult, bool)> {
+            let res = match load_run(&run_path(out, job), job, fp, data.test.len()) {
+                Ok(r) if model_path(out, job).exists() => (r, false),
+                _ => (run_job(job, sc, &data, &net_cfg, out, fp)?, true),
+            };
+            progress.advance("trainings", 1);
+            Ok(res)
+        })
+        .collect::<Result<_>>()?;
+    progress.end("trainings");
+    let trained = results.iter().filter(|(_, t)| *t).count();
+    let b = data.n_bins;
+    let prior_pmf: Vec<f32> = data
+        .test
+        .iter()
+        .flat_map(|&i| data.prior[i * 4 * b..(i + 1) * 4 * b].to_vec())
+        .collect();
+    let uni = uniform_pmf(b);
+    let uniform_pmf_all: Vec<f32> = (0..data.test.len() * 4).flat_map(|_| uni.clone()).collect();
+    Ok(LearnOutcome {
+        runs: results.into_iter().map(|(r, _)| r).collect(),
+        trained,
+        physics_err: pmf_errors(&prior_pmf, &data, &data.test),
+        uniform_err: pmf_errors(&uniform_pmf_all, &data, &data.test),
+        test_is_id: data.test.iter().map(|&i| d.is_id(i)).collect(),
+        test_unevenness: data.test.iter().map(|&i| d.samples.unevenness[i]).collect(),
+        tau: d.index.tau_unevenness_m,
+    })
+}

@@ -1,0 +1,117 @@
+//! The evidential network and its Dirichlet posterior.
+
+use burn::module::Module;
+use burn::tensor::activation::{log_sigmoid, softmax};
+use burn::tensor::{Device, Tensor};
+
+use super::{flow::RadialFlow, mlp::Mlp};
+use crate::rng::Rng;
+
+/// Sizes of the network (paper sec. impl_details; NatPN's flow defaults).
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct NetConfig {
+    /// Input features (flattened patch).
+    pub n_features: usize,
+    /// Hidden sizes of the encoder.
+    pub encoder_hidden: Vec<usize>,
+    /// Latent dimension D (NatPN: 16).
+    pub latent_dim: usize,
+    /// Hidden size of each decoder.
+    pub decoder_hidden: usize,
+    /// Bins per parameter B.
+    pub n_bins: usize,
+    /// Radial flow layers (NatPN: 8).
+    pub flow_layers: usize,
+    /// Hidden size of the evidence-scale MLP.
+    pub scaler_hidden: usize,
+}
+
+/// Encoder, four decoders, flow and evidence scaler.
+#[derive(Module, Debug)]
+pub struct EvidentialNet {
+    encoder: Mlp,
+    decoders: Vec<Mlp>,
+    /// The density model on the latent.
+    pub flow: RadialFlow,
+    scaler: Mlp,
+}
+
+/// What the network computes for a batch.
+pub struct NetOutput {
+    /// Softmax PMFs `[n, 4, B]`.
+    pub probs: Tensor<3>,
+    /// Latent log-density `[n]` (only for evidential methods).
+    pub log_q: Option<Tensor<1>>,
+    /// Log of the per-parameter evidence scales `[n, 4]` (only when asked for).
+    pub log_scale: Option<Tensor<2>>,
+}
+
+/// `log N = 0.5 D ln(4 pi)`: NatPN's certainty budget, exponential in the latent dimension.
+pub fn log_budget(latent_dim: usize) -> f64 {
+    0.5 * latent_dim as f64 * (4.0 * std::f64::consts::PI).ln()
+}
+
+impl EvidentialNet {
+    /// A network with parameters drawn from `rng`.
+    pub fn new(c: &NetConfig, rng: &mut Rng, device: &Device) -> EvidentialNet {
+        let mut sizes = vec![c.n_features];
+        sizes.extend(&c.encoder_hidden);
+        sizes.push(c.latent_dim);
+        let encoder = Mlp::new(&sizes, rng, device);
+        let decoders = (0..4)
+            .map(|_| Mlp::new(&[c.latent_dim, c.decoder_hidden, c.n_bins], rng, device))
+            .collect();
+        let flow = RadialFlow::new(c.latent_dim, c.flow_layers, rng, device);
+        let scaler = Mlp::new(&[c.latent_dim, c.scaler_hidden, 4], rng, device);
+        EvidentialNet {
+            encoder,
+            decoders,
+            flow,
+            scaler,
+        }
+    }
+
+    /// Runs the network on `[n, F]`; the flow and the scaler only when asked for.
+    pub fn forward(&self, x: Tensor<2>, density: bool, scales: bool) -> NetOutput {
+        let z = self.encoder.forward(x);
+        let probs = Tensor::stack::<3>(
+            self.decoders
+                .iter()
+                .map(|d| softmax(d.forward(z.clone()), 1))
+                .collect(),
+            1,
+        );
+        let log_q = density.then(|| self.flow.log_prob(z.clone()));
+        let log_scale = scales.then(|| log_sigmoid(self.scaler.forward(z)));
+        NetOutput {
+            probs,
+            log_q,
+            log_scale,
+        }
+    }
+}
+
+/// The Dirichlet posterior (eqs. dirichlet_posterior, dir_new_evidence):
+/// `beta = n_prior * p_prior + n * p_phi` with `log n = log s_k + log N + log q(z)` clamped to
+/// [-30, 30] with the gradient passed straight through (NatPN). `prior` and `probs` are
+/// `[n, 4, B]`, `log_q` is `[n]`, `log_scale` `[n, 4]` (absent: s_k = 1, as in EVORA).
+pub fn posterior(
+    probs: Tensor<3>,
+    log_q: Tensor<1>,
+    log_scale: Option<Tensor<2>>,
+    prior: Tensor<3>,
+    n_prior: f64,
+    log_budget: f64,
+) -> Tensor<3> {
+    let [n, k, _] = probs.dims();
+    let mut log_n = log_q
+        .unsqueeze_dim::<2>(1)
+        .expand([n, k])
+        .add_scalar(log_budget);
+    if let Some(ls) = log_scale {
+        log_n = log_n + ls;
+    }
+    let clamped = log_n.clone().clamp(-30.0, 30.0);
+    let log_n = log_n.clone() + (clamped - log_n).detach();
+    prior * n_prior + probs * log_n.exp().unsqueeze_dim::<3>(2)
+}

@@ -1,0 +1,347 @@
+//! Tables and figures of the learning benchmark: `learning/runs.csv`, `table1.csv/.md`,
+//! `table2.csv/.md`, `binned.csv` + `binned.png`, `auroc.csv`, `calibration.csv`.
+
+use std::collections::BTreeMap;
+use std::path::Path;
+
+use super::figures::error_vs_unevenness;
+use super::table::{Table, f};
+use crate::bench::learning::{ALPHAS, LearnOutcome, RunResult};
+use crate::error::Result;
+use crate::storage::write_atomic;
+use crate::train::Method;
+
+/// Mean over the four parameters of the per-parameter mean error, over the samples `keep`.
+pub fn masked_error(err: &[f32], keep: impl Fn(usize) -> bool) -> f64 {
+    let mut per = [(0.0f64, 0usize); 4];
+    for (j, &e) in err.iter().enumerate() {
+        if e.is_finite() && keep(j / 4) {
+            per[j % 4].0 += e as f64;
+            per[j % 4].1 += 1;
+        }
+    }
+    let m: Vec<f64> = per
+        .iter()
+        .filter(|p| p.1 > 0)
+        .map(|p| p.0 / p.1 as f64)
+        .collect();
+    if m.is_empty() {
+        f64::NAN
+    } else {
+        m.iter().sum::<f64>() / m.len() as f64
+    }
+}
+
+fn per_param(err: &[f32], k: usize) -> f64 {
+    let v: Vec<f64> = err
+        .iter()
+        .skip(k)
+        .step_by(4)
+        .filter(|e| e.is_finite())
+        .map(|&e| e as f64)
+        .collect();
+    if v.is_empty() {
+        f64::NAN
+    } else {
+        v.iter().sum::<f64>() / v.len() as f64
+    }
+}
+
+fn mean_std(v: &[f64]) -> (f64, f64) {
+    let n = v.len() as f64;
+    let m = v.iter().sum::<f64>() / n;
+    let s = if v.len() > 1 {
+        (v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (n - 1.0)).sqrt()
+    } else {
+        0.0
+    };
+    (m, s)
+}
+
+/// AUROC of `score` separating ID (positive) from OOD samples (Mann-Whitney, ties count half).
+pub fn auroc(score: &[f32], is_id: &[bool]) -> f64 {
+    let mut idx: Vec<usize> = (0..score.len()).filter(|&i| score[i].is_finite()).collect();
+    idx.sort_by(|&a, &b| score[a].total_cmp(&score[b]));
+    let (mut rank_sum, mut n_pos) = (0.0f64, 0usize);
+    let mut i = 0;
+    while i < idx.len() {
+        let mut j = i;
+        while j + 1 < idx.len() && score[idx[j + 1]] == score[idx[i]] {
+            j += 1;
+        }
+        let avg = (i + j) as f64 / 2.0 + 1.0;
+        for &k in &idx[i..=j] {
+            if is_id[k] {
+                rank_sum += avg;
+                n_pos += 1;
+            }
+        }
+        i = j + 1;
+    }
+    let n_neg = idx.len() - n_pos;
+    if n_pos == 0 || n_neg == 0 {
+        return f64::NAN;
+    }
+    (rank_sum - n_pos as f64 * (n_pos as f64 + 1.0) / 2.0) / (n_pos as f64 * n_neg as f64)
+}
+
+/// One row of a table: (Overall, ID, OOD), each (mean, std) over seeds.
+type Row = [(f64, f64); 3];
+
+fn row_of(errs: &[&[f32]], is_id: &[bool]) -> Row {
+    let pick = |sel: u8| -> (f64, f64) {
+        let v: Vec<f64> = errs
+            .iter()
+            .map(|e| masked_error(e, |i| sel == 0 || (sel == 1) == is_id[i]))
+            .collect();
+        mean_std(&v)
+    };
+    [pick(0), pick(1), pick(2)]
+}
+
+/// The paper's Table 1 and 2 numbers (Overall, ID, OOD means), for the .md files.
+fn paper_numbers(name: &str) -> Option<[f64; 3]> {
+    Some(match name {
+        "PIETRA" | "PP+UPI" => [2.77, 2.68, 2.78],
+        "PI" => [2.99, 2.68, 3.02],
+        "Vanilla" => [3.05, 2.74, 3.08],
+        "EVORA" => [3.30, 2.72, 3.35],
+        "Physics prior" => [3.09, 2.93, 3.10],
+        "Uniform prior" => [4.35, 4.34, 4.35],
+        "UPI" => [3.27, 2.67, 3.32],
+        "PP" => [2.86, 2.73, 2.87],
+        "Phys-if-OOD" => [2.93, 2.72, 2.95],
+        _ => return None,
+    })
+}
+
+fn write_table(dir: &Path, stem: &str, title: &str, rows: &[(String, Row)]) -> Result<()> {
+    let mut t = Table::new(&[
+        "method",
+        "overall_mean",
+        "overall_std",
+        "id_mean",
+        "id_std",
+        "ood_mean",
+        "ood_std",
+    ]);
+    let mut md = format!(
+        "# {title}\n\nPrediction error: EMD2 of the expected PMF (lower is better), mean +- std over seeds. Paper values from the PIETRA paper (Chrono simulation); ours from this run.\n\n| method | overall (ours) | ID (ours) | OOD (ours) | overall (paper) | ID (paper) | OOD (paper) |\n|---|---|---|---|---|---|---|\n"
+    );
+    for (name, r) in rows {
+        t.row(vec![
+            name.clone(),
+            f(r[0].0, 4),
+            f(r[0].1, 4),
+            f(r[1].0, 4),
+            f(r[1].1, 4),
+            f(r[2].0, 4),
+            f(r[2].1, 4),
+        ]);
+        let p = paper_numbers(name)
+            .map_or(["-".to_string(), "-".to_string(), "-".to_string()], |p| {
+                p.map(|x| format!("{x:.2}"))
+            });
+        md.push_str(&format!(
+            "| {name} | {:.3} +- {:.3} | {:.3} +- {:.3} | {:.3} +- {:.3} | {} | {} | {} |\n",
+            r[0].0, r[0].1, r[1].0, r[1].1, r[2].0, r[2].1, p[0], p[1], p[2]
+        ));
+    }
+    t.write(&dir.join(format!("{stem}.csv")))?;
+    write_atomic(&dir.join(format!("{stem}.md")), md.as_bytes())
+}
+
+/// Writes every table and figure of the learning stage into `<out>/learning/`.
+pub fn write_learning_report(out: &Path, o: &LearnOutcome) -> Result<String> {
+    let dir = out.join("learning");
+    let is_id = &o.test_is_id;
+    let mut runs_t = Table::new(&[
+        "method",
+        "lr",
+        "kappa",
+        "w_ent",
+        "seed",
+        "epochs",
+        "val_error",
+        "test_overall",
+        "test_id",
+        "test_ood",
+        "test_psi1",
+        "test_psi2",
+        "test_psi3",
+        "test_psi4",
+        "auroc_id_vs_ood",
+    ]);
+    for r in &o.runs {
+        let row = row_of(&[&r.test_err], is_id);
+        let mut v = vec![
+            r.job.method.name().to_string(),
+            format!("{:e}", r.job.lr),
+            format!("{}", r.job.kappa),
+            format!("{:e}", r.job.w_ent),
+            r.job.seed.to_string(),
+            r.epochs.to_string(),
+            f(r.val_error, 5),
+        ];
+        v.extend([f(row[0].0, 5), f(row[1].0, 5), f(row[2].0, 5)]);
+        v.extend((0..4).map(|k| f(per_param(&r.test_err, k), 5)));
+        v.push(f(auroc(&r.log_evidence, is_id), 4));
+        runs_t.row(v);
+    }
+    runs_t.write(&dir.join("runs.csv"))?;
+
+    // Selection: the sweep point with the lowest mean validation error over seeds.
+    let mut points: BTreeMap<(Method, u64, u64, u64), Vec<&RunResult>> = BTreeMap::new();
+    for r in &o.runs {
+        points.entry(r.job.point()).or_default().push(r);
+    }
+    let mut selected: BTreeMap<Method, Vec<&RunResult>> = BTreeMap::new();
+    for ((m, ..), rs) in &points {
+        let v = rs.iter().map(|r| r.val_error).sum::<f64>() / rs.len() as f64;
+        let better = selected
+            .get(m)
+            .is_none_or(|cur| v < cur.iter().map(|r| r.val_error).sum::<f64>() / cur.len() as f64);
+        if better {
+            selected.insert(*m, rs.clone());
+        }
+    }
+    let errs_of = |m: Method| {
+        selected
+            .get(&m)
+            .map(|rs| rs.iter().map(|r| r.test_err.as_slice()).collect::<Vec<_>>())
+    };
+    let mut t1 = Vec::new();
+    for m in [Method::Pietra, Method::Pi, Method::Vanilla, Method::Evora] {
+        if let Some(e) = errs_of(m) {
+            t1.push((m.name().to_string(), row_of(&e, is_id)));
+        }
+    }
+    t1.push(("Physics prior".into(), row_of(&[&o.physics_err], is_id)));
+    t1.push(("Uniform prior".into(), row_of(&[&o.uniform_err], is_id)));
+    write_table(&dir, "table1", "Table 1: learning benchmark", &t1)?;
+
+    let mut t2 = Vec::new();
+    for (name, m) in [
+        ("PP+UPI", Method::Pietra),
+        ("UPI", Method::AblationUpi),
+        ("PP", Method::AblationPp),
+    ] {
+        if let Some(e) = errs_of(m) {
+            t2.push((name.to_string(), row_of(&e, is_id)));
+        }
+    }
+    if let Some(rs) = selected.get(&Method::Evora) {
+        let pio: Vec<&[f32]> = rs
+            .iter()
+            .filter_map(|r| r.test_err_phys_if_ood.as_deref())
+            .collect();
+        t2.push(("Phys-if-OOD".into(), row_of(&pio, is_id)));
+        t2.push((
+            "EVORA".into(),
+            row_of(
+                &rs.iter().map(|r| r.test_err.as_slice()).collect::<Vec<_>>(),
+                is_id,
+            ),
+        ));
+    }
+    write_table(&dir, "table2", "Table 2: ablation w.r.t. EVORA", &t2)?;
+
+    // Error binned by unevenness (the paper's error-vs-unevenness figure).
+    let (lo, hi) = o
+        .test_unevenness
+        .iter()
+        .fold((f32::MAX, f32::MIN), |(a, b), &u| (a.min(u), b.max(u)));
+    let nb = 10usize;
+    let width = ((hi - lo) / nb as f32).max(1e-9);
+    let bin_of = |i: usize| (((o.test_unevenness[i] - lo) / width) as usize).min(nb - 1);
+    let mut series: Vec<(String, Vec<&[f32]>)> = selected
+        .iter()
+        .map(|(m, rs)| {
+            (
+                m.name().to_string(),
+                rs.iter().map(|r| r.test_err.as_slice()).collect(),
+            )
+        })
+        .collect();
+    series.push(("Physics prior".into(), vec![&o.physics_err]));
+    series.push(("Uniform prior".into(), vec![&o.uniform_err]));
+    let mut binned = Table::new(&[
+        "method",
+        "bin",
+        "u_lo_m",
+        "u_hi_m",
+        "n_samples",
+        "error_mean",
+        "error_std",
+    ]);
+    let mut curves = Vec::new();
+    for (name, errs) in &series {
+        let mut pts = Vec::new();
+        for k in 0..nb {
+            let n = (0..is_id.len()).filter(|&i| bin_of(i) == k).count();
+            let v: Vec<f64> = errs
+                .iter()
+                .map(|e| masked_error(e, |i| bin_of(i) == k))
+                .collect();
+            let (m, s) = mean_std(&v);
+            let (a, b) = (lo + k as f32 * width, lo + (k + 1) as f32 * width);
+            binned.row(vec![
+                name.clone(),
+                k.to_string(),
+                f(a as f64, 5),
+                f(b as f64, 5),
+                n.to_string(),
+                f(m, 5),
+                f(s, 5),
+            ]);
+            if n > 0 && m.is_finite() {
+                pts.push((((a + b) / 2.0) as f64, m));
+            }
+        }
+        curves.push((name.clone(), pts));
+    }
+    binned.write(&dir.join("binned.csv"))?;
+    error_vs_unevenness(&dir.join("binned.png"), &curves, o.tau)?;
+
+    let mut au = Table::new(&["method", "auroc_mean", "auroc_std", "n_seeds"]);
+    let mut cal = Table::new(&["method", "param", "alpha", "coverage_mean", "coverage_std"]);
+    for (m, rs) in &selected {
+        if m.evidential() {
+            let v: Vec<f64> = rs.iter().map(|r| auroc(&r.log_evidence, is_id)).collect();
+            let (a, s) = mean_std(&v);
+            au.row(vec![
+                m.name().into(),
+                f(a, 4),
+                f(s, 4),
+                rs.len().to_string(),
+            ]);
+        }
+        for k in 0..4 {
+            for (j, alpha) in ALPHAS.iter().enumerate() {
+                let v: Vec<f64> = rs
+                    .iter()
+                    .map(|r| r.coverage[k * ALPHAS.len() + j] as f64)
+                    .collect();
+                let (c, s) = mean_std(&v);
+                cal.row(vec![
+                    m.name().into(),
+                    format!("psi{}", k + 1),
+                    format!("{alpha:.1}"),
+                    f(c, 4),
+                    f(s, 4),
+                ]);
+            }
+        }
+    }
+    au.write(&dir.join("auroc.csv"))?;
+    cal.write(&dir.join("calibration.csv"))?;
+
+    let mut summary = String::new();
+    for (name, r) in t1.iter().chain(t2.iter()) {
+        summary.push_str(&format!(
+            "    {name:<14} overall {:.3} +- {:.3}   ID {:.3} +- {:.3}   OOD {:.3} +- {:.3}\n",
+            r[0].0, r[0].1, r[1].0, r[1].1, r[2].0, r[2].1
+        ));
+    }
+    Ok(summary)
+}

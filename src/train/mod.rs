@@ -1,0 +1,558 @@
+//! Training of the methods of the learning benchmark: data preparation (normalisation on the
+//! training split only, one-hot targets, masks, physics priors), the per-method losses, Adam,
+//! early stopping on validation EMD2, and NatPN's phases for the evidential methods.
+
+use burn::module::Module;
+use burn::optim::{AdamConfig, GradientsParams};
+use burn::tensor::{Device, Tensor};
+use rand::seq::SliceRandom;
+
+use crate::dataset::Dataset;
+use crate::loss::tensor as lt;
+use crate::model::{self, EvidentialNet, NetConfig, log_budget, posterior};
+use crate::prior::{ParamBins, PhysicsPrior};
+use crate::rng::Rng;
+
+/// The trained methods (paper Learning Benchmark and Ablation Study).
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, serde::Serialize, serde::Deserialize,
+)]
+pub enum Method {
+    /// Physics prior in the posterior, UPI loss, evidence scales.
+    Pietra,
+    /// Uniform prior, UEMD2 loss (the predecessor).
+    Evora,
+    /// Plain softmax network, EMD2 + kappa EMD2 to physics.
+    Pi,
+    /// Plain softmax network, EMD2.
+    Vanilla,
+    /// Ablation: EVORA with the UPI loss.
+    AblationUpi,
+    /// Ablation: EVORA with the physics prior (and evidence scales).
+    AblationPp,
+}
+
+/// The prior in a method's posterior.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum PriorKind {
+    /// No posterior: a plain softmax network.
+    None,
+    /// Uniform, one pseudo-count per bin.
+    Uniform,
+    /// The physics prior.
+    Physics,
+}
+
+impl Method {
+    /// The table name.
+    pub fn name(self) -> &'static str {
+        match self {
+            Method::Pietra => "PIETRA",
+            Method::Evora => "EVORA",
+            Method::Pi => "PI",
+            Method::Vanilla => "Vanilla",
+            Method::AblationUpi => "UPI",
+            Method::AblationPp => "PP",
+        }
+    }
+    /// Which prior the posterior uses.
+    pub fn prior(self) -> PriorKind {
+        match self {
+            Method::Pietra | Method::AblationPp => PriorKind::Physics,
+            Method::Evora | Method::AblationUpi => PriorKind::Uniform,
+            Method::Pi | Method::Vanilla => PriorKind::None,
+        }
+    }
+    /// Whether the loss has a physics term (kappa).
+    pub fn physics_loss(self) -> bool {
+        matches!(self, Method::Pietra | Method::Pi | Method::AblationUpi)
+    }
+    /// Whether the evidence is scaled per parameter. The scales exist to weigh the learned
+    /// evidence against an informative prior (paper sec. impl_details), so the methods with the
+    /// physics prior have them; EVORA and its UPI ablation do not (s_k = 1).
+    pub fn evidence_scales(self) -> bool {
+        self.prior() == PriorKind::Physics
+    }
+    /// Whether the method is evidential.
+    pub fn evidential(self) -> bool {
+        self.prior() != PriorKind::None
+    }
+}
+
+/// Hyperparameters of one training.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct TrainConfig {
+    /// Adam learning rate.
+    pub lr: f64,
+    /// Weight of the physics loss term.
+    pub kappa: f64,
+    /// Weight of the Dirichlet entropy regulariser.
+    pub w_ent: f64,
+    /// Minibatch size.
+    pub batch_size: usize,
+    /// Joint-training epochs at most.
+    pub max_epochs: usize,
+    /// Stop after this many epochs without a better validation error.
+    pub patience: usize,
+    /// NatPN's flow-only warm-up epochs.
+    pub warmup_epochs: usize,
+    /// NatPN's flow-only fine-tuning epochs.
+    pub finetune_epochs: usize,
+}
+
+/// Tensors-to-be of the whole dataset, prepared once and shared by every training.
+pub struct Prepared {
+    /// Normalised features, `[n, F]`.
+    pub x: Vec<f32>,
+    /// Features per sample.
+    pub n_features: usize,
+    /// One-hot targets `[n, 4, B]`.
+    pub y: Vec<f32>,
+    /// Target masks `[n, 4]` (1 present, 0 missing).
+    pub mask: Vec<f32>,
+    /// Physics-prior PMFs `[n, 4, B]`.
+    pub prior: Vec<f32>,
+    /// Bins per parameter.
+    pub n_bins: usize,
+    /// Training samples (training maps, ID).
+    pub train: Vec<usize>,
+    /// Validation samples (validation maps, ID).
+    pub val: Vec<usize>,
+    /// Test samples (test maps, all).
+    pub test: Vec<usize>,
+    /// Feature means and standard deviations of the training split.
+    pub norm: (Vec<f32>, Vec<f32>),
+}
+
+impl Prepared {
+    /// Prepares `d` with the scenario's bins and physics prior.
+    pub fn new(d: &Dataset, bins: &ParamBins, phys: &PhysicsPrior) -> Prepared {
+        use crate::config::Split;
+        let s = &d.samples;
+        let n = s.len();
+        let f = d.index.layout.len();
+        let b = bins.0[0].n;
+        let train: Vec<usize> = (0..n)
+            .filter(|&i| d.split[i] == Split::Train && d.is_id(i))
+            .collect();
+        let val: Vec<usize> = (0..n)
+            .filter(|&i| d.split[i] == Split::Val && d.is_id(i))
+            .collect();
+        let test: Vec<usize> = (0..n).filter(|&i| d.split[i] == Split::Test).collect();
+        // Normalisation statistics from the training split only.
+        let mut mean = vec![0.0f64; f];
+        let mut sq = vec![0.0f64; f];
+        for &i in &train {
+            for (j, &v) in s.features[i * f..(i + 1) * f].iter().enumerate() {
+                mean[j] += v as f64;
+                sq[j] += (v as f64) * (v as f64);
+            }
+        }
+        let m = train.len().max(1) as f64;
+        let mean: Vec<f32> = mean.iter().map(|v| (v / m) as f32).collect();
+        let std: Vec<f32> = sq
+            .iter()
+            .zip(&mean)
+            .map(|(q, &mu)| ((q / m - (mu as f64).powi(2)).max(0.0).sqrt() as f32).max(1e-6))
+            .map(|sd| if sd <= 1e-6 { 1.0 } else { sd })
+            .collect();
+        let x: Vec<f32> = s
+            .features
+            .chunks(f)
+            .flat_map(|row| {
+                row.iter()
+                    .zip(&mean)
+                    .zip(&std)
+                    .map(|((v, mu), sd)| (v - mu) / sd)
+                    .collect::<Vec<_>>()
+            })
+            .collect();
+        let mut y = vec![0.0f32; n * 4 * b];
+        let mut mask = vec![0.0f32; n * 4];
+        for i in 0..n {
+            for k in 0..4 {
+                if s.mask[i] & (1 << k) != 0 {
+                    mask[i * 4 + k] = 1.0;
+                    y[(i * 4 + k) * b + bins.0[k].index(s.targets[i * 4 + k] as f64)] = 1.0;
+                }
+            }
+        }
+        let mut prior = vec![0.0f32; n * 4 * b];
+        phys.pmfs_batch(&s.prior, &mut prior);
+        Prepared {
+            x,
+            n_features: f,
+            y,
+            mask,
+            prior,
+            n_bins: b,
+            train,
+            val,
+            test,
+            norm: (mean, std),
+        }
+    }
+
+    fn gather(&self, idx: &[usize], device: &Device) -> Batch {
+        let (f, b) = (self.n_features, self.n_bins);
+        let mut x = Vec::with_capacity(idx.len() * f);
+        let mut y = Vec::with_capacity(idx.len() * 4 * b);
+        let mut m = Vec::with_capacity(idx.len() * 4);
+        let mut p = Vec::with_capacity(idx.len() * 4 * b);
+        for &i in idx {
+            x.extend_from_slice(&self.x[i * f..(i + 1) * f]);
+            y.extend_from_slice(&self.y[i * 4 * b..(i + 1) * 4 * b]);
+            m.extend_from_slice(&self.mask[i * 4..(i + 1) * 4]);
+            p.extend_from_slice(&self.prior[i * 4 * b..(i + 1) * 4 * b]);
+        }
+        let n = idx.len();
+        Batch {
+            x: model::tensor2(x, n, f, device),
+            y: model::tensor2(y, n * 4, b, device).reshape([n, 4, b]),
+            mask: model::tensor2(m, n, 4, device),
+            prior: model::tensor2(p, n * 4, b, device).reshape([n, 4, b]),
+        }
+    }
+}
+
+struct Batch {
+    x: Tensor<2>,
+    y: Tensor<3>,
+    mask: Tensor<2>,
+    prior: Tensor<3>,
+}
+
+/// A trained model with everything needed to predict.
+#[derive(Debug)]
+pub struct Trained {
+    /// The method.
+    pub method: Method,
+    /// The network.
+    pub net: EvidentialNet,
+    /// Its sizes.
+    pub net_config: NetConfig,
+    /// Joint-training epochs run.
+    pub epochs: usize,
+    /// Best validation EMD2 (mean over the four parameters).
+    pub best_val: f64,
+    /// Lowest latent log-density seen on the training samples (for Phys-if-OOD).
+    pub min_train_log_q: f64,
+}
+
+fn flat(t: Tensor<3>) -> Tensor<2> {
+    let [n, k, b] = t.dims();
+    t.reshape([n * k, b])
+}
+
+/// The expected PMF `[n, 4, B]` of a method for a batch (posterior mean, or the softmax).
+fn expected_pmf(
+    method: Method,
+    net: &EvidentialNet,
+    batch: &Batch,
+    latent_dim: usize,
+) -> Tensor<3> {
+    let out = net.forward(
+        batch.x.clone(),
+        method.evidential(),
+        method.evidence_scales(),
+    );
+    match method.prior() {
+        PriorKind::None => out.probs,
+        kind => {
+            let prior = if kind == PriorKind::Physics {
+                batch.prior.clone()
+            } else {
+                batch
+                    .prior
+                    .zeros_like()
+                    .add_scalar(1.0 / out.probs.dims()[2] as f64)
+            };
+            let beta = posterior(
+                out.probs,
+                out.log_q.expect("density requested"),
+                out.log_scale,
+                prior,
+                out_bins(&batch.y),
+                log_budget(latent_dim),
+            );
+            let s = beta.clone().sum_dim(2);
+            beta / s
+        }
+    }
+}
+
+fn out_bins(y: &Tensor<3>) -> f64 {
+    y.dims()[2] as f64
+}
+
+/// The training loss of `method` on a batch (masked mean over samples and parameters).
+fn loss(
+    method: Method,
+    cfg: &TrainConfig,
+    net: &EvidentialNet,
+    batch: &Batch,
+    latent_dim: usize,
+) -> Tensor<1> {
+    let out = net.forward(
+        batch.x.clone(),
+        method.evidential(),
+        method.evidence_scales(),
+    );
+    let [n, k, b] = out.probs.dims();
+    let y = flat(batch.y.clone());
+    let per = match method.prior() {
+        PriorKind::None => {
+            let p = flat(out.probs);
+            let mut l = lt::emd2(p.clone(), y);
+            if method.physics_loss() {
+                l = l + lt::emd2(p, flat(batch.prior.clone())) * cfg.kappa;
+            }
+            l
+        }
+        kind => {
+            let prior = if kind == PriorKind::Physics {
+                batch.prior.clone()
+            } else {
+                batch.prior.zeros_like().add_scalar(1.0 / b as f64)
+            };
+            // n_prior = B: one pseudo-count per bin (MATH.md).
+            let beta = flat(posterior(
+                out.probs,
+                out.log_q.expect("density requested"),
+                out.log_scale,
+                prior,
+                b as f64,
+                log_budget(latent_dim),
+            ));
+            let mut l = lt::uemd2(beta.clone(), y);
+            if method.physics_loss() {
+                l = l + lt::uemd2(beta.clone(), flat(batch.prior.clone())) * cfg.kappa;
+            }
+            l - lt::dirichlet_entropy(beta) * cfg.w_ent
+        }
+    };
+    let m = batch.mask.clone().reshape([n * k]);
+    (per * m.clone()).sum() / m.sum().clamp_min(1.0)
+}
+
+/// Per-sample EMD2 of the expected PMF for samples `idx`: `[idx.len() * 4]` values (NaN where
+/// the target is masked).
+pub fn errors(t: &Trained, data: &Prepared, idx: &[usize]) -> Vec<f32> {
+    let device = model::device(false);
+    let net = t.net.clone().valid();
+    let mut out = Vec::with_capacity(idx.len() * 4);
+    for chunk in idx.chunks(4096) {
+        let batch = data.gather(chunk, &device);
+        let p = expected_pmf(t.method, &net, &batch, t.net_config.latent_dim);
+        let e = model::values(lt::emd2(flat(p), flat(batch.y.clone())));
+        let m = model::values(batch.mask.clone());
+        out.extend(
+            e.iter()
+                .zip(&m)
+                .map(|(&e, &m)| if m > 0.0 { e } else { f32::NAN }),
+        );
+    }
+    out
+}
+
+/// Mean over parameters of the per-parameter mean error (MATH.md's reported error).
+pub fn mean_error(errs: &[f32]) -> f64 {
+    let mut per = [(0.0f64, 0usize); 4];
+    for (i, &e) in errs.iter().enumerate() {
+        if e.is_finite() {
+            per[i % 4].0 += e as f64;
+            per[i % 4].1 += 1;
+        }
+    }
+    let means: Vec<f64> = per
+        .iter()
+        .filter(|(_, n)| *n > 0)
+        .map(|(s, n)| s / *n as f64)
+        .collect();
+    means.iter().sum::<f64>() / means.len().max(1) as f64
+}
+
+/// Trains `method` on `data`; all randomness (initialisation, shuffling) comes from `rng`.
+pub fn train(
+    method: Method,
+    cfg: &TrainConfig,
+    net_cfg: &NetConfig,
+    data: &Prepared,
+    rng: &mut Rng,
+) -> Trained {
+    let device = model::device(true);
+    let mut net = EvidentialNet::new(net_cfg, rng, &device);
+    let mut optim = AdamConfig::new().init();
+    let d = net_cfg.latent_dim;
+    let mut order = data.train.clone();
+    // Phases: `Warmup` fits the flow alone to the latents by maximum likelihood; `Joint` trains
+    // everything on the method's loss; `Finetune` trains the flow alone on the method's loss.
+    #[derive(Clone, Copy, PartialEq)]
+    enum Phase {
+        Warmup,
+        Joint,
+        Finetune,
+    }
+    let mut run_epoch = |net: EvidentialNet,
+                         optim: &mut burn::optim::ModuleOptimizer,
+                         phase: Phase,
+                         rng: &mut Rng|
+     -> EvidentialNet {
+        order.shuffle(rng);
+        let mut net = net;
+        let flow_only = phase != Phase::Joint;
+        for chunk in order.chunks(cfg.batch_size) {
+            let batch = data.gather(chunk, &device);
+            let l = if phase == Phase::Warmup {
+                // Maximum likelihood of the (frozen) encoder's latents. Measured reason for not
+                // warming up on the evidential loss as NatPN does: its gradient towards more
+                // evidence is proportional to the evidence, which starts near e^-30 here, and
+                // 4 of 5 PIETRA seeds stayed at the physics prior's error (README, Learning).
+                net.forward(batch.x.clone(), true, false)
+                    .log_q
+                    .expect("density")
+                    .mean()
+                    .neg()
+            } else {
+                loss(method, cfg, &net, &batch, d)
+            };
+            let grads = l.backward();
+            let grads = if flow_only {
+                GradientsParams::from_grads(grads, &net.flow)
+            } else {
+                GradientsParams::from_grads(grads, &net)
+            };
+            net = optim.step(cfg.lr, net, grads);
+        }
+        net
+    };
+    let eval = |net: &EvidentialNet| -> f64 {
+        let t = Trained {
+            method,
+            net: net.clone(),
+            net_config: net_cfg.clone(),
+            epochs: 0,
+            best_val: 0.0,
+            min_train_log_q: 0.0,
+        };
+        mean_error(&errors(&t, data, &data.val))
+    };
+    if method.evidential() {
+        for _ in 0..cfg.warmup_epochs {
+            net = run_epoch(net, &mut optim, Phase::Warmup, rng);
+        }
+    }
+    let mut best = (eval(&net), net.clone(), 0usize);
+    let mut epochs = 0;
+    for epoch in 1..=cfg.max_epochs {
+        net = run_epoch(net, &mut optim, Phase::Joint, rng);
+        epochs = epoch;
+        let v = eval(&net);
+        if v < best.0 {
+            best = (v, net.clone(), epoch);
+        } else if epoch - best.2 >= cfg.patience {
+            break;
+        }
+    }
+    let (mut best_val, mut net, _) = best;
+    if method.evidential() && cfg.finetune_epochs > 0 {
+        let mut fine = AdamConfig::new().init();
+        for _ in 0..cfg.finetune_epochs {
+            let candidate = run_epoch(net.clone(), &mut fine, Phase::Finetune, rng);
+            let v = eval(&candidate);
+            if v < best_val {
+                best_val = v;
+                net = candidate;
+            }
+        }
+    }
+    let min_train_log_q = if method.evidential() {
+        let dev = model::device(false);
+        let valid = net.clone().valid();
+        data.train
+            .chunks(4096)
+            .flat_map(|c| {
+                let b = data.gather(c, &dev);
+                model::values(valid.forward(b.x, true, false).log_q.expect("density"))
+            })
+            .fold(f64::INFINITY, |a, v| a.min(v as f64))
+    } else {
+        f64::NAN
+    };
+    Trained {
+        method,
+        net,
+        net_config: net_cfg.clone(),
+        epochs,
+        best_val,
+        min_train_log_q,
+    }
+}
+
+/// Predictions of a trained model for samples `idx`.
+pub struct Prediction {
+    /// Expected PMFs `[n, 4, B]`.
+    pub pmf: Vec<f32>,
+    /// Latent log-density `[n]` (NaN for plain networks).
+    pub log_q: Vec<f32>,
+    /// Log evidence averaged over the four parameters, `[n]` (NaN for plain networks).
+    pub log_evidence: Vec<f32>,
+}
+
+/// Runs the model on samples `idx` (no gradients).
+pub fn predict(t: &Trained, data: &Prepared, idx: &[usize]) -> Prediction {
+    let device = model::device(false);
+    let net = t.net.clone().valid();
+    let (mut pmf, mut log_q, mut log_ev) = (Vec::new(), Vec::new(), Vec::new());
+    let budget = log_budget(t.net_config.latent_dim);
+    for chunk in idx.chunks(4096) {
+        let batch = data.gather(chunk, &device);
+        pmf.extend(model::values(expected_pmf(
+            t.method,
+            &net,
+            &batch,
+            t.net_config.latent_dim,
+        )));
+        if t.method.evidential() {
+            let out = net.forward(batch.x.clone(), true, t.method.evidence_scales());
+            let lq = model::values(out.log_q.expect("density"));
+            let ls = out.log_scale.map(model::values);
+            for (i, &q) in lq.iter().enumerate() {
+                let mean_scale = ls
+                    .as_ref()
+                    .map_or(0.0, |s| s[i * 4..i * 4 + 4].iter().sum::<f32>() / 4.0);
+                log_ev.push((q as f64 + budget + mean_scale as f64).clamp(-30.0, 30.0) as f32);
+            }
+            log_q.extend(lq);
+        } else {
+            log_q.extend(std::iter::repeat_n(f32::NAN, chunk.len()));
+            log_ev.extend(std::iter::repeat_n(f32::NAN, chunk.len()));
+        }
+    }
+    Prediction {
+        pmf,
+        log_q,
+        log_evidence: log_ev,
+    }
+}
+
+/// One optimisation step of `method` on samples `idx` (for benches and custom loops).
+pub fn train_step(
+    method: Method,
+    cfg: &TrainConfig,
+    net: EvidentialNet,
+    optim: &mut burn::optim::ModuleOptimizer,
+    data: &Prepared,
+    idx: &[usize],
+) -> EvidentialNet {
+    let device = model::device(true);
+    let batch = data.gather(idx, &device);
+    let d = net_latent_dim(&net);
+    let l = loss(method, cfg, &net, &batch, d);
+    let grads = GradientsParams::from_grads(l.backward(), &net);
+    optim.step(cfg.lr, net, grads)
+}
+
+fn net_latent_dim(net: &EvidentialNet) -> usize {
+    net.flow.dim()
+}

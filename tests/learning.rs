@@ -1,0 +1,321 @@
+//! The learning stage's tensor code against the scalar references: losses and their gradients,
+//! the flow's log-determinant and normalisation, and the posterior's fallback to its prior.
+
+use burn::tensor::Tensor;
+use pietra::loss::{self, tensor as lt};
+use pietra::model::{self, RadialFlow, posterior};
+use rand::{RngExt, SeedableRng};
+
+type R = rand_chacha::ChaCha8Rng;
+
+fn random_pmf(r: &mut R, b: usize) -> Vec<f32> {
+    let w: Vec<f32> = (0..b)
+        .map(|_| r.random_range(0.01f32..1.0).powi(2))
+        .collect();
+    let s: f32 = w.iter().sum();
+    w.iter().map(|x| x / s).collect()
+}
+
+fn random_beta(r: &mut R, b: usize) -> Vec<f32> {
+    (0..b)
+        .map(|_| 10f32.powf(r.random_range(-1.0f32..2.0)))
+        .collect()
+}
+
+fn rel_close(a: f64, b: f64, rel: f64, abs: f64) -> bool {
+    (a - b).abs() <= abs + rel * a.abs().max(b.abs())
+}
+
+#[test]
+fn tensor_losses_equal_the_scalar_references() {
+    let mut r = R::seed_from_u64(3);
+    let dev = model::device(false);
+    let (n, b) = (64, 12);
+    let p: Vec<Vec<f32>> = (0..n).map(|_| random_pmf(&mut r, b)).collect();
+    let y: Vec<Vec<f32>> = (0..n).map(|_| random_pmf(&mut r, b)).collect();
+    let beta: Vec<Vec<f32>> = (0..n).map(|_| random_beta(&mut r, b)).collect();
+    let t = |v: &Vec<Vec<f32>>| model::tensor2(v.concat(), n, b, &dev);
+    let e = model::values(lt::emd2(t(&p), t(&y)));
+    let u = model::values(lt::uemd2(t(&beta), t(&y)));
+    let h = model::values(lt::dirichlet_entropy(t(&beta)));
+    for i in 0..n {
+        assert!(
+            rel_close(e[i] as f64, loss::emd2(&p[i], &y[i]) as f64, 1e-5, 1e-7),
+            "emd2 {i}"
+        );
+        assert!(
+            rel_close(u[i] as f64, loss::uemd2(&beta[i], &y[i]) as f64, 1e-5, 1e-7),
+            "uemd2 {i}"
+        );
+        assert!(
+            rel_close(
+                h[i] as f64,
+                loss::dirichlet_entropy(&beta[i]) as f64,
+                1e-5,
+                2e-5
+            ),
+            "entropy {i}: {} vs {}",
+            h[i],
+            loss::dirichlet_entropy(&beta[i])
+        );
+    }
+    // The special functions over six decades.
+    let xs: Vec<f32> = (0..60)
+        .map(|k| 0.05 * 10f32.powf(k as f32 / 10.0))
+        .collect();
+    let lg = model::values(lt::ln_gamma(model::tensor1(xs.clone(), &dev)));
+    let dg = model::values(lt::digamma(model::tensor1(xs.clone(), &dev)));
+    for (i, &x) in xs.iter().enumerate() {
+        assert!(
+            rel_close(lg[i] as f64, loss::ln_gamma(x as f64), 1e-5, 1e-5),
+            "ln_gamma({x})"
+        );
+        assert!(
+            rel_close(dg[i] as f64, loss::digamma(x as f64), 1e-5, 1e-5),
+            "digamma({x})"
+        );
+    }
+}
+
+/// Autodiff gradient of `f(tensor)` summed over the batch, for one row `v`.
+fn grad_of(v: &[f32], f: impl Fn(Tensor<2>) -> Tensor<1>) -> Vec<f32> {
+    let dev = model::device(true);
+    let x = model::tensor2(v.to_vec(), 1, v.len(), &dev).require_grad();
+    let g = f(x.clone()).sum().backward();
+    model::values(x.grad(&g).expect("gradient"))
+}
+
+/// Central finite differences of the f64 scalar reference.
+fn fd(v: &[f32], f: impl Fn(&[f64]) -> f64) -> Vec<f64> {
+    let v: Vec<f64> = v.iter().map(|&x| x as f64).collect();
+    (0..v.len())
+        .map(|j| {
+            let h = 1e-6 * v[j].abs().max(1e-3);
+            let mut a = v.clone();
+            let mut b = v.clone();
+            a[j] += h;
+            b[j] -= h;
+            (f(&a) - f(&b)) / (2.0 * h)
+        })
+        .collect()
+}
+
+#[test]
+fn loss_gradients_match_finite_differences() {
+    let mut r = R::seed_from_u64(5);
+    let dev = model::device(true);
+    for _ in 0..4 {
+        let (p, y, ph) = (
+            random_pmf(&mut r, 12),
+            random_pmf(&mut r, 12),
+            random_pmf(&mut r, 12),
+        );
+        let beta = random_beta(&mut r, 12);
+        let (y64, ph64): (Vec<f64>, Vec<f64>) = (
+            y.iter().map(|&v| v as f64).collect(),
+            ph.iter().map(|&v| v as f64).collect(),
+        );
+        let yt = || model::tensor2(y.clone(), 1, 12, &dev);
+        let pt = || model::tensor2(ph.clone(), 1, 12, &dev);
+        let checks: Vec<(&str, Vec<f32>, Vec<f64>)> = vec![
+            (
+                "emd2",
+                grad_of(&p, |x| lt::emd2(x, yt())),
+                fd(&p, |v| loss::emd2_f64(v, &y64)),
+            ),
+            (
+                "uemd2",
+                grad_of(&beta, |x| lt::uemd2(x, yt())),
+                fd(&beta, |v| loss::uemd2_f64(v, &y64)),
+            ),
+            (
+                "upi",
+                grad_of(&beta, |x| {
+                    lt::uemd2(x.clone(), yt()) + lt::uemd2(x, pt()) * 0.5
+                }),
+                fd(&beta, |v| {
+                    loss::uemd2_f64(v, &y64) + 0.5 * loss::uemd2_f64(v, &ph64)
+                }),
+            ),
+            (
+                "entropy",
+                grad_of(&beta, lt::dirichlet_entropy),
+                fd(&beta, loss::dirichlet_entropy_f64),
+            ),
+        ];
+        for (name, g, f) in checks {
+            for j in 0..12 {
+                assert!(
+                    rel_close(g[j] as f64, f[j], 1e-3, 1e-5),
+                    "{name} d/dx_{j}: autodiff {} vs finite difference {}",
+                    g[j],
+                    f[j]
+                );
+            }
+        }
+    }
+}
+
+#[test]
+fn flow_log_det_equals_log_of_numerical_jacobian() {
+    let dev = model::device(false);
+    let mut r = pietra::rng::stream(1, pietra::rng::Stage::Train, 0);
+    let flow = RadialFlow::new(3, 8, &mut r, &dev);
+    let mut rr = R::seed_from_u64(9);
+    for _ in 0..5 {
+        let z: Vec<f32> = (0..3).map(|_| rr.random_range(-1.5f32..1.5)).collect();
+        let (_, ld) = flow.transform(model::tensor2(z.clone(), 1, 3, &dev));
+        let ld = model::values(ld)[0] as f64;
+        let h = 1e-2f32;
+        let mut jac = [[0.0f64; 3]; 3];
+        for j in 0..3 {
+            let (mut a, mut b) = (z.clone(), z.clone());
+            a[j] += h;
+            b[j] -= h;
+            let (za, _) = flow.transform(model::tensor2(a, 1, 3, &dev));
+            let (zb, _) = flow.transform(model::tensor2(b, 1, 3, &dev));
+            let (za, zb) = (model::values(za), model::values(zb));
+            for i in 0..3 {
+                jac[i][j] = (za[i] as f64 - zb[i] as f64) / (2.0 * h as f64);
+            }
+        }
+        let det = jac[0][0] * (jac[1][1] * jac[2][2] - jac[1][2] * jac[2][1])
+            - jac[0][1] * (jac[1][0] * jac[2][2] - jac[1][2] * jac[2][0])
+            + jac[0][2] * (jac[1][0] * jac[2][1] - jac[1][1] * jac[2][0]);
+        assert!(det > 0.0, "radial flows are orientation-preserving");
+        assert!(
+            (det.ln() - ld).abs() < 1e-2,
+            "log det {ld} vs numerical {}",
+            det.ln()
+        );
+    }
+}
+
+#[test]
+fn flow_density_integrates_to_one_in_2d() {
+    let dev = model::device(false);
+    let mut r = pietra::rng::stream(2, pietra::rng::Stage::Train, 0);
+    let flow = RadialFlow::new(2, 8, &mut r, &dev);
+    let (lim, step) = (9.0f32, 0.05f32);
+    let n = (2.0 * lim / step) as usize;
+    let mut pts = Vec::with_capacity(n * n * 2);
+    for i in 0..n {
+        for j in 0..n {
+            pts.push(-lim + (i as f32 + 0.5) * step);
+            pts.push(-lim + (j as f32 + 0.5) * step);
+        }
+    }
+    let lq = model::values(flow.log_prob(model::tensor2(pts, n * n, 2, &dev)));
+    let mass: f64 = lq.iter().map(|&l| (l as f64).exp()).sum::<f64>() * (step as f64).powi(2);
+    assert!(
+        (mass - 1.0).abs() < 0.02,
+        "the density integrates to {mass}"
+    );
+}
+
+#[test]
+fn posterior_falls_back_to_its_prior_without_evidence() {
+    let dev = model::device(false);
+    let (n, b) = (3, 12);
+    let mut r = R::seed_from_u64(11);
+    let probs: Vec<f32> = (0..n * 4).flat_map(|_| random_pmf(&mut r, b)).collect();
+    let prior: Vec<f32> = (0..n * 4).flat_map(|_| random_pmf(&mut r, b)).collect();
+    let t3 = |v: &Vec<f32>| model::tensor2(v.clone(), n * 4, b, &dev).reshape([n, 4, b]);
+    let mean = |log_q: f32| {
+        let beta = posterior(
+            t3(&probs),
+            model::tensor1(vec![log_q; n], &dev),
+            None,
+            t3(&prior),
+            b as f64,
+            model::log_budget(16),
+        );
+        let s = beta.clone().sum_dim(2);
+        model::values(beta / s)
+    };
+    // No evidence (log q far below the clamp): the expected PMF is the prior.
+    for (a, e) in mean(-1e4).iter().zip(&prior) {
+        assert!((a - e).abs() < 1e-6);
+    }
+    // Huge evidence: it is the network's PMF.
+    for (a, e) in mean(1e4).iter().zip(&probs) {
+        assert!((a - e).abs() < 1e-6);
+    }
+}
+
+fn smoke_data() -> (pietra::Scenario, pietra::train::Prepared) {
+    let root = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+    let sc = pietra::Scenario::load(&root.join("scenarios/smoke.toml")).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let s = pietra::dataset::generate(&sc, dir.path(), &pietra::dataset::Silent).unwrap();
+    let bins = pietra::prior::ParamBins::from_config(&sc.dataset);
+    let phys = pietra::prior::PhysicsPrior::new(&sc.prior, bins);
+    (sc, pietra::train::Prepared::new(&s.dataset, &bins, &phys))
+}
+
+#[test]
+fn training_on_smoke_beats_the_uniform_prior_and_is_reproducible() {
+    use pietra::train::{Method, TrainConfig, errors, mean_error, train};
+    let (_, data) = smoke_data();
+    let net = pietra::model::NetConfig {
+        n_features: data.n_features,
+        encoder_hidden: vec![64, 64],
+        latent_dim: 16,
+        decoder_hidden: 32,
+        n_bins: data.n_bins,
+        flow_layers: 8,
+        scaler_hidden: 16,
+    };
+    let cfg = TrainConfig {
+        lr: 1e-3,
+        kappa: 0.1,
+        w_ent: 1e-4,
+        batch_size: 8,
+        max_epochs: 40,
+        patience: 40,
+        warmup_epochs: 2,
+        finetune_epochs: 2,
+    };
+    // The uniform prior's validation error: EMD2 of 1/B against the one-hot targets.
+    let b = data.n_bins;
+    let uniform: Vec<f32> = vec![1.0 / b as f32; b];
+    let mut sums = [(0.0f64, 0usize); 4];
+    for &i in &data.val {
+        for (k, sum) in sums.iter_mut().enumerate() {
+            if data.mask[i * 4 + k] > 0.0 {
+                sum.0 += pietra::loss::emd2(&uniform, &data.y[(i * 4 + k) * b..(i * 4 + k + 1) * b])
+                    as f64;
+                sum.1 += 1;
+            }
+        }
+    }
+    let uniform_err = sums
+        .iter()
+        .filter(|s| s.1 > 0)
+        .map(|s| s.0 / s.1 as f64)
+        .sum::<f64>()
+        / sums.iter().filter(|s| s.1 > 0).count() as f64;
+    for method in [Method::Pietra, Method::Evora, Method::Vanilla] {
+        let mut r1 = pietra::rng::stream(1, pietra::rng::Stage::Train, 0);
+        let a = train(method, &cfg, &net, &data, &mut r1);
+        let err = mean_error(&errors(&a, &data, &data.val));
+        eprintln!(
+            "{}: validation EMD2 {err:.4} (uniform prior {uniform_err:.4}), {} epochs",
+            method.name(),
+            a.epochs
+        );
+        assert!(
+            err < 0.9 * uniform_err,
+            "{}: {err} does not beat the uniform prior {uniform_err}",
+            method.name()
+        );
+        let mut r2 = pietra::rng::stream(1, pietra::rng::Stage::Train, 0);
+        let b2 = train(method, &cfg, &net, &data, &mut r2);
+        let bits = |v: Vec<f32>| v.into_iter().map(f32::to_bits).collect::<Vec<_>>();
+        assert_eq!(
+            bits(errors(&a, &data, &data.test)),
+            bits(errors(&b2, &data, &data.test)),
+            "same seed, different model"
+        );
+    }
+}
