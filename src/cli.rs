@@ -262,14 +262,18 @@ fn run_generate(sc: &Scenario, out: &Path, rerun: Option<&Path>) -> Result<()> {
 
 fn run_learn(sc: &Scenario, out: &Path) -> Result<()> {
     let fp = sc.data_fingerprint();
-    let d = match dataset::Dataset::load(out, Some(fp)) {
-        Ok(d) => d,
-        // Missing, stale or damaged: `generate` (resumable) makes what is missing or wrong.
-        Err(_) => {
-            run_generate(sc, out, None)?;
-            dataset::Dataset::load(out, Some(fp))?
-        }
-    };
+    // No dataset, or one made by other settings: make it (generate is resumable). A dataset of
+    // these settings that fails to load is damaged: refuse it and say so (generate repairs it).
+    if dataset::Dataset::index_fingerprint(out) != Some(fp) {
+        run_generate(sc, out, None)?;
+    }
+    let d = dataset::Dataset::load(out, Some(fp)).map_err(|e| match e {
+        Error::BadInput { path, reason } => Error::BadInput {
+            path,
+            reason: format!("{reason} (run `pietra generate` to rebuild it)"),
+        },
+        other => other,
+    })?;
     let t0 = Instant::now();
     let bars = Bars::new();
     let o = crate::bench::learning::learn(sc, out, &d, &bars)?;

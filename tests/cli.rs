@@ -367,3 +367,31 @@ fn smoke_learn_end_to_end_is_deterministic_resumable_and_names_its_methods() {
     std::fs::write(&models[1], &std::fs::read(&models[1]).unwrap()[..n / 2]).unwrap();
     assert!(pietra::model::load_model(&models[1], None).is_err());
 }
+
+#[test]
+fn learn_refuses_a_corrupt_dataset_file_with_exit_2_and_writes_nothing() {
+    let tmp = tempfile::tempdir().unwrap();
+    let a = tmp.path().join("a");
+    generate(&a, 2);
+    let p = a.join("dataset/map_001.bin");
+    let bytes = std::fs::read(&p).unwrap();
+    std::fs::write(&p, &bytes[..bytes.len() / 2]).unwrap();
+    let o = run(&[
+        "learn",
+        "--scenario",
+        "scenarios/smoke.toml",
+        "--out",
+        a.to_str().unwrap(),
+    ]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("map_001.bin") && err.contains("corrupt"),
+        "{err}"
+    );
+    assert_eq!(err.trim_end().lines().count(), 1, "{err}");
+    assert!(
+        !a.join("learning").exists(),
+        "learning/ was written from a corrupt dataset"
+    );
+}

@@ -379,6 +379,14 @@ impl Dataset {
         crate::storage::write_atomic(&index_path(out), text.as_bytes())
     }
 
+    /// The fingerprint recorded in `<out>/dataset/index.json`, if that file exists and parses.
+    pub fn index_fingerprint(out: &Path) -> Option<u64> {
+        let text = std::fs::read_to_string(index_path(out)).ok()?;
+        serde_json::from_str::<Index>(&text)
+            .ok()
+            .map(|i| i.fingerprint)
+    }
+
     /// Loads the dataset of a finished `generate` run; `fingerprint` (if given) must match.
     pub fn load(out: &Path, fingerprint: Option<u64>) -> Result<Dataset> {
         let ip = index_path(out);
