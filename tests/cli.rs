@@ -290,6 +290,16 @@ fn smoke_learn_end_to_end_is_deterministic_resumable_and_names_its_methods() {
         );
         assert!(x == y, "learning/{f} differs between 1 and 2 threads");
     }
+    // Same seeds: identical weights, whatever the thread count.
+    for e in std::fs::read_dir(a.join("learning/models")).unwrap() {
+        let p = e.unwrap().path();
+        let q = b.join("learning/models").join(p.file_name().unwrap());
+        assert!(
+            std::fs::read(&p).unwrap() == std::fs::read(&q).unwrap(),
+            "{} differs",
+            p.display()
+        );
+    }
     let (h, rows) = read_csv(&a.join("learning/table1.csv"));
     assert_eq!(
         h,
