@@ -405,3 +405,51 @@ fn learn_refuses_a_corrupt_dataset_file_with_exit_2_and_writes_nothing() {
         "learning/ was written from a corrupt dataset"
     );
 }
+
+#[test]
+fn a_user_csv_map_joins_its_split() {
+    let tmp = tempfile::tempdir().unwrap();
+    // A 30 m x 30 m gentle slope at 0.2 m, with one ridge, as a fourth (test) map.
+    let n = 151;
+    let rows: Vec<String> = (0..n)
+        .map(|r| {
+            (0..n)
+                .map(|c| {
+                    format!(
+                        "{:.3}",
+                        0.02 * c as f64 * 0.2 + if (70..75).contains(&r) { 0.15 } else { 0.0 }
+                    )
+                })
+                .collect::<Vec<_>>()
+                .join(",")
+        })
+        .collect();
+    std::fs::write(tmp.path().join("mine.csv"), rows.join("\n")).unwrap();
+    let base = std::fs::read_to_string(root().join("scenarios/smoke.toml")).unwrap();
+    let sc = tmp.path().join("user.toml");
+    std::fs::write(&sc, format!("{base}\n[[user_map]]\npath = \"mine.csv\"\ncell_m = 0.2\nheight_scale_m = 1.0\nsplit = \"test\"\n")).unwrap();
+    let out = tmp.path().join("out");
+    let o = run(&[
+        "generate",
+        "--scenario",
+        sc.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let m = pietra::dataset::load_map(&out, 3, None).unwrap();
+    assert_eq!((m.nx, m.ny, m.split), (151, 151, pietra::Split::Test));
+    // Row 0 of the file is the northern edge; the ridge (file rows 70..75) sits at y = (150 - r) * 0.2.
+    assert!((m.height_at(10.0, (150.0 - 72.0) * 0.2) - (0.02 * 10.0 + 0.15)).abs() < 1e-4);
+    let (_, rows) = read_csv(&out.join("dataset/summary.csv"));
+    assert_eq!(
+        rows[2][1], "2",
+        "the test split has the generated map and the user map"
+    );
+    let (_, eps) = read_csv(&out.join("dataset/episodes.csv"));
+    assert_eq!(
+        eps.iter().filter(|r| r[0] == "3").count(),
+        3,
+        "three trials on the user map"
+    );
+}

@@ -121,7 +121,8 @@ impl PhysicsPrior {
     }
 
     /// Batched: `inputs` holds `n` flattened [`PriorInputs`] ([`N_PRIOR_INPUTS`] each), `out`
-    /// receives `[n, 4, B]`.
+    /// receives `[n, 4, B]`. Proven equal to [`PhysicsPrior::pmfs_into`] by
+    /// `prior::physics::tests::batch_equals_single`.
     pub fn pmfs_batch(&self, inputs: &[f32], out: &mut [f32]) {
         let b = self.n_bins();
         debug_assert_eq!(inputs.len() % N_PRIOR_INPUTS, 0);
