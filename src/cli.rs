@@ -30,6 +30,8 @@ enum Command {
     Generate(GenerateArgs),
     /// Stage 2: the learning benchmark (runs `generate` first if the dataset is missing).
     Learn(LearnArgs),
+    /// Redraws every figure and table from the CSVs in the run folder alone.
+    Report(LearnArgs),
 }
 
 #[derive(Debug, Args, Clone)]
@@ -96,6 +98,10 @@ fn run(cli: Cli) -> Result<()> {
         Command::Learn(a) => {
             let (sc, out) = setup(&a.common)?;
             run_learn(&sc, &out)
+        }
+        Command::Report(a) => {
+            let (_, out) = setup(&a.common)?;
+            run_report(&out)
         }
     }
 }
@@ -256,6 +262,62 @@ fn run_generate(sc: &Scenario, out: &Path, rerun: Option<&Path>) -> Result<()> {
         wall,
         steps_per_s,
         rerun_file.as_deref(),
+    );
+    Ok(())
+}
+
+/// The ID threshold recorded in `<out>/dataset/summary.csv`.
+fn tau_from_summary(out: &Path) -> Result<f64> {
+    let p = out.join("dataset/summary.csv");
+    let mut r = csv::Reader::from_path(&p)
+        .map_err(|e| Error::bad_input(&p, format!("cannot read: {e}")))?;
+    let h = r
+        .headers()
+        .map_err(|e| Error::bad_input(&p, e.to_string()))?
+        .clone();
+    let col = h
+        .iter()
+        .position(|c| c == "tau_unevenness_m")
+        .ok_or_else(|| Error::bad_input(&p, "column 'tau_unevenness_m' is missing"))?;
+    let rec = r
+        .records()
+        .next()
+        .ok_or_else(|| Error::bad_input(&p, "no rows"))?
+        .map_err(|e| Error::bad_input(&p, e.to_string()))?;
+    rec.get(col)
+        .and_then(|v| v.parse().ok())
+        .ok_or_else(|| Error::bad_input(&p, "tau_unevenness_m is not a number"))
+}
+
+fn run_report(out: &Path) -> Result<()> {
+    let mut done = Vec::new();
+    if out.join("dataset/unevenness_hist.csv").exists() {
+        let tau = tau_from_summary(out)?;
+        report::unevenness_figure_from_csv(&out.join("dataset"), tau)?;
+        done.push("dataset/unevenness.png");
+    }
+    if out.join("learning/runs.csv").exists() {
+        let tau = tau_from_summary(out)?;
+        report::tables_from_csv(&out.join("learning"))?;
+        report::binned_figure_from_csv(&out.join("learning"), tau)?;
+        done.extend([
+            "learning/table1.csv",
+            "learning/table1.md",
+            "learning/table2.csv",
+            "learning/table2.md",
+            "learning/binned.png",
+        ]);
+    }
+    if done.is_empty() {
+        return Err(Error::bad_input(
+            out,
+            "nothing to report: no dataset/unevenness_hist.csv or learning/runs.csv (run `pietra generate` or `pietra learn` first)",
+        ));
+    }
+    println!(
+        "pietra report: redrew from the CSVs in {}: {}",
+        out.display(),
+        done.join(", ")
     );
     Ok(())
 }

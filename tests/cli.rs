@@ -453,3 +453,53 @@ fn a_user_csv_map_joins_its_split() {
         "three trials on the user map"
     );
 }
+
+#[test]
+fn report_redraws_figures_and_tables_from_the_csvs_alone() {
+    let tmp = tempfile::tempdir().unwrap();
+    let a = tmp.path().join("a");
+    learn(&a, 2);
+    let files = [
+        "dataset/unevenness.png",
+        "learning/table1.csv",
+        "learning/table1.md",
+        "learning/table2.csv",
+        "learning/table2.md",
+        "learning/binned.png",
+    ];
+    let before: Vec<Vec<u8>> = files
+        .iter()
+        .map(|f| std::fs::read(a.join(f)).unwrap())
+        .collect();
+    for f in files {
+        std::fs::remove_file(a.join(f)).unwrap();
+    }
+    // The binary data is not needed: remove it to prove it.
+    for d in ["maps", "trajectories", "learning/runs", "learning/models"] {
+        std::fs::remove_dir_all(a.join(d)).unwrap();
+    }
+    let o = run(&[
+        "report",
+        "--scenario",
+        "scenarios/smoke.toml",
+        "--out",
+        a.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    for (f, b) in files.iter().zip(before) {
+        assert!(
+            std::fs::read(a.join(f)).unwrap() == b,
+            "{f} differs when redrawn from the CSVs"
+        );
+    }
+    let empty = tmp.path().join("empty");
+    std::fs::create_dir_all(&empty).unwrap();
+    let o = run(&[
+        "report",
+        "--scenario",
+        "scenarios/smoke.toml",
+        "--out",
+        empty.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+}

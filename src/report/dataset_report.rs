@@ -4,7 +4,7 @@
 use std::collections::BTreeMap;
 use std::path::Path;
 
-use super::figures::unevenness_histogram;
+use super::figures::{draw_unevenness, unevenness_hist};
 use super::table::{Table, f};
 use crate::config::Split;
 use crate::dataset::{Dataset, percentile, target_stats};
@@ -207,10 +207,50 @@ pub fn write_dataset_report(out: &Path, d: &Dataset, bins: &ParamBins) -> Result
             )
         })
         .collect();
-    unevenness_histogram(&dir.join("unevenness.png"), &per_split, tau)?;
+    let mut ht = Table::new(&["split", "n_samples", "bin", "u_lo_m", "u_hi_m", "density"]);
+    for (name, n, bins) in unevenness_hist(&per_split, tau) {
+        for (k, (lo, hi, dens)) in bins.into_iter().enumerate() {
+            ht.row(vec![
+                name.clone(),
+                n.to_string(),
+                k.to_string(),
+                f(lo, 6),
+                f(hi, 6),
+                f(dens, 5),
+            ]);
+        }
+    }
+    ht.write(&dir.join("unevenness_hist.csv"))?;
+    unevenness_figure_from_csv(&dir, tau)?;
     Ok(DatasetReport {
         splits,
         endings,
         targets,
     })
+}
+
+/// Redraws `dataset/unevenness.png` from `unevenness_hist.csv` alone.
+pub fn unevenness_figure_from_csv(dir: &Path, tau: f64) -> Result<()> {
+    let p = dir.join("unevenness_hist.csv");
+    let bad = |e: String| crate::error::Error::bad_input(&p, e);
+    let mut r = csv::Reader::from_path(&p).map_err(|e| bad(format!("cannot read: {e}")))?;
+    let mut hist: Vec<super::figures::SplitHist> = Vec::new();
+    for rec in r.records() {
+        let rec = rec.map_err(|e| bad(e.to_string()))?;
+        if rec.len() != 6 {
+            return Err(bad(format!("a row has {} columns, expected 6", rec.len())));
+        }
+        let num = |i: usize| {
+            rec[i]
+                .parse::<f64>()
+                .map_err(|_| bad(format!("'{}' is not a number", &rec[i])))
+        };
+        let (name, n) = (rec[0].to_string(), num(1)? as usize);
+        if hist.last().is_none_or(|(s, _, _)| *s != name) {
+            hist.push((name, n, Vec::new()));
+        }
+        let entry = (num(3)?, num(4)?, num(5)?);
+        hist.last_mut().expect("pushed above").2.push(entry);
+    }
+    draw_unevenness(&dir.join("unevenness.png"), &hist, tau)
 }

@@ -51,9 +51,12 @@ fn render_png(
     write_atomic(path, &png_bytes)
 }
 
-/// The paper's data-distribution figure: histograms of footprint unevenness for the train,
-/// validation and test splits, with the ID threshold tau.
-pub fn unevenness_histogram(path: &Path, per_split: &[(Split, Vec<f64>)], tau: f64) -> Result<()> {
+/// One split's histogram: name, number of samples, bins `(lo, hi, density)`.
+pub type SplitHist = (String, usize, Vec<(f64, f64, f64)>);
+
+/// Histogram of footprint unevenness per split: `(split name, samples, [(lo, hi, density)])`,
+/// 60 bins from 0 to just above the largest value (or tau).
+pub fn unevenness_hist(per_split: &[(Split, Vec<f64>)], tau: f64) -> Vec<SplitHist> {
     let max_u = per_split
         .iter()
         .flat_map(|(_, v)| v.iter().copied())
@@ -62,7 +65,7 @@ pub fn unevenness_histogram(path: &Path, per_split: &[(Split, Vec<f64>)], tau: f
         * 1.02;
     let n_bins = 60;
     let w = max_u / n_bins as f64;
-    let dens: Vec<(Split, Vec<f64>)> = per_split
+    per_split
         .iter()
         .map(|(sp, v)| {
             let mut c = vec![0.0; n_bins];
@@ -70,12 +73,29 @@ pub fn unevenness_histogram(path: &Path, per_split: &[(Split, Vec<f64>)], tau: f
                 c[((u / w) as usize).min(n_bins - 1)] += 1.0;
             }
             let n = v.len().max(1) as f64;
-            (*sp, c.into_iter().map(|x| x / (n * w)).collect())
+            (
+                sp.name().to_string(),
+                v.len(),
+                c.into_iter()
+                    .enumerate()
+                    .map(|(k, x)| (k as f64 * w, (k + 1) as f64 * w, x / (n * w)))
+                    .collect(),
+            )
         })
-        .collect();
-    let y_max = dens
+        .collect()
+}
+
+/// The paper's data-distribution figure: histograms of footprint unevenness for the train,
+/// validation and test splits, with the ID threshold tau.
+pub fn draw_unevenness(path: &Path, hist: &[SplitHist], tau: f64) -> Result<()> {
+    let max_u = hist
         .iter()
-        .flat_map(|(_, c)| c.iter().copied())
+        .flat_map(|(_, _, b)| b.iter().map(|x| x.1))
+        .fold(tau, f64::max)
+        .max(1e-3);
+    let y_max = hist
+        .iter()
+        .flat_map(|(_, _, b)| b.iter().map(|x| x.2))
         .fold(0.0, f64::max)
         .max(1e-9)
         * 1.1;
@@ -102,20 +122,15 @@ pub fn unevenness_histogram(path: &Path, per_split: &[(Split, Vec<f64>)], tau: f
             RGBColor(44, 160, 44),
             RGBColor(214, 39, 40),
         ];
-        for ((sp, c), col) in dens.iter().zip(colours) {
-            let n = per_split
+        for ((name, n, bins), col) in hist.iter().zip(colours) {
+            let pts: Vec<(f64, f64)> = bins
                 .iter()
-                .find(|(s, _)| s == sp)
-                .map_or(0, |(_, v)| v.len());
-            let pts: Vec<(f64, f64)> = c
-                .iter()
-                .enumerate()
-                .flat_map(|(k, &y)| [(k as f64 * w, y), ((k + 1) as f64 * w, y)])
+                .flat_map(|&(lo, hi, y)| [(lo, y), (hi, y)])
                 .collect();
             chart
                 .draw_series(LineSeries::new(pts, col.stroke_width(2)))
                 .map_err(plot_err)?
-                .label(format!("{} (n = {n})", sp.name()))
+                .label(format!("{name} (n = {n})"))
                 .legend(move |(x, y)| {
                     PathElement::new(vec![(x, y), (x + 18, y)], col.stroke_width(2))
                 });

@@ -86,7 +86,10 @@ pub fn auroc(score: &[f32], is_id: &[bool]) -> f64 {
 }
 
 /// One row of a table: (Overall, ID, OOD), each (mean, std) over seeds.
-type Row = [(f64, f64); 3];
+pub type Row = [(f64, f64); 3];
+
+/// A table's rows: method name and its row.
+pub type TableRows = Vec<(String, Row)>;
 
 fn row_of(errs: &[&[f32]], is_id: &[bool]) -> Row {
     let pick = |sel: u8| -> (f64, f64) {
@@ -151,6 +154,168 @@ fn write_table(dir: &Path, stem: &str, title: &str, rows: &[(String, Row)]) -> R
     write_atomic(&dir.join(format!("{stem}.md")), md.as_bytes())
 }
 
+fn read_rows(path: &Path) -> Result<(Vec<String>, Vec<Vec<String>>)> {
+    let mut r = csv::Reader::from_path(path)
+        .map_err(|e| crate::error::Error::bad_input(path, format!("cannot read: {e}")))?;
+    let h: Vec<String> = r
+        .headers()
+        .map_err(|e| crate::error::Error::bad_input(path, e.to_string()))?
+        .iter()
+        .map(String::from)
+        .collect();
+    let mut rows = Vec::new();
+    for rec in r.records() {
+        rows.push(
+            rec.map_err(|e| crate::error::Error::bad_input(path, e.to_string()))?
+                .iter()
+                .map(String::from)
+                .collect(),
+        );
+    }
+    Ok((h, rows))
+}
+
+fn column(path: &Path, h: &[String], name: &str) -> Result<usize> {
+    h.iter()
+        .position(|c| c == name)
+        .ok_or_else(|| crate::error::Error::bad_input(path, format!("column '{name}' is missing")))
+}
+
+fn number(path: &Path, v: &str) -> Result<f64> {
+    v.parse()
+        .map_err(|_| crate::error::Error::bad_input(path, format!("'{v}' is not a number")))
+}
+
+/// Tables 1 and 2 from `runs.csv` and `priors.csv` alone (used by `learn` and by `report`):
+/// each method's sweep point is the one with the lowest mean validation error over its seeds.
+pub fn tables_from_csv(dir: &Path) -> Result<(TableRows, TableRows)> {
+    let rp = dir.join("runs.csv");
+    let (h, rows) = read_rows(&rp)?;
+    let c = |n: &str| column(&rp, &h, n);
+    let (cm, clr, ck, ce, cv) = (
+        c("method")?,
+        c("lr")?,
+        c("kappa")?,
+        c("w_ent")?,
+        c("val_error")?,
+    );
+    let test_cols = [c("test_overall")?, c("test_id")?, c("test_ood")?];
+    let pio_cols = [
+        c("test_overall_phys_if_ood")?,
+        c("test_id_phys_if_ood")?,
+        c("test_ood_phys_if_ood")?,
+    ];
+    let mut points: BTreeMap<(String, String, String, String), Vec<&Vec<String>>> = BTreeMap::new();
+    for r in &rows {
+        points
+            .entry((r[cm].clone(), r[clr].clone(), r[ck].clone(), r[ce].clone()))
+            .or_default()
+            .push(r);
+    }
+    let mut selected: BTreeMap<String, (f64, Vec<&Vec<String>>)> = BTreeMap::new();
+    for ((m, ..), rs) in &points {
+        let mut v = 0.0;
+        for r in rs {
+            v += number(&rp, &r[cv])?;
+        }
+        v /= rs.len() as f64;
+        if selected.get(m).is_none_or(|(best, _)| v < *best) {
+            selected.insert(m.clone(), (v, rs.clone()));
+        }
+    }
+    let row = |m: &str, cols: &[usize; 3]| -> Result<Option<Row>> {
+        let Some((_, rs)) = selected.get(m) else {
+            return Ok(None);
+        };
+        let mut out = [(0.0, 0.0); 3];
+        for (j, &col) in cols.iter().enumerate() {
+            let v = rs
+                .iter()
+                .map(|r| number(&rp, &r[col]))
+                .collect::<Result<Vec<f64>>>()?;
+            out[j] = mean_std(&v);
+        }
+        Ok(Some(out))
+    };
+    let mut t1 = Vec::new();
+    for m in [Method::Pietra, Method::Pi, Method::Vanilla, Method::Evora] {
+        if let Some(r) = row(m.name(), &test_cols)? {
+            t1.push((m.name().to_string(), r));
+        }
+    }
+    let pp = dir.join("priors.csv");
+    let (ph, prow) = read_rows(&pp)?;
+    let (pm, po, pi, pd) = (
+        column(&pp, &ph, "method")?,
+        column(&pp, &ph, "overall")?,
+        column(&pp, &ph, "id")?,
+        column(&pp, &ph, "ood")?,
+    );
+    for r in &prow {
+        t1.push((
+            r[pm].clone(),
+            [
+                (number(&pp, &r[po])?, 0.0),
+                (number(&pp, &r[pi])?, 0.0),
+                (number(&pp, &r[pd])?, 0.0),
+            ],
+        ));
+    }
+    let mut t2 = Vec::new();
+    for (name, m) in [
+        ("PP+UPI", Method::Pietra),
+        ("UPI", Method::AblationUpi),
+        ("PP", Method::AblationPp),
+    ] {
+        if let Some(r) = row(m.name(), &test_cols)? {
+            t2.push((name.to_string(), r));
+        }
+    }
+    if let (Some(pio), Some(ev)) = (
+        row(Method::Evora.name(), &pio_cols)?,
+        row(Method::Evora.name(), &test_cols)?,
+    ) {
+        t2.push(("Phys-if-OOD".to_string(), pio));
+        t2.push(("EVORA".to_string(), ev));
+    }
+    write_table(dir, "table1", "Table 1: learning benchmark", &t1)?;
+    write_table(dir, "table2", "Table 2: ablation w.r.t. EVORA", &t2)?;
+    Ok((t1, t2))
+}
+
+/// Redraws `binned.png` from `binned.csv` alone.
+pub fn binned_figure_from_csv(dir: &Path, tau: f64) -> Result<()> {
+    let p = dir.join("binned.csv");
+    let (h, rows) = read_rows(&p)?;
+    let (cm, clo, chi, cn, ce) = (
+        column(&p, &h, "method")?,
+        column(&p, &h, "u_lo_m")?,
+        column(&p, &h, "u_hi_m")?,
+        column(&p, &h, "n_samples")?,
+        column(&p, &h, "error_mean")?,
+    );
+    let mut curves: Vec<(String, Vec<(f64, f64)>)> = Vec::new();
+    for r in &rows {
+        let (lo, hi, n, e) = (
+            number(&p, &r[clo])?,
+            number(&p, &r[chi])?,
+            number(&p, &r[cn])?,
+            number(&p, &r[ce])?,
+        );
+        if curves.last().is_none_or(|(m, _)| *m != r[cm]) {
+            curves.push((r[cm].clone(), Vec::new()));
+        }
+        if n > 0.0 && e.is_finite() {
+            curves
+                .last_mut()
+                .expect("pushed above")
+                .1
+                .push(((lo + hi) / 2.0, e));
+        }
+    }
+    error_vs_unevenness(&dir.join("binned.png"), &curves, tau)
+}
+
 /// Writes every table and figure of the learning stage into `<out>/learning/`.
 pub fn write_learning_report(out: &Path, o: &LearnOutcome) -> Result<String> {
     let dir = out.join("learning");
@@ -171,6 +336,9 @@ pub fn write_learning_report(out: &Path, o: &LearnOutcome) -> Result<String> {
         "test_psi3",
         "test_psi4",
         "auroc_id_vs_ood",
+        "test_overall_phys_if_ood",
+        "test_id_phys_if_ood",
+        "test_ood_phys_if_ood",
     ]);
     for r in &o.runs {
         let row = row_of(&[&r.test_err], is_id);
@@ -186,9 +354,31 @@ pub fn write_learning_report(out: &Path, o: &LearnOutcome) -> Result<String> {
         v.extend([f(row[0].0, 5), f(row[1].0, 5), f(row[2].0, 5)]);
         v.extend((0..4).map(|k| f(per_param(&r.test_err, k), 5)));
         v.push(f(auroc(&r.log_evidence, is_id), 4));
+        match &r.test_err_phys_if_ood {
+            Some(p) => {
+                let pr = row_of(&[p], is_id);
+                v.extend([f(pr[0].0, 5), f(pr[1].0, 5), f(pr[2].0, 5)]);
+            }
+            None => v.extend(["nan".to_string(), "nan".to_string(), "nan".to_string()]),
+        }
         runs_t.row(v);
     }
     runs_t.write(&dir.join("runs.csv"))?;
+    let mut priors = Table::new(&["method", "overall", "id", "ood"]);
+    for (name, e) in [
+        ("Physics prior", &o.physics_err),
+        ("Uniform prior", &o.uniform_err),
+    ] {
+        let r = row_of(&[e], is_id);
+        priors.row(vec![
+            name.to_string(),
+            f(r[0].0, 5),
+            f(r[1].0, 5),
+            f(r[2].0, 5),
+        ]);
+    }
+    priors.write(&dir.join("priors.csv"))?;
+    let (t1, t2) = tables_from_csv(&dir)?;
 
     // Selection: the sweep point with the lowest mean validation error over seeds.
     let mut points: BTreeMap<(Method, u64, u64, u64), Vec<&RunResult>> = BTreeMap::new();
@@ -205,46 +395,6 @@ pub fn write_learning_report(out: &Path, o: &LearnOutcome) -> Result<String> {
             selected.insert(*m, rs.clone());
         }
     }
-    let errs_of = |m: Method| {
-        selected
-            .get(&m)
-            .map(|rs| rs.iter().map(|r| r.test_err.as_slice()).collect::<Vec<_>>())
-    };
-    let mut t1 = Vec::new();
-    for m in [Method::Pietra, Method::Pi, Method::Vanilla, Method::Evora] {
-        if let Some(e) = errs_of(m) {
-            t1.push((m.name().to_string(), row_of(&e, is_id)));
-        }
-    }
-    t1.push(("Physics prior".into(), row_of(&[&o.physics_err], is_id)));
-    t1.push(("Uniform prior".into(), row_of(&[&o.uniform_err], is_id)));
-    write_table(&dir, "table1", "Table 1: learning benchmark", &t1)?;
-
-    let mut t2 = Vec::new();
-    for (name, m) in [
-        ("PP+UPI", Method::Pietra),
-        ("UPI", Method::AblationUpi),
-        ("PP", Method::AblationPp),
-    ] {
-        if let Some(e) = errs_of(m) {
-            t2.push((name.to_string(), row_of(&e, is_id)));
-        }
-    }
-    if let Some(rs) = selected.get(&Method::Evora) {
-        let pio: Vec<&[f32]> = rs
-            .iter()
-            .filter_map(|r| r.test_err_phys_if_ood.as_deref())
-            .collect();
-        t2.push(("Phys-if-OOD".into(), row_of(&pio, is_id)));
-        t2.push((
-            "EVORA".into(),
-            row_of(
-                &rs.iter().map(|r| r.test_err.as_slice()).collect::<Vec<_>>(),
-                is_id,
-            ),
-        ));
-    }
-    write_table(&dir, "table2", "Table 2: ablation w.r.t. EVORA", &t2)?;
 
     // Error binned by unevenness (the paper's error-vs-unevenness figure).
     let (lo, hi) = o
@@ -274,9 +424,7 @@ pub fn write_learning_report(out: &Path, o: &LearnOutcome) -> Result<String> {
         "error_mean",
         "error_std",
     ]);
-    let mut curves = Vec::new();
     for (name, errs) in &series {
-        let mut pts = Vec::new();
         for k in 0..nb {
             let n = (0..is_id.len()).filter(|&i| bin_of(i) == k).count();
             let v: Vec<f64> = errs
@@ -294,14 +442,10 @@ pub fn write_learning_report(out: &Path, o: &LearnOutcome) -> Result<String> {
                 f(m, 5),
                 f(s, 5),
             ]);
-            if n > 0 && m.is_finite() {
-                pts.push((((a + b) / 2.0) as f64, m));
-            }
         }
-        curves.push((name.clone(), pts));
     }
     binned.write(&dir.join("binned.csv"))?;
-    error_vs_unevenness(&dir.join("binned.png"), &curves, o.tau)?;
+    binned_figure_from_csv(&dir, o.tau)?;
 
     let mut au = Table::new(&["method", "auroc_mean", "auroc_std", "n_seeds"]);
     let mut cal = Table::new(&["method", "param", "alpha", "coverage_mean", "coverage_std"]);

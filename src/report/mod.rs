@@ -8,7 +8,11 @@ mod learning_report;
 pub mod rerun;
 mod table;
 
-pub use dataset_report::{DatasetReport, SplitRow, write_dataset_report};
-pub use figures::{error_vs_unevenness, unevenness_histogram};
-pub use learning_report::{auroc, masked_error, write_learning_report};
+pub use dataset_report::{
+    DatasetReport, SplitRow, unevenness_figure_from_csv, write_dataset_report,
+};
+pub use figures::{draw_unevenness, error_vs_unevenness, unevenness_hist};
+pub use learning_report::{
+    auroc, binned_figure_from_csv, masked_error, tables_from_csv, write_learning_report,
+};
 pub use table::Table;
