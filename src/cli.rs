@@ -82,14 +82,22 @@ pub fn main() -> i32 {
 }
 
 fn run(cli: Cli) -> Result<()> {
-    let cmd = cli.command.unwrap_or(Command::Generate(GenerateArgs {
-        common: Common {
+    // No subcommand: the default suite, every stage that exists so far, on quick.toml.
+    let Some(cmd) = cli.command else {
+        let common = Common {
             scenario: "scenarios/quick.toml".into(),
             out: None,
             threads: None,
-        },
-        rerun: None,
-    }));
+        };
+        let (sc, out) = setup(&common)?;
+        run_generate(&sc, &out, None)?;
+        run_learn(&sc, &out)?;
+        println!(
+            "default suite done: tables {0}/learning/table1.md and table2.md, figures {0}/dataset/unevenness.png and {0}/learning/binned.png",
+            out.display()
+        );
+        return Ok(());
+    };
     match cmd {
         Command::Generate(a) => {
             let (sc, out) = setup(&a.common)?;

@@ -21,9 +21,10 @@ fn run(args: &[&str]) -> Output {
         .expect("binary runs")
 }
 
-fn generate(out: &Path, threads: usize) -> Output {
+/// Runs `stage` on the smoke scenario and asserts success.
+fn smoke_stage(stage: &str, out: &Path, threads: usize) -> Output {
     let o = run(&[
-        "generate",
+        stage,
         "--scenario",
         "scenarios/smoke.toml",
         "--out",
@@ -33,10 +34,14 @@ fn generate(out: &Path, threads: usize) -> Output {
     ]);
     assert!(
         o.status.success(),
-        "generate failed: {}",
+        "{stage} failed: {}",
         String::from_utf8_lossy(&o.stderr)
     );
     o
+}
+
+fn generate(out: &Path, threads: usize) -> Output {
+    smoke_stage("generate", out, threads)
 }
 
 /// Every output file except wall-clock timings, by relative path.
@@ -250,21 +255,7 @@ fn rerun_recording_is_written() {
 }
 
 fn learn(out: &Path, threads: usize) -> Output {
-    let o = run(&[
-        "learn",
-        "--scenario",
-        "scenarios/smoke.toml",
-        "--out",
-        out.to_str().unwrap(),
-        "--threads",
-        &threads.to_string(),
-    ]);
-    assert!(
-        o.status.success(),
-        "learn failed: {}",
-        String::from_utf8_lossy(&o.stderr)
-    );
-    o
+    smoke_stage("learn", out, threads)
 }
 
 #[test]
@@ -502,4 +493,32 @@ fn report_redraws_figures_and_tables_from_the_csvs_alone() {
         empty.to_str().unwrap(),
     ]);
     assert_eq!(o.status.code(), Some(2));
+}
+
+#[test]
+fn no_arguments_runs_the_default_suite_on_scenarios_quick_toml() {
+    // The default wiring, on a smoke-sized stand-in for quick.toml (the real one takes minutes).
+    let tmp = tempfile::tempdir().unwrap();
+    std::fs::create_dir_all(tmp.path().join("scenarios")).unwrap();
+    let smoke = std::fs::read_to_string(root().join("scenarios/smoke.toml")).unwrap();
+    std::fs::write(
+        tmp.path().join("scenarios/quick.toml"),
+        smoke.replace("name = \"smoke\"", "name = \"quick\""),
+    )
+    .unwrap();
+    let o = Command::new(bin())
+        .current_dir(tmp.path())
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    for f in [
+        "results/quick/dataset/summary.csv",
+        "results/quick/learning/table1.csv",
+        "results/quick/learning/binned.png",
+    ] {
+        assert!(
+            tmp.path().join(f).exists(),
+            "{f} missing after `pietra` with no arguments"
+        );
+    }
 }

@@ -9,7 +9,7 @@ use rand::seq::SliceRandom;
 
 use crate::dataset::Dataset;
 use crate::loss::tensor as lt;
-use crate::model::{self, EvidentialNet, NetConfig, log_budget, posterior};
+use crate::model::{self, EvidentialNet, NetConfig, NetOutput, log_budget, posterior};
 use crate::prior::{ParamBins, PhysicsPrior};
 use crate::rng::Rng;
 
@@ -244,6 +244,38 @@ fn flat(t: Tensor<3>) -> Tensor<2> {
     t.reshape([n * k, b])
 }
 
+/// What a method predicts for a batch, `[n, 4, B]`.
+enum Head {
+    /// Dirichlet concentrations (evidential methods).
+    Dirichlet(Tensor<3>),
+    /// Softmax PMFs (plain networks).
+    Softmax(Tensor<3>),
+}
+
+/// The Dirichlet concentrations of an evidential method's output (eq. dirichlet_posterior with
+/// the method's prior and n_prior = B, one pseudo-count per bin as in MATH.md), or the softmax
+/// PMFs of a plain network.
+fn method_posterior(method: Method, out: NetOutput, batch: &Batch, latent_dim: usize) -> Head {
+    let kind = method.prior();
+    if kind == PriorKind::None {
+        return Head::Softmax(out.probs);
+    }
+    let b = out.probs.dims()[2] as f64;
+    let prior = if kind == PriorKind::Physics {
+        batch.prior.clone()
+    } else {
+        batch.prior.zeros_like().add_scalar(1.0 / b)
+    };
+    Head::Dirichlet(posterior(
+        out.probs,
+        out.log_q.expect("density requested"),
+        out.log_scale,
+        prior,
+        b,
+        log_budget(latent_dim),
+    ))
+}
+
 /// The expected PMF `[n, 4, B]` of a method for a batch (posterior mean, or the softmax).
 fn expected_pmf(
     method: Method,
@@ -256,33 +288,13 @@ fn expected_pmf(
         method.evidential(),
         method.evidence_scales(),
     );
-    match method.prior() {
-        PriorKind::None => out.probs,
-        kind => {
-            let prior = if kind == PriorKind::Physics {
-                batch.prior.clone()
-            } else {
-                batch
-                    .prior
-                    .zeros_like()
-                    .add_scalar(1.0 / out.probs.dims()[2] as f64)
-            };
-            let beta = posterior(
-                out.probs,
-                out.log_q.expect("density requested"),
-                out.log_scale,
-                prior,
-                out_bins(&batch.y),
-                log_budget(latent_dim),
-            );
+    match method_posterior(method, out, batch, latent_dim) {
+        Head::Dirichlet(beta) => {
             let s = beta.clone().sum_dim(2);
             beta / s
         }
+        Head::Softmax(probs) => probs,
     }
-}
-
-fn out_bins(y: &Tensor<3>) -> f64 {
-    y.dims()[2] as f64
 }
 
 /// The training loss of `method` on a batch (masked mean over samples and parameters).
@@ -298,32 +310,19 @@ fn loss(
         method.evidential(),
         method.evidence_scales(),
     );
-    let [n, k, b] = out.probs.dims();
+    let [n, k, _] = out.probs.dims();
     let y = flat(batch.y.clone());
-    let per = match method.prior() {
-        PriorKind::None => {
-            let p = flat(out.probs);
+    let per = match method_posterior(method, out, batch, latent_dim) {
+        Head::Softmax(probs) => {
+            let p = flat(probs);
             let mut l = lt::emd2(p.clone(), y);
             if method.physics_loss() {
                 l = l + lt::emd2(p, flat(batch.prior.clone())) * cfg.kappa;
             }
             l
         }
-        kind => {
-            let prior = if kind == PriorKind::Physics {
-                batch.prior.clone()
-            } else {
-                batch.prior.zeros_like().add_scalar(1.0 / b as f64)
-            };
-            // n_prior = B: one pseudo-count per bin (MATH.md).
-            let beta = flat(posterior(
-                out.probs,
-                out.log_q.expect("density requested"),
-                out.log_scale,
-                prior,
-                b as f64,
-                log_budget(latent_dim),
-            ));
+        Head::Dirichlet(beta) => {
+            let beta = flat(beta);
             let mut l = lt::uemd2(beta.clone(), y);
             if method.physics_loss() {
                 l = l + lt::uemd2(beta.clone(), flat(batch.prior.clone())) * cfg.kappa;
