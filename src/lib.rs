@@ -18,6 +18,7 @@ pub mod cli;
 pub mod dataset;
 pub mod loss;
 pub mod model;
+pub mod plan;
 pub mod prior;
 pub mod report;
 pub mod risk;

@@ -1,0 +1,163 @@
+//! A CVaR map: for every cell and yaw bin, `[CVaR_left(psi1), CVaR_left(psi2), CVaR_right(psi3),
+//! CVaR_right(psi4)]` at one risk level alpha, plus an OOD flag.
+
+use crate::prior::ParamBins;
+use crate::risk::{cvar_left, cvar_right};
+
+/// CVaR values on a grid of cells (centres at `(ix + 0.5) * cell_m`) and `n_yaw` heading bins
+/// (bin k centred on `k * 2 pi / n_yaw`).
+#[derive(Debug, Clone, PartialEq)]
+pub struct CvarMap {
+    /// Cells along x.
+    pub nx: usize,
+    /// Cells along y.
+    pub ny: usize,
+    /// Cell size.
+    pub cell_m: f64,
+    /// Heading bins.
+    pub n_yaw: usize,
+    /// `[iy][ix][yaw][4]`, row-major.
+    pub values: Vec<f32>,
+    /// `[iy][ix][yaw]`: 1 where the prediction counts as out of distribution.
+    pub ood: Vec<u8>,
+}
+
+impl CvarMap {
+    /// A map with the same values everywhere.
+    pub fn uniform(nx: usize, ny: usize, cell_m: f64, n_yaw: usize, v: [f32; 4]) -> CvarMap {
+        CvarMap {
+            nx,
+            ny,
+            cell_m,
+            n_yaw,
+            values: v
+                .iter()
+                .copied()
+                .cycle()
+                .take(nx * ny * n_yaw * 4)
+                .collect(),
+            ood: vec![0; nx * ny * n_yaw],
+        }
+    }
+
+    /// From PMFs `[ny][nx][yaw][4][B]` at risk level `alpha` (the scalar reference functions of
+    /// `risk`, applied per cell; proven equal to them by `plan::cvar_map::tests`).
+    pub fn from_pmfs(
+        nx: usize,
+        ny: usize,
+        cell_m: f64,
+        n_yaw: usize,
+        pmfs: &[f32],
+        bins: &ParamBins,
+        alpha: f32,
+    ) -> CvarMap {
+        let b = bins.0[0].n;
+        let centres: Vec<Vec<f32>> = bins.0.iter().map(|x| x.centres()).collect();
+        let n = nx * ny * n_yaw;
+        assert_eq!(pmfs.len(), n * 4 * b, "PMF field size");
+        let mut values = Vec::with_capacity(n * 4);
+        for c in pmfs.chunks_exact(4 * b) {
+            for k in 0..4 {
+                let p = &c[k * b..(k + 1) * b];
+                values.push(if k < 2 {
+                    cvar_left(p, &centres[k], alpha)
+                } else {
+                    cvar_right(p, &centres[k], alpha)
+                });
+            }
+        }
+        CvarMap {
+            nx,
+            ny,
+            cell_m,
+            n_yaw,
+            values,
+            ood: vec![0; n],
+        }
+    }
+
+    /// Index of the cell and yaw bin of a pose, `None` off the map.
+    #[inline]
+    pub fn index(&self, x_m: f32, y_m: f32, yaw_rad: f32) -> Option<usize> {
+        if x_m < 0.0 || y_m < 0.0 {
+            return None;
+        }
+        let (ix, iy) = (
+            (x_m as f64 / self.cell_m) as usize,
+            (y_m as f64 / self.cell_m) as usize,
+        );
+        if ix >= self.nx || iy >= self.ny {
+            return None;
+        }
+        let turns = yaw_rad as f64 / std::f64::consts::TAU;
+        let k = ((turns - turns.floor()) * self.n_yaw as f64).round() as usize % self.n_yaw;
+        Some((iy * self.nx + ix) * self.n_yaw + k)
+    }
+
+    /// The four CVaR values at slot `i` (from [`CvarMap::index`]).
+    #[inline]
+    pub fn at(&self, i: usize) -> [f32; 4] {
+        let v = &self.values[i * 4..i * 4 + 4];
+        [v[0], v[1], v[2], v[3]]
+    }
+
+    /// Sets the values of every yaw bin of cell `(ix, iy)`.
+    pub fn set_cell(&mut self, ix: usize, iy: usize, v: [f32; 4]) {
+        for k in 0..self.n_yaw {
+            let i = ((iy * self.nx + ix) * self.n_yaw + k) * 4;
+            self.values[i..i + 4].copy_from_slice(&v);
+        }
+    }
+
+    /// Extent along x.
+    pub fn size_x_m(&self) -> f64 {
+        self.nx as f64 * self.cell_m
+    }
+
+    /// Extent along y.
+    pub fn size_y_m(&self) -> f64 {
+        self.ny as f64 * self.cell_m
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::config::DatasetConfig;
+    use rand::{RngExt, SeedableRng};
+
+    #[test]
+    fn map_of_a_known_pmf_field_equals_the_scalar_reference() {
+        let bins = ParamBins::from_config(&DatasetConfig::default());
+        let (nx, ny, ny_aw) = (3, 2, 4);
+        let mut r = rand_chacha::ChaCha8Rng::seed_from_u64(4);
+        let pmfs: Vec<f32> = (0..nx * ny * ny_aw * 4)
+            .flat_map(|_| {
+                let w: Vec<f32> = (0..12).map(|_| r.random_range(0.0f32..1.0)).collect();
+                let s: f32 = w.iter().sum();
+                w.into_iter().map(move |x| x / s)
+            })
+            .collect();
+        let m = CvarMap::from_pmfs(nx, ny, 0.5, ny_aw, &pmfs, &bins, 0.4);
+        for slot in 0..nx * ny * ny_aw {
+            for k in 0..4 {
+                let p = &pmfs[(slot * 4 + k) * 12..(slot * 4 + k + 1) * 12];
+                let c = bins.0[k].centres();
+                let want = if k < 2 {
+                    cvar_left(p, &c, 0.4)
+                } else {
+                    cvar_right(p, &c, 0.4)
+                };
+                assert_eq!(m.at(slot)[k], want);
+            }
+        }
+        // Lookup: cell (1, 1), heading just under 2 pi wraps to bin 0.
+        assert_eq!(m.index(0.7, 0.6, 6.27), Some((1 * 3 + 1) * 4));
+        assert_eq!(
+            m.index(0.7, 0.6, std::f32::consts::FRAC_PI_2),
+            Some((1 * 3 + 1) * 4 + 1)
+        );
+        assert_eq!(m.index(-0.1, 0.6, 0.0), None);
+        assert_eq!(m.index(1.6, 0.6, 0.0), None);
+    }
+}

@@ -1,0 +1,13 @@
+//! Risk-aware planning (paper sec. risk_aware_planning, eqs. cvar_dyn .. cvar_dyn_end): CVaR maps
+//! (cells x yaw bins x four CVaR values) and an MPPI solver over the kinematic bicycle (eq.
+//! bicycle) whose traction comes from the map's left-tail CVaR and whose roll / pitch
+//! constraints use its right-tail CVaR.
+//!
+//! Status: the map and the solver are here and tested on synthetic maps; building maps from
+//! trained models and the closed-loop benchmark in the simulator (issue 5) are not yet.
+
+mod cvar_map;
+mod mppi;
+
+pub use cvar_map::CvarMap;
+pub use mppi::{Mppi, MppiConfig};
