@@ -151,11 +151,11 @@ mod tests {
                 assert_eq!(m.at(slot)[k], want);
             }
         }
-        // Lookup: cell (1, 1), heading just under 2 pi wraps to bin 0.
-        assert_eq!(m.index(0.7, 0.6, 6.27), Some((1 * 3 + 1) * 4));
+        // Lookup: cell (ix 1, iy 1) is slot 1 * 3 + 1; a heading just under 2 pi wraps to bin 0.
+        assert_eq!(m.index(0.7, 0.6, 6.27), Some((3 + 1) * 4));
         assert_eq!(
             m.index(0.7, 0.6, std::f32::consts::FRAC_PI_2),
-            Some((1 * 3 + 1) * 4 + 1)
+            Some((3 + 1) * 4 + 1)
         );
         assert_eq!(m.index(-0.1, 0.6, 0.0), None);
         assert_eq!(m.index(1.6, 0.6, 0.0), None);
