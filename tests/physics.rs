@@ -186,3 +186,43 @@ fn default_solver_iterations_resolve_friction_on_a_steep_climb() {
         "{default} vs {reference}"
     );
 }
+
+#[test]
+fn mppi_drives_the_simulated_car_to_a_goal_on_flat_ground() {
+    use pietra::plan::{CvarMap, Mppi, MppiConfig, MppiDriver};
+    let m = plane(0.0, 0.0); // 60 m x 60 m
+    let map = CvarMap::uniform(120, 120, 0.5, 13, [1.0, 1.0, 0.0, 0.0]);
+    let goal = [40.0f32, 42.0];
+    let mut d = MppiDriver::new(Mppi::new(MppiConfig::default(), 5), &map, goal, 0.1);
+    let trials = TrialConfig {
+        time_limit_s: 90.0,
+        ..TrialConfig::default()
+    };
+    let spawn = SpawnPose {
+        x_m: 15.0,
+        y_m: 15.0,
+        yaw_rad: 0.3,
+    };
+    let e = run_episode(
+        &m,
+        &VehicleConfig::default(),
+        &SimConfig::default(),
+        &trials,
+        spawn,
+        &mut d,
+    );
+    let last = e.log.last().unwrap();
+    eprintln!(
+        "MPPI in the simulator: {:?} after {:.1} s at ({:.1}, {:.1})",
+        e.end, e.duration_s, last.pos_m[0], last.pos_m[1]
+    );
+    assert_eq!(
+        e.end,
+        pietra::sim::EndReason::Goal,
+        "ended {:?} at {:?}",
+        e.end,
+        last.pos_m
+    );
+    // 36 m at up to 1 m/s.
+    assert!(e.duration_s < 70.0, "took {} s", e.duration_s);
+}

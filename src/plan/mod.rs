@@ -3,11 +3,13 @@
 //! bicycle) whose traction comes from the map's left-tail CVaR and whose roll / pitch
 //! constraints use its right-tail CVaR.
 //!
-//! Status: the map and the solver are here and tested on synthetic maps; building maps from
-//! trained models and the closed-loop benchmark in the simulator (issue 5) are not yet.
+//! Status: the map, the solver and its simulator driver are here and tested on synthetic maps;
+//! building maps from trained models and the closed-loop benchmark (issue 5) are not yet.
 
 mod cvar_map;
+mod driver;
 mod mppi;
 
 pub use cvar_map::CvarMap;
+pub use driver::MppiDriver;
 pub use mppi::{Mppi, MppiConfig};
