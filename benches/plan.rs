@@ -19,5 +19,63 @@ fn solve(c: &mut Criterion) {
     });
 }
 
-criterion_group!(benches, solve);
+criterion_group!(benches, solve, cvar_map);
 criterion_main!(benches);
+
+/// Features to CVaR for a hardware-sized map: 81 x 96 cells of 0.5 m, 13 yaw bins, PIETRA-sized
+/// network (720-256-256-16, four heads, flow, scales), three risk levels; all cores.
+fn cvar_map(c: &mut Criterion) {
+    use pietra::config::{DatasetConfig, PriorConfig, TerrainConfig, VehicleConfig};
+    use pietra::dataset::FeatureLayout;
+    use pietra::model::{EvidentialNet, NetConfig};
+    use pietra::plan::{MapModel, cvar_maps};
+    use pietra::prior::{ParamBins, PhysicsPrior};
+    use pietra::terrain::{Map, generate_map};
+    use pietra::train::{Method, Trained};
+    let big = generate_map(&TerrainConfig::default(), 2024, 0, pietra::Split::Test, 4);
+    let (nx, ny) = (406, 481); // 40.5 m x 48 m at 0.1 m
+    let mut terrain = Map::flat(0, pietra::Split::Test, nx, ny, 0.1);
+    for iy in 0..ny {
+        for ix in 0..nx {
+            terrain.elevation_m[iy * nx + ix] = big.node(ix, iy);
+        }
+    }
+    let (d, v) = (DatasetConfig::default(), VehicleConfig::default());
+    let layout = FeatureLayout::new(&d, &v);
+    let bins = ParamBins::from_config(&d);
+    let phys = PhysicsPrior::new(&PriorConfig::default(), bins);
+    let net_config = NetConfig {
+        n_features: layout.len(),
+        encoder_hidden: vec![256, 256],
+        latent_dim: 16,
+        decoder_hidden: 64,
+        n_bins: 12,
+        flow_layers: 8,
+        scaler_hidden: 32,
+    };
+    let net = EvidentialNet::new(
+        &net_config,
+        &mut pietra::rng::stream(1, pietra::rng::Stage::Train, 0),
+        &pietra::model::device(false),
+    );
+    let trained = Trained {
+        method: Method::Pietra,
+        net,
+        net_config,
+        epochs: 0,
+        best_val: 0.0,
+        min_train_log_q: 0.0,
+    };
+    let norm = (vec![0.0; layout.len()], vec![1.0; layout.len()]);
+    let mm = MapModel {
+        trained: Some(&trained),
+        norm: &norm,
+        ood_log_q: Some(0.0),
+    };
+    let mut g = c.benchmark_group("cvar_map");
+    g.sample_size(10);
+    g.bench_function("hardware_81x96x13_pietra_3_alphas", |b| {
+        b.iter(|| cvar_maps(&terrain, &mm, &layout, &v, &phys, 0.5, 13, &[0.4, 0.6, 0.8]))
+    });
+    g.finish();
+}

@@ -3,13 +3,15 @@
 //! bicycle) whose traction comes from the map's left-tail CVaR and whose roll / pitch
 //! constraints use its right-tail CVaR.
 //!
-//! Status: the map, the solver and its simulator driver are here and tested on synthetic maps;
-//! building maps from trained models and the closed-loop benchmark (issue 5) are not yet.
+//! Status: CVaR maps (also from a trained model), the solver and its simulator driver are here;
+//! the closed-loop benchmark (issue 5) is not yet.
 
+mod build;
 mod cvar_map;
 mod driver;
 mod mppi;
 
+pub use build::{MapModel, cvar_maps};
 pub use cvar_map::CvarMap;
 pub use driver::MppiDriver;
 pub use mppi::{Mppi, MppiConfig};

@@ -1,0 +1,161 @@
+//! CVaR maps of a terrain map for a trained model (or for the physics prior alone): the same
+//! yaw-aligned features as training at every cell centre and heading bin, batched inference,
+//! then the CVaR of each predicted PMF at each risk level (paper sec. impl_details: "feature
+//! patches are obtained in a sliding-window fashion with a fixed number of yaw angles").
+
+use rayon::prelude::*;
+
+use super::cvar_map::CvarMap;
+use crate::config::VehicleConfig;
+use crate::dataset::{FeatureLayout, N_PRIOR_INPUTS, extract_patch, prior_inputs};
+use crate::prior::PhysicsPrior;
+use crate::terrain::Map;
+use crate::train::{Prepared, Trained, predict};
+
+/// What to evaluate on the map.
+pub struct MapModel<'a> {
+    /// The trained model, or `None` for the physics prior itself.
+    pub trained: Option<&'a Trained>,
+    /// Training-split normalisation (mean, std) of the features.
+    pub norm: &'a (Vec<f32>, Vec<f32>),
+    /// Cells whose latent log-density is below this count as OOD (None: no flags).
+    pub ood_log_q: Option<f64>,
+}
+
+/// One CVaR map per risk level in `alphas`, on a grid of `cell_m` cells covering `terrain`, with
+/// `n_yaw` heading bins. Cells are evaluated in parallel; the result does not depend on the
+/// thread count.
+#[allow(clippy::too_many_arguments)]
+pub fn cvar_maps(
+    terrain: &Map,
+    model: &MapModel,
+    layout: &FeatureLayout,
+    vehicle: &VehicleConfig,
+    phys: &PhysicsPrior,
+    cell_m: f64,
+    n_yaw: usize,
+    alphas: &[f32],
+) -> Vec<CvarMap> {
+    let nx = (terrain.size_x_m() / cell_m).floor() as usize;
+    let ny = (terrain.size_y_m() / cell_m).floor() as usize;
+    let f = layout.len();
+    let b = phys.n_bins();
+    // Features and prior inputs, row by row in parallel, collected in order.
+    let rows: Vec<(Vec<f32>, Vec<f32>)> = (0..ny)
+        .into_par_iter()
+        .map(|iy| {
+            let mut feats = vec![0.0f32; nx * n_yaw * f];
+            let mut pri = Vec::with_capacity(nx * n_yaw * N_PRIOR_INPUTS);
+            for ix in 0..nx {
+                let (x, y) = ((ix as f64 + 0.5) * cell_m, (iy as f64 + 0.5) * cell_m);
+                for k in 0..n_yaw {
+                    let yaw = k as f64 * std::f64::consts::TAU / n_yaw as f64;
+                    let slot = ix * n_yaw + k;
+                    extract_patch(
+                        terrain,
+                        layout,
+                        x,
+                        y,
+                        yaw,
+                        &mut feats[slot * f..(slot + 1) * f],
+                    );
+                    pri.extend_from_slice(
+                        &prior_inputs(terrain, layout, vehicle, x, y, yaw).to_array(),
+                    );
+                }
+            }
+            (feats, pri)
+        })
+        .collect();
+    let n = nx * ny * n_yaw;
+    let mut prior_inputs_all = Vec::with_capacity(n * N_PRIOR_INPUTS);
+    let mut x = Vec::with_capacity(n * f);
+    let (mean, std) = model.norm;
+    for (feats, pri) in rows {
+        prior_inputs_all.extend(pri);
+        x.extend(feats.chunks(f).flat_map(|r| {
+            r.iter()
+                .zip(mean)
+                .zip(std)
+                .map(|((v, m), s)| (v - m) / s)
+                .collect::<Vec<_>>()
+        }));
+    }
+    let mut prior = vec![0.0f32; n * 4 * b];
+    phys.pmfs_batch(&prior_inputs_all, &mut prior);
+    let (pmf, log_q) = match model.trained {
+        None => (prior, None),
+        Some(t) => {
+            let data = Prepared {
+                x,
+                n_features: f,
+                y: vec![0.0; n * 4 * b],
+                mask: vec![0.0; n * 4],
+                prior,
+                n_bins: b,
+                train: Vec::new(),
+                val: Vec::new(),
+                test: Vec::new(),
+                norm: model.norm.clone(),
+            };
+            let idx: Vec<usize> = (0..n).collect();
+            let p = predict(t, &data, &idx);
+            (p.pmf, Some(p.log_q))
+        }
+    };
+    alphas
+        .iter()
+        .map(|&a| {
+            let mut m = CvarMap::from_pmfs(nx, ny, cell_m, n_yaw, &pmf, &phys.bins, a);
+            if let (Some(th), Some(lq)) = (model.ood_log_q, &log_q) {
+                m.ood = lq.iter().map(|&q| u8::from((q as f64) < th)).collect();
+            }
+            m
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::config::{DatasetConfig, PriorConfig, Split};
+    use crate::prior::ParamBins;
+    use crate::risk::{cvar_left, cvar_right};
+
+    #[test]
+    fn physics_prior_map_of_flat_ground_has_the_hand_computed_cvar() {
+        let terrain = Map::flat(0, Split::Test, 101, 101, 0.1); // 10 m x 10 m
+        let (d, v) = (DatasetConfig::default(), VehicleConfig::default());
+        let layout = FeatureLayout::new(&d, &v);
+        let bins = ParamBins::from_config(&d);
+        let phys = PhysicsPrior::new(&PriorConfig::default(), bins);
+        let norm = (vec![0.0; layout.len()], vec![1.0; layout.len()]);
+        let mm = MapModel {
+            trained: None,
+            norm: &norm,
+            ood_log_q: None,
+        };
+        let maps = cvar_maps(&terrain, &mm, &layout, &v, &phys, 1.0, 13, &[1.0, 0.4]);
+        assert_eq!((maps[0].nx, maps[0].ny, maps[0].n_yaw), (10, 10, 13));
+        // Flat ground: 0.2 uniform + 0.8 on the top traction bin / the zero attitude bin.
+        let mut p = vec![0.2f32 / 12.0; 12];
+        p[11] += 0.8;
+        let mut q = vec![0.2f32 / 12.0; 12];
+        q[0] += 0.8;
+        for (m, a) in maps.iter().zip([1.0f32, 0.4]) {
+            let want = [
+                cvar_left(&p, &bins.0[0].centres(), a),
+                cvar_left(&p, &bins.0[1].centres(), a),
+                cvar_right(&q, &bins.0[2].centres(), a),
+                cvar_right(&q, &bins.0[3].centres(), a),
+            ];
+            for slot in 0..m.nx * m.ny * m.n_yaw {
+                for (got, w) in m.at(slot).iter().zip(&want) {
+                    assert!((got - w).abs() < 1e-6);
+                }
+            }
+        }
+        // alpha = 1 is the mean: 0.2 * 0.5 + 0.8 * (23 / 24).
+        assert!((maps[0].at(0)[0] - (0.1 + 0.8 * 23.0 / 24.0)).abs() < 1e-5);
+    }
+}
