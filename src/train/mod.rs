@@ -276,6 +276,17 @@ fn method_posterior(method: Method, out: NetOutput, batch: &Batch, latent_dim: u
     ))
 }
 
+/// The expected PMF of a head: the Dirichlet mean, or the softmax itself.
+fn mean_of(head: Head) -> Tensor<3> {
+    match head {
+        Head::Dirichlet(beta) => {
+            let s = beta.clone().sum_dim(2);
+            beta / s
+        }
+        Head::Softmax(probs) => probs,
+    }
+}
+
 /// The expected PMF `[n, 4, B]` of a method for a batch (posterior mean, or the softmax).
 fn expected_pmf(
     method: Method,
@@ -288,13 +299,7 @@ fn expected_pmf(
         method.evidential(),
         method.evidence_scales(),
     );
-    match method_posterior(method, out, batch, latent_dim) {
-        Head::Dirichlet(beta) => {
-            let s = beta.clone().sum_dim(2);
-            beta / s
-        }
-        Head::Softmax(probs) => probs,
-    }
+    mean_of(method_posterior(method, out, batch, latent_dim))
 }
 
 /// The training loss of `method` on a batch (masked mean over samples and parameters).
@@ -506,16 +511,15 @@ pub fn predict(t: &Trained, data: &Prepared, idx: &[usize]) -> Prediction {
     let budget = log_budget(t.net_config.latent_dim);
     for chunk in idx.chunks(4096) {
         let batch = data.gather(chunk, &device);
-        pmf.extend(model::values(expected_pmf(
-            t.method,
-            &net,
-            &batch,
-            t.net_config.latent_dim,
-        )));
+        // One forward pass gives the PMFs, the density and the scales.
+        let out = net.forward(
+            batch.x.clone(),
+            t.method.evidential(),
+            t.method.evidence_scales(),
+        );
         if t.method.evidential() {
-            let out = net.forward(batch.x.clone(), true, t.method.evidence_scales());
-            let lq = model::values(out.log_q.expect("density"));
-            let ls = out.log_scale.map(model::values);
+            let lq = model::values(out.log_q.clone().expect("density"));
+            let ls = out.log_scale.clone().map(model::values);
             for (i, &q) in lq.iter().enumerate() {
                 let mean_scale = ls
                     .as_ref()
@@ -527,6 +531,12 @@ pub fn predict(t: &Trained, data: &Prepared, idx: &[usize]) -> Prediction {
             log_q.extend(std::iter::repeat_n(f32::NAN, chunk.len()));
             log_ev.extend(std::iter::repeat_n(f32::NAN, chunk.len()));
         }
+        pmf.extend(model::values(mean_of(method_posterior(
+            t.method,
+            out,
+            &batch,
+            t.net_config.latent_dim,
+        ))));
     }
     Prediction {
         pmf,
