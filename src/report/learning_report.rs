@@ -11,26 +11,7 @@ use crate::error::Result;
 use crate::storage::write_atomic;
 use crate::train::Method;
 
-/// Mean over the four parameters of the per-parameter mean error, over the samples `keep`.
-pub fn masked_error(err: &[f32], keep: impl Fn(usize) -> bool) -> f64 {
-    let mut per = [(0.0f64, 0usize); 4];
-    for (j, &e) in err.iter().enumerate() {
-        if e.is_finite() && keep(j / 4) {
-            per[j % 4].0 += e as f64;
-            per[j % 4].1 += 1;
-        }
-    }
-    let m: Vec<f64> = per
-        .iter()
-        .filter(|p| p.1 > 0)
-        .map(|p| p.0 / p.1 as f64)
-        .collect();
-    if m.is_empty() {
-        f64::NAN
-    } else {
-        m.iter().sum::<f64>() / m.len() as f64
-    }
-}
+pub use crate::train::masked_error;
 
 fn per_param(err: &[f32], k: usize) -> f64 {
     let v: Vec<f64> = err

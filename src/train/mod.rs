@@ -361,19 +361,30 @@ pub fn errors(t: &Trained, data: &Prepared, idx: &[usize]) -> Vec<f32> {
 
 /// Mean over parameters of the per-parameter mean error (MATH.md's reported error).
 pub fn mean_error(errs: &[f32]) -> f64 {
+    let m = masked_error(errs, |_| true);
+    if m.is_nan() { 0.0 } else { m }
+}
+
+/// Mean over the four parameters of the per-parameter mean error over the samples `keep`
+/// selects (`errs` is `[n, 4]`, NaN where masked); NaN when nothing is selected.
+pub fn masked_error(errs: &[f32], keep: impl Fn(usize) -> bool) -> f64 {
     let mut per = [(0.0f64, 0usize); 4];
-    for (i, &e) in errs.iter().enumerate() {
-        if e.is_finite() {
-            per[i % 4].0 += e as f64;
-            per[i % 4].1 += 1;
+    for (j, &e) in errs.iter().enumerate() {
+        if e.is_finite() && keep(j / 4) {
+            per[j % 4].0 += e as f64;
+            per[j % 4].1 += 1;
         }
     }
-    let means: Vec<f64> = per
+    let m: Vec<f64> = per
         .iter()
-        .filter(|(_, n)| *n > 0)
-        .map(|(s, n)| s / *n as f64)
+        .filter(|p| p.1 > 0)
+        .map(|p| p.0 / p.1 as f64)
         .collect();
-    means.iter().sum::<f64>() / means.len().max(1) as f64
+    if m.is_empty() {
+        f64::NAN
+    } else {
+        m.iter().sum::<f64>() / m.len() as f64
+    }
 }
 
 /// Trains `method` on `data`; all randomness (initialisation, shuffling) comes from `rng`.
