@@ -30,6 +30,11 @@ enum Command {
     Generate(GenerateArgs),
     /// Stage 2: the learning benchmark (runs `generate` first if the dataset is missing).
     Learn(LearnArgs),
+    /// Stage 3: closed-loop navigation on the test maps with MPPI (runs the earlier stages first
+    /// where their outputs are missing).
+    Navigate(LearnArgs),
+    /// The whole suite: generate -> learn -> navigate -> report, reusing finished work.
+    Run(LearnArgs),
     /// Redraws every figure and table from the CSVs in the run folder alone.
     Report(LearnArgs),
 }
@@ -90,13 +95,7 @@ fn run(cli: Cli) -> Result<()> {
             threads: None,
         };
         let (sc, out) = setup(&common)?;
-        run_generate(&sc, &out, None)?;
-        run_learn(&sc, &out)?;
-        println!(
-            "default suite done: tables {0}/learning/table1.md and table2.md, figures {0}/dataset/unevenness.png and {0}/learning/binned.png",
-            out.display()
-        );
-        return Ok(());
+        return run_suite(&sc, &out);
     };
     match cmd {
         Command::Generate(a) => {
@@ -106,6 +105,14 @@ fn run(cli: Cli) -> Result<()> {
         Command::Learn(a) => {
             let (sc, out) = setup(&a.common)?;
             run_learn(&sc, &out)
+        }
+        Command::Navigate(a) => {
+            let (sc, out) = setup(&a.common)?;
+            run_navigate(&sc, &out)
+        }
+        Command::Run(a) => {
+            let (sc, out) = setup(&a.common)?;
+            run_suite(&sc, &out)
         }
         Command::Report(a) => {
             let (_, out) = setup(&a.common)?;
@@ -316,10 +323,14 @@ fn run_report(out: &Path) -> Result<()> {
             "learning/binned.png",
         ]);
     }
+    if out.join("navigation/trials.csv").exists() {
+        report::summary_from_csv(&out.join("navigation"))?;
+        done.extend(["navigation/summary.csv", "navigation/navigation.png"]);
+    }
     if done.is_empty() {
         return Err(Error::bad_input(
             out,
-            "nothing to report: no dataset/unevenness_hist.csv or learning/runs.csv (run `pietra generate` or `pietra learn` first)",
+            "nothing to report: no dataset/unevenness_hist.csv, learning/runs.csv or navigation/trials.csv (run `pietra run` first)",
         ));
     }
     println!(
@@ -330,20 +341,51 @@ fn run_report(out: &Path) -> Result<()> {
     Ok(())
 }
 
-fn run_learn(sc: &Scenario, out: &Path) -> Result<()> {
+/// The whole suite on `sc`: every stage, each reusing what is finished, then the report.
+fn run_suite(sc: &Scenario, out: &Path) -> Result<()> {
+    let t0 = Instant::now();
+    run_generate(sc, out, None)?;
+    run_learn(sc, out)?;
+    run_navigate(sc, out)?;
+    run_report(out)?;
+    let wall = t0.elapsed().as_secs_f64();
+    write_timings(
+        out,
+        "run",
+        &[("total", wall, "generate + learn + navigate + report".into())],
+    )?;
+    println!("suite '{}' done in {wall:.1} s:", sc.scenario.name);
+    println!(
+        "  tables   {0}/learning/table1.md, {0}/learning/table2.md, {0}/navigation/summary.csv",
+        out.display()
+    );
+    println!(
+        "  figures  {0}/dataset/unevenness.png, {0}/learning/binned.png, {0}/navigation/navigation.png",
+        out.display()
+    );
+    println!("  Rerun    {}/navigation/recordings/*.rrd", out.display());
+    Ok(())
+}
+
+/// The dataset of `sc` in `out`, made first if it is missing or was made by other settings.
+fn ensure_dataset(sc: &Scenario, out: &Path) -> Result<dataset::Dataset> {
     let fp = sc.data_fingerprint();
     // No dataset, or one made by other settings: make it (generate is resumable). A dataset of
     // these settings that fails to load is damaged: refuse it and say so (generate repairs it).
     if dataset::Dataset::index_fingerprint(out) != Some(fp) {
         run_generate(sc, out, None)?;
     }
-    let d = dataset::Dataset::load(out, Some(fp)).map_err(|e| match e {
+    dataset::Dataset::load(out, Some(fp)).map_err(|e| match e {
         Error::BadInput { path, reason } => Error::BadInput {
             path,
             reason: format!("{reason} (run `pietra generate` to rebuild it)"),
         },
         other => other,
-    })?;
+    })
+}
+
+fn run_learn(sc: &Scenario, out: &Path) -> Result<()> {
+    let d = ensure_dataset(sc, out)?;
     let t0 = Instant::now();
     let bars = Bars::new();
     let o = crate::bench::learning::learn(sc, out, &d, &bars)?;
@@ -383,6 +425,73 @@ fn run_learn(sc: &Scenario, out: &Path) -> Result<()> {
     print!("{summary}");
     println!(
         "  wrote runs.csv, table1.csv/.md, table2.csv/.md, binned.csv, binned.png, auroc.csv, calibration.csv, runs/, models/"
+    );
+    Ok(())
+}
+
+/// Whether the learning stage's outputs for `sc` are all there (every run and model file of the
+/// current settings): if not, `navigate` runs `learn` first (which reuses finished trainings).
+fn learning_done(sc: &Scenario, out: &Path, d: &dataset::Dataset) -> bool {
+    use crate::bench::learning::{jobs, model_file};
+    let fp = crate::bench::learning::fingerprint(sc, d);
+    out.join("learning/runs.csv").exists()
+        && jobs(&sc.learning).iter().all(|j| {
+            crate::storage::Container::read(&model_file(out, &j.key()), "model")
+                .is_ok_and(|c| c.fingerprint == fp)
+        })
+}
+
+fn run_navigate(sc: &Scenario, out: &Path) -> Result<()> {
+    let d = ensure_dataset(sc, out)?;
+    let needs_models = sc.navigation.methods.iter().any(|m| m != "Physics prior");
+    if needs_models && !learning_done(sc, out, &d) {
+        run_learn(sc, out)?;
+    }
+    let t0 = Instant::now();
+    let bars = Bars::new();
+    let o = crate::bench::navigation::navigate(sc, out, &d, &bars)?;
+    let t_trials = t0.elapsed().as_secs_f64();
+    let summary = report::write_navigation_report(out, &o)?;
+    let wall = t0.elapsed().as_secs_f64();
+    write_timings(
+        out,
+        "navigate",
+        &[
+            (
+                "maps_and_trials",
+                t_trials,
+                format!(
+                    "{} CVaR map sets built, {} trials run, {} reused, {} physics steps, {} recordings, on {} threads",
+                    o.maps_built,
+                    o.ran,
+                    o.results.len() - o.ran,
+                    o.physics_steps,
+                    o.recordings.len(),
+                    rayon::current_num_threads()
+                ),
+            ),
+            ("total", wall, String::new()),
+        ],
+    )?;
+    println!(
+        "pietra navigate: scenario '{}' -> {}/navigation",
+        sc.scenario.name,
+        out.display()
+    );
+    println!(
+        "  {} trials ({} run now, {} reused), {} CVaR map sets built; wall {:.1} s",
+        o.results.len(),
+        o.ran,
+        o.results.len() - o.ran,
+        o.maps_built,
+        wall
+    );
+    print!("{summary}");
+    for r in &o.recordings {
+        println!("  Rerun recording: {}", r.display());
+    }
+    println!(
+        "  wrote trials.csv, summary.csv, navigation.png, cvar_maps.csv, logs/, trials/, cvar_maps/"
     );
     Ok(())
 }

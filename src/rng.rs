@@ -22,6 +22,8 @@ pub enum Stage {
     Train = 4,
     /// Navigation trials.
     Navigate = 5,
+    /// Start-goal pairs of a navigation map.
+    NavPairs = 6,
 }
 
 /// SplitMix64 finaliser: a bijective mixer with good avalanche, used to derive child seeds.

@@ -515,10 +515,201 @@ fn no_arguments_runs_the_default_suite_on_scenarios_quick_toml() {
         "results/quick/dataset/summary.csv",
         "results/quick/learning/table1.csv",
         "results/quick/learning/binned.png",
+        "results/quick/navigation/summary.csv",
+        "results/quick/navigation/navigation.png",
     ] {
         assert!(
             tmp.path().join(f).exists(),
             "{f} missing after `pietra` with no arguments"
+        );
+    }
+}
+
+fn navigate(out: &Path, threads: usize) -> Output {
+    smoke_stage("navigate", out, threads)
+}
+
+/// The navigation outputs that must be byte-identical: CSVs, logs, figure.
+fn nav_outputs(dir: &Path) -> BTreeMap<String, Vec<u8>> {
+    let mut m = BTreeMap::new();
+    for f in [
+        "trials.csv",
+        "summary.csv",
+        "cvar_maps.csv",
+        "navigation.png",
+    ] {
+        m.insert(
+            f.to_string(),
+            std::fs::read(dir.join("navigation").join(f)).unwrap(),
+        );
+    }
+    for e in std::fs::read_dir(dir.join("navigation/logs")).unwrap() {
+        let p = e.unwrap().path();
+        m.insert(
+            format!("logs/{}", p.file_name().unwrap().to_string_lossy()),
+            std::fs::read(&p).unwrap(),
+        );
+    }
+    m
+}
+
+#[test]
+fn smoke_navigate_end_to_end_is_deterministic_resumable_and_names_its_methods() {
+    let tmp = tempfile::tempdir().unwrap();
+    let (a, b) = (tmp.path().join("a"), tmp.path().join("b"));
+    // From nothing: navigate runs generate and learn first.
+    navigate(&a, 1);
+    navigate(&b, 2);
+    let (na, nb) = (nav_outputs(&a), nav_outputs(&b));
+    assert_eq!(na.len(), 4 + 6, "four tables/figures and six trial logs");
+    for (k, v) in &na {
+        assert!(nb[k] == *v, "{k} differs between 1 and 2 threads");
+    }
+
+    let (h, rows) = read_csv(&a.join("navigation/summary.csv"));
+    for c in [
+        "method",
+        "alpha",
+        "n_trials",
+        "success_rate",
+        "time_to_goal_mean",
+        "time_to_goal_std",
+        "n_attitude_limit",
+        "n_stuck",
+        "n_left_map",
+        "n_time_limit",
+    ] {
+        assert!(h.iter().any(|x| x == c), "summary.csv lacks {c}");
+    }
+    let methods: Vec<&str> = rows.iter().map(|r| r[0].as_str()).collect();
+    assert_eq!(
+        methods,
+        [
+            "PIETRA",
+            "PIETRA+avoid",
+            "EVORA",
+            "PI",
+            "Vanilla",
+            "Physics prior"
+        ]
+    );
+    let (th, trials) = read_csv(&a.join("navigation/trials.csv"));
+    assert_eq!(trials.len(), 6);
+    let col = |n: &str| th.iter().position(|c| c == n).unwrap();
+    for r in &trials {
+        let ok = r[col("success")] == "1";
+        assert_eq!(ok, r[col("end")] == "goal");
+        // A success ends within the goal radius; its time to goal is its duration.
+        if ok {
+            assert!(r[col("final_distance_m")].parse::<f64>().unwrap() <= 2.0 + 1e-3);
+            assert_eq!(r[col("time_to_goal_s")], r[col("duration_s")]);
+        }
+        assert!(r[col("max_roll_deg")].parse::<f64>().unwrap() <= 30.0 + 1.0);
+    }
+    // Summary counts add up.
+    for r in &rows {
+        let n: usize = r[2].parse().unwrap();
+        let ok: usize = r[h.iter().position(|c| c == "n_success").unwrap()]
+            .parse()
+            .unwrap();
+        let fails: usize = h
+            .iter()
+            .enumerate()
+            .filter(|(_, c)| c.starts_with("n_") && *c != "n_trials" && *c != "n_success")
+            .map(|(i, _)| r[i].parse::<usize>().unwrap())
+            .sum();
+        assert_eq!(ok + fails, n, "{r:?}");
+    }
+    // One recording per method by default.
+    let recs: Vec<_> = std::fs::read_dir(a.join("navigation/recordings"))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .collect();
+    assert_eq!(recs.len(), 6, "{recs:?}");
+    assert!(
+        recs.iter()
+            .all(|p| std::fs::metadata(p).unwrap().len() > 10_000)
+    );
+
+    // Resumption: nothing re-runs, outputs identical; a corrupt trial file is redone.
+    let o = navigate(&a, 2);
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(text.contains("0 run now, 6 reused"), "{text}");
+    assert!(nav_outputs(&a) == na);
+    let trial = a.join("navigation/trials/EVORA_a0.4_m002_p00.bin");
+    let mut bytes = std::fs::read(&trial).unwrap();
+    let mid = bytes.len() / 2;
+    bytes[mid] ^= 0xff;
+    std::fs::write(&trial, bytes).unwrap();
+    let o = navigate(&a, 2);
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(text.contains("1 run now, 5 reused"), "{text}");
+    assert!(nav_outputs(&a) == na);
+
+    // `report` redraws summary and figure from trials.csv alone.
+    for f in ["summary.csv", "navigation.png"] {
+        std::fs::remove_file(a.join("navigation").join(f)).unwrap();
+    }
+    std::fs::remove_dir_all(a.join("navigation/trials")).unwrap();
+    let o = run(&[
+        "report",
+        "--scenario",
+        "scenarios/smoke.toml",
+        "--out",
+        a.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    for f in ["summary.csv", "navigation.png"] {
+        assert!(
+            std::fs::read(a.join("navigation").join(f)).unwrap() == na[f],
+            "{f} differs when redrawn"
+        );
+    }
+}
+
+#[test]
+fn bad_navigation_settings_give_one_line_exit_2_and_write_nothing() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("out");
+    let o = out.to_str().unwrap();
+    let base = std::fs::read_to_string(root().join("scenarios/smoke.toml")).unwrap();
+    let cases: &[(&str, &str, &str)] = &[
+        (
+            "method",
+            "methods = [\"PIETRA\", \"Magic\"]\n",
+            "navigation.methods[1]",
+        ),
+        ("alpha", "alphas = [0.0]\n", "navigation.alphas"),
+        ("far", "", "navigation.pair_distance_m"),
+        (
+            "steer",
+            "delta_max_deg = 80.0\n",
+            "navigation.delta_max_deg",
+        ),
+        (
+            "margin",
+            "bounds_margin_m = 0.5\n",
+            "navigation.bounds_margin_m",
+        ),
+        (
+            "record",
+            "[[navigation.record]]\nmethod = \"PI\"\nalpha = 0.9\nmap = 2\npair = 0\n",
+            "navigation.record[0]",
+        ),
+    ];
+    for (name, extra, needle) in cases {
+        let text = match *name {
+            "far" => base.replace("pair_distance_m = 14.0", "pair_distance_m = 40.0"),
+            "alpha" => base.replace("alphas = [0.4]", "alphas = [0.0]"),
+            "record" => format!("{base}{extra}"),
+            _ => base.replace("[navigation]\n", &format!("[navigation]\n{extra}")),
+        };
+        let sc = tmp.path().join(format!("{name}.toml"));
+        std::fs::write(&sc, text).unwrap();
+        expect_bad_input(
+            &["navigate", "--scenario", sc.to_str().unwrap(), "--out", o],
+            needle,
+            &out,
         );
     }
 }

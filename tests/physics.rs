@@ -226,3 +226,96 @@ fn mppi_drives_the_simulated_car_to_a_goal_on_flat_ground() {
     // 36 m at up to 1 m/s.
     assert!(e.duration_s < 70.0, "took {} s", e.duration_s);
 }
+
+#[test]
+fn mppi_drives_the_simulated_car_around_a_region_whose_cvar_roll_exceeds_the_limit() {
+    use pietra::plan::{CvarMap, Mppi, MppiConfig, MppiDriver};
+    let m = plane(0.0, 0.0); // 60 m x 60 m
+    let mut map = CvarMap::uniform(120, 120, 0.5, 13, [1.0, 1.0, 0.05, 0.05]);
+    // Off the straight line (a symmetric disc dead ahead is a local minimum; README).
+    let (cx, cy, r) = (30.0f32, 27.5f32, 6.0f32);
+    for iy in 0..120 {
+        for ix in 0..120 {
+            let (x, y) = ((ix as f32 + 0.5) * 0.5, (iy as f32 + 0.5) * 0.5);
+            if (x - cx).hypot(y - cy) < r {
+                map.set_cell(ix, iy, [1.0, 1.0, 40f32.to_radians(), 0.05]);
+            }
+        }
+    }
+    let goal = [48.0f32, 30.0];
+    let cfg = MppiConfig {
+        bounds_margin_m: 3.0,
+        ..MppiConfig::default()
+    };
+    let mut d =
+        MppiDriver::new(Mppi::new(cfg, 9), &map, goal, 0.1).with_attitude_limit(30f64.to_radians());
+    let trials = TrialConfig {
+        time_limit_s: 120.0,
+        ..TrialConfig::default()
+    };
+    let spawn = SpawnPose {
+        x_m: 12.0,
+        y_m: 30.0,
+        yaw_rad: 0.0,
+    };
+    let e = run_episode(
+        &m,
+        &VehicleConfig::default(),
+        &SimConfig::default(),
+        &trials,
+        spawn,
+        &mut d,
+    );
+    let last = e.log.last().unwrap();
+    assert_eq!(
+        e.end,
+        pietra::sim::EndReason::Goal,
+        "ended {:?} at {:?}",
+        e.end,
+        last.pos_m
+    );
+    // The chassis centre stays out of the forbidden disc (a quarter cell of slack for the
+    // physical car's small tracking error).
+    let closest = e
+        .log
+        .iter()
+        .map(|s| (s.pos_m[0] - cx).hypot(s.pos_m[1] - cy))
+        .fold(f32::INFINITY, f32::min);
+    assert!(
+        closest >= r - 0.5,
+        "the car entered the forbidden region (closest approach {closest} m)"
+    );
+}
+
+#[test]
+fn a_roll_past_the_attitude_limit_ends_the_trial_as_attitude_limit() {
+    use pietra::plan::{CvarMap, Mppi, MppiConfig, MppiDriver};
+    // A 25 degree side slope: the car starts facing along the contour, rolled by ~25 degrees;
+    // a 20 degree limit must end the trial at once, a 40 degree one must not.
+    let m = plane(0.0, 25f64.to_radians().tan());
+    let map = CvarMap::uniform(120, 120, 0.5, 13, [1.0, 1.0, 0.0, 0.0]);
+    let run = |limit_deg: f64| {
+        let mut d = MppiDriver::new(Mppi::new(MppiConfig::default(), 1), &map, [50.0, 30.0], 0.1)
+            .with_attitude_limit(limit_deg.to_radians());
+        let trials = TrialConfig {
+            time_limit_s: 3.0,
+            ..TrialConfig::default()
+        };
+        let spawn = SpawnPose {
+            x_m: 20.0,
+            y_m: 30.0,
+            yaw_rad: 0.0,
+        };
+        run_episode(
+            &m,
+            &VehicleConfig::default(),
+            &SimConfig::default(),
+            &trials,
+            spawn,
+            &mut d,
+        )
+        .end
+    };
+    assert_eq!(run(20.0), pietra::sim::EndReason::AttitudeLimit);
+    assert_ne!(run(40.0), pietra::sim::EndReason::AttitudeLimit);
+}

@@ -197,9 +197,7 @@ fn run_path(out: &Path, job: &Job) -> PathBuf {
 }
 
 fn model_path(out: &Path, job: &Job) -> PathBuf {
-    out.join("learning")
-        .join("models")
-        .join(format!("{}.bin", job.key()))
+    model_file(out, &job.key())
 }
 
 fn save_run(path: &Path, r: &RunResult, fingerprint: u64, n_test: usize) -> Result<()> {
@@ -326,6 +324,28 @@ pub struct LearnOutcome {
     pub tau: f64,
 }
 
+/// The fingerprint of the learning stage's files: the dataset, `[learning]` and `[prior]`.
+pub fn fingerprint(sc: &Scenario, d: &Dataset) -> u64 {
+    d.index.fingerprint
+        ^ crate::config::fnv1a64(
+            serde_json::to_string(&sc.learning)
+                .unwrap_or_default()
+                .as_bytes(),
+        )
+        ^ crate::config::fnv1a64(
+            serde_json::to_string(&sc.prior)
+                .unwrap_or_default()
+                .as_bytes(),
+        )
+}
+
+/// Where the weights of a training are.
+pub fn model_file(out: &Path, key: &str) -> PathBuf {
+    out.join("learning")
+        .join("models")
+        .join(format!("{key}.bin"))
+}
+
 /// Runs the learning benchmark of `sc` on the dataset in `out`.
 pub fn learn(
     sc: &Scenario,
@@ -344,17 +364,7 @@ pub fn learn(
             data.test.len()
         )));
     }
-    let fp = d.index.fingerprint
-        ^ crate::config::fnv1a64(
-            serde_json::to_string(&sc.learning)
-                .unwrap_or_default()
-                .as_bytes(),
-        )
-        ^ crate::config::fnv1a64(
-            serde_json::to_string(&sc.prior)
-                .unwrap_or_default()
-                .as_bytes(),
-        );
+    let fp = fingerprint(sc, d);
     let net_cfg = net_config(&sc.learning, &data);
     let all = jobs(&sc.learning);
     progress.begin("trainings", all.len() as u64);

@@ -76,22 +76,11 @@ impl CvarMap {
         }
     }
 
-    /// Index of the cell and yaw bin of a pose, `None` off the map.
+    /// Index of the cell and yaw bin of a pose, `None` off the map (the planner's own lookup,
+    /// in f32).
     #[inline]
     pub fn index(&self, x_m: f32, y_m: f32, yaw_rad: f32) -> Option<usize> {
-        if x_m < 0.0 || y_m < 0.0 {
-            return None;
-        }
-        let (ix, iy) = (
-            (x_m as f64 / self.cell_m) as usize,
-            (y_m as f64 / self.cell_m) as usize,
-        );
-        if ix >= self.nx || iy >= self.ny {
-            return None;
-        }
-        let turns = yaw_rad as f64 / std::f64::consts::TAU;
-        let k = ((turns - turns.floor()) * self.n_yaw as f64).round() as usize % self.n_yaw;
-        Some((iy * self.nx + ix) * self.n_yaw + k)
+        super::mppi::Lookup::new(self, 0.0).index(x_m, y_m, yaw_rad)
     }
 
     /// The four CVaR values at slot `i` (from [`CvarMap::index`]).

@@ -1,9 +1,39 @@
 //! MPPI as a [`Driver`] of the simulated car: it replans at a fixed rate of simulated time
-//! (paper: 10 Hz) and holds its command in between.
+//! (paper: 10 Hz), holds its command in between, logs the car at every replanning step, fails
+//! the task when |roll| or |pitch| passes the attitude limit, and can trace its sampled rollouts
+//! and chosen plans for recordings.
 
 use super::cvar_map::CvarMap;
 use super::mppi::Mppi;
 use crate::sim::{CarState, Command, Driver};
+
+/// The car and the command at one replanning step.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PlanStep {
+    /// Simulated time.
+    pub t_s: f32,
+    /// Chassis position (map frame).
+    pub pos_m: [f32; 3],
+    /// Roll, pitch, yaw.
+    pub rpy_rad: [f32; 3],
+    /// Forward speed (body frame).
+    pub speed_mps: f32,
+    /// Commanded speed.
+    pub cmd_speed_mps: f32,
+    /// Commanded steering angle.
+    pub cmd_steer_rad: f32,
+}
+
+/// What the planner considered at one replanning step (recordings only).
+#[derive(Debug, Clone, PartialEq)]
+pub struct PlanTrace {
+    /// Simulated time.
+    pub t_s: f64,
+    /// The chosen plan's path (x, y) after the update.
+    pub plan: Vec<[f32; 2]>,
+    /// Paths of a subset of the sampled rollouts.
+    pub samples: Vec<Vec<[f32; 2]>>,
+}
 
 /// Drives the car towards `goal` with MPPI on `map`.
 pub struct MppiDriver<'a> {
@@ -13,6 +43,10 @@ pub struct MppiDriver<'a> {
     period_s: f64,
     next_plan_s: f64,
     command: Command,
+    attitude_limit_rad: Option<f64>,
+    log: Vec<PlanStep>,
+    trace_samples: usize,
+    traces: Vec<PlanTrace>,
 }
 
 impl<'a> MppiDriver<'a> {
@@ -25,7 +59,33 @@ impl<'a> MppiDriver<'a> {
             period_s,
             next_plan_s: 0.0,
             command: Command::default(),
+            attitude_limit_rad: None,
+            log: Vec::new(),
+            trace_samples: 0,
+            traces: Vec::new(),
         }
+    }
+
+    /// Fails the task (see [`Driver::violated`]) when |roll| or |pitch| exceeds `limit_rad`.
+    pub fn with_attitude_limit(mut self, limit_rad: f64) -> Self {
+        self.attitude_limit_rad = Some(limit_rad);
+        self
+    }
+
+    /// Keeps, at every replanning step, the chosen plan and the first `n` sampled rollouts.
+    pub fn with_trace(mut self, n: usize) -> Self {
+        self.trace_samples = n.min(self.mppi.config().n_rollouts);
+        self
+    }
+
+    /// The log, one entry per replanning step.
+    pub fn log(&self) -> &[PlanStep] {
+        &self.log
+    }
+
+    /// The traces (empty unless [`MppiDriver::with_trace`]).
+    pub fn traces(&self) -> &[PlanTrace] {
+        &self.traces
     }
 
     fn distance(&self, s: &CarState) -> f32 {
@@ -43,11 +103,39 @@ impl Driver for MppiDriver<'_> {
                 steer_rad: delta as f64,
             };
             self.next_plan_s += self.period_s;
+            let f = |a: [f64; 3]| [a[0] as f32, a[1] as f32, a[2] as f32];
+            self.log.push(PlanStep {
+                t_s: t_s as f32,
+                pos_m: f(s.pos_m),
+                rpy_rad: f(s.rpy_rad),
+                speed_mps: s.vel_body_mps[0] as f32,
+                cmd_speed_mps: v,
+                cmd_steer_rad: delta,
+            });
+            if self.trace_samples > 0 {
+                let mut samples = vec![Vec::new(); self.trace_samples];
+                for (k, out) in samples.iter_mut().enumerate() {
+                    self.mppi.sample_path(self.map, state, self.goal, k, out);
+                }
+                // The plan applied now is u0 followed by the shifted warm start.
+                let mut controls = vec![[v, delta]];
+                controls.extend_from_slice(self.mppi.nominal());
+                controls.pop();
+                let mut plan = Vec::new();
+                self.mppi
+                    .path_of(self.map, state, self.goal, &controls, &mut plan);
+                self.traces.push(PlanTrace { t_s, plan, samples });
+            }
         }
         self.command
     }
 
     fn done(&self, s: &CarState) -> bool {
         self.distance(s) <= self.mppi.config().goal_radius_m
+    }
+
+    fn violated(&self, s: &CarState) -> bool {
+        self.attitude_limit_rad
+            .is_some_and(|l| s.rpy_rad[0].abs() > l || s.rpy_rad[1].abs() > l)
     }
 }

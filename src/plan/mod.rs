@@ -3,8 +3,7 @@
 //! bicycle) whose traction comes from the map's left-tail CVaR and whose roll / pitch
 //! constraints use its right-tail CVaR.
 //!
-//! Status: CVaR maps (also from a trained model), the solver and its simulator driver are here;
-//! the closed-loop benchmark (issue 5) is not yet.
+//! The closed-loop benchmark that drives the simulated car with these is `bench::navigation`.
 
 mod build;
 mod cvar_map;
@@ -13,5 +12,5 @@ mod mppi;
 
 pub use build::{MapModel, cvar_maps};
 pub use cvar_map::CvarMap;
-pub use driver::MppiDriver;
+pub use driver::{MppiDriver, PlanStep, PlanTrace};
 pub use mppi::{Mppi, MppiConfig};

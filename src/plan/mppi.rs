@@ -46,6 +46,8 @@ pub struct MppiConfig {
     pub distance_weight: f32,
     /// Extra cost per second spent in cells flagged OOD (0: no OOD avoidance).
     pub ood_cost: f32,
+    /// Rollouts must keep this distance from the map's edges (a step outside is a violation).
+    pub bounds_margin_m: f32,
 }
 
 impl Default for MppiConfig {
@@ -67,6 +69,39 @@ impl Default for MppiConfig {
             violation_cost: 1000.0,
             distance_weight: 0.1,
             ood_cost: 0.0,
+            bounds_margin_m: 0.0,
+        }
+    }
+}
+
+impl MppiConfig {
+    /// The solver of a scenario's `[navigation]` section, with the vehicle's wheelbase.
+    pub fn from_scenario(
+        n: &crate::config::NavigationConfig,
+        v: &crate::config::VehicleConfig,
+        ood_avoidance: bool,
+    ) -> MppiConfig {
+        MppiConfig {
+            n_rollouts: n.rollouts,
+            horizon: ((n.horizon_s / n.dt_s).round() as usize).max(1),
+            dt_s: n.dt_s as f32,
+            v_max: n.v_max_mps as f32,
+            delta_max_rad: n.delta_max_deg.to_radians() as f32,
+            wheelbase_m: v.wheelbase_m as f32,
+            noise_std: [n.noise_std[0] as f32, n.noise_std[1] as f32],
+            noise_correlation: n.noise_correlation as f32,
+            lambda: n.lambda as f32,
+            goal_radius_m: n.goal_radius_m as f32,
+            roll_max_rad: n.attitude_limit_deg.to_radians() as f32,
+            pitch_max_rad: n.attitude_limit_deg.to_radians() as f32,
+            violation_cost: n.violation_cost as f32,
+            distance_weight: n.distance_weight as f32,
+            ood_cost: if ood_avoidance {
+                n.ood_cost as f32
+            } else {
+                0.0
+            },
+            bounds_margin_m: n.bounds_margin_m as f32,
         }
     }
 }
@@ -76,6 +111,8 @@ pub struct Mppi {
     cfg: MppiConfig,
     /// Nominal controls `[horizon][2]` (speed, steering).
     nominal: Vec<[f32; 2]>,
+    /// The nominal the last solve sampled around (before its update), for [`Mppi::sample_path`].
+    sampled_nominal: Vec<[f32; 2]>,
     /// Perturbations `[rollout][step][2]` after clipping.
     eps: Vec<[f32; 2]>,
     costs: Vec<f32>,
@@ -86,11 +123,13 @@ impl Mppi {
     /// A solver whose noise comes from `seed`.
     pub fn new(cfg: MppiConfig, seed: u64) -> Mppi {
         let nominal = vec![[cfg.v_max * 0.5, 0.0]; cfg.horizon];
+        let sampled_nominal = nominal.clone();
         let eps = vec![[0.0; 2]; cfg.n_rollouts * cfg.horizon];
         let costs = vec![0.0; cfg.n_rollouts];
         Mppi {
             cfg,
             nominal,
+            sampled_nominal,
             eps,
             costs,
             rng: Rng::seed_from_u64(seed),
@@ -116,30 +155,61 @@ impl Mppi {
         goal: [f32; 2],
         u: impl Fn(usize) -> [f32; 2],
     ) -> (f32, bool) {
+        self.rollout(map, state, goal, u, |_, _| {})
+    }
+
+    /// The rollout of [`Mppi::rollout_cost`], calling `visit(x, y)` at every state it reaches.
+    #[inline(always)]
+    fn rollout(
+        &self,
+        map: &CvarMap,
+        state: [f32; 3],
+        goal: [f32; 2],
+        u: impl Fn(usize) -> [f32; 2],
+        mut visit: impl FnMut(f32, f32),
+    ) -> (f32, bool) {
         let c = &self.cfg;
+        let look = Lookup::new(map, c.bounds_margin_m);
+        let r2 = c.goal_radius_m * c.goal_radius_m;
+        let step_cost = c.dt_s;
+        let dist_cost = c.dt_s * c.distance_weight;
+        let ood_cost = c.dt_s * c.ood_cost;
+        let turn = c.dt_s / c.wheelbase_m;
         let [mut x, mut y, mut th] = state;
         let mut cost = 0.0f32;
+        visit(x, y);
+        let on_map = Lookup::new(map, 0.0);
         for t in 0..c.horizon {
-            let d = (x - goal[0]).hypot(y - goal[1]);
-            if d <= c.goal_radius_m {
+            let (dx, dy) = (x - goal[0], y - goal[1]);
+            let d2 = dx * dx + dy * dy;
+            if d2 <= r2 {
                 return (cost, true);
             }
-            let Some(i) = map.index(x, y, th) else {
-                return (cost + c.violation_cost, false);
+            // The start is where the car is: constraints apply to the states the controls reach.
+            let slot = if t == 0 {
+                on_map.index(x, y, th)
+            } else {
+                look.index(x, y, th)
+            };
+            let Some(i) = slot else {
+                return (cost + self.violation(t, d2.sqrt()), false);
             };
             let [p1, p2, roll, pitch] = map.at(i);
-            if roll > c.roll_max_rad || pitch > c.pitch_max_rad {
-                return (cost + c.violation_cost, false);
+            if t > 0 && (roll > c.roll_max_rad || pitch > c.pitch_max_rad) {
+                return (cost + self.violation(t, d2.sqrt()), false);
             }
             let [v, delta] = u(t);
             // eq. bicycle with psi1, psi2 replaced by their left-tail CVaR.
-            x += c.dt_s * p1 * v * th.cos();
-            y += c.dt_s * p1 * v * th.sin();
-            th += c.dt_s * p2 * v * delta.tan() / c.wheelbase_m;
-            cost += c.dt_s * (1.0 + c.distance_weight * d);
+            let (s, co) = th.sin_cos();
+            let dist = c.dt_s * p1 * v;
+            x += dist * co;
+            y += dist * s;
+            th += turn * p2 * v * delta.tan();
+            cost += step_cost + dist_cost * d2.sqrt();
             if map.ood[i] != 0 {
-                cost += c.dt_s * c.ood_cost;
+                cost += ood_cost;
             }
+            visit(x, y);
         }
         let d = (x - goal[0]).hypot(y - goal[1]);
         // Cost-to-go: the remaining distance at full speed.
@@ -149,6 +219,62 @@ impl Mppi {
             d / c.v_max
         };
         (cost + ctg, true)
+    }
+
+    /// Cost of a rollout that breaks a constraint at step `t`, `d` from the goal: it stops
+    /// there for the rest of the horizon (time and distance terms), still owes the cost-to-go,
+    /// and pays `violation_cost` scaled by the share of the horizon left. So a feasible rollout
+    /// beats any violating one, a later violation beats an earlier one, and among violating
+    /// rollouts progress still counts (no uniform weights when every sample violates).
+    #[inline(always)]
+    fn violation(&self, t: usize, d: f32) -> f32 {
+        let c = &self.cfg;
+        let left = (c.horizon - t) as f32;
+        left * c.dt_s * (1.0 + c.distance_weight * d)
+            + d / c.v_max
+            + c.violation_cost * left / c.horizon as f32
+    }
+
+    /// The path `(x, y)` of sampled rollout `k` of the last solve, into `out` (cleared first),
+    /// up to where it ended. For recordings; allocates only if `out` must grow.
+    pub fn sample_path(
+        &self,
+        map: &CvarMap,
+        state: [f32; 3],
+        goal: [f32; 2],
+        k: usize,
+        out: &mut Vec<[f32; 2]>,
+    ) {
+        out.clear();
+        let h = self.cfg.horizon;
+        let (nom, eps) = (&self.sampled_nominal, &self.eps[k * h..(k + 1) * h]);
+        self.rollout(
+            map,
+            state,
+            goal,
+            |t| [nom[t][0] + eps[t][0], nom[t][1] + eps[t][1]],
+            |x, y| out.push([x, y]),
+        );
+    }
+
+    /// The path of a control sequence (e.g. the plan chosen by the last solve) into `out`.
+    pub fn path_of(
+        &self,
+        map: &CvarMap,
+        state: [f32; 3],
+        goal: [f32; 2],
+        controls: &[[f32; 2]],
+        out: &mut Vec<[f32; 2]>,
+    ) {
+        out.clear();
+        let last = controls.len().saturating_sub(1);
+        self.rollout(
+            map,
+            state,
+            goal,
+            |t| controls.get(t).copied().unwrap_or(controls[last]),
+            |x, y| out.push([x, y]),
+        );
     }
 
     /// One MPPI iteration from `state` towards `goal`; returns the control to apply now and
@@ -179,6 +305,7 @@ impl Mppi {
                 self.eps[k * h + t] = [v - v0, d - d0];
             }
         }
+        self.sampled_nominal.copy_from_slice(&self.nominal);
         for k in 0..k_n {
             let (nom, eps) = (&self.nominal, &self.eps[k * h..(k + 1) * h]);
             let (cost, _) = self.rollout_cost(map, state, goal, |t| {
@@ -211,6 +338,49 @@ impl Mppi {
         let last = self.nominal[h - 2];
         self.nominal[h - 1] = last;
         u0
+    }
+}
+
+/// Cell and heading-bin lookup with the reciprocals precomputed (the rollout's inner loop).
+pub(super) struct Lookup {
+    inv_cell: f32,
+    lo: f32,
+    hi_x: f32,
+    hi_y: f32,
+    nx: usize,
+    ny: usize,
+    n_yaw: usize,
+    yaw_scale: f32,
+}
+
+impl Lookup {
+    #[inline(always)]
+    pub(super) fn new(map: &CvarMap, margin: f32) -> Lookup {
+        Lookup {
+            inv_cell: (1.0 / map.cell_m) as f32,
+            lo: margin,
+            hi_x: map.size_x_m() as f32 - margin,
+            hi_y: map.size_y_m() as f32 - margin,
+            nx: map.nx,
+            ny: map.ny,
+            n_yaw: map.n_yaw,
+            yaw_scale: map.n_yaw as f32 / std::f32::consts::TAU,
+        }
+    }
+
+    /// The slot of [`CvarMap::index`], `None` within the margin of an edge or off the map.
+    #[inline(always)]
+    pub(super) fn index(&self, x: f32, y: f32, yaw: f32) -> Option<usize> {
+        if !(x >= self.lo && y >= self.lo && x < self.hi_x && y < self.hi_y) {
+            return None;
+        }
+        let (ix, iy) = ((x * self.inv_cell) as usize, (y * self.inv_cell) as usize);
+        if ix >= self.nx || iy >= self.ny {
+            return None;
+        }
+        let b = (yaw * self.yaw_scale).round().rem_euclid(self.n_yaw as f32) as usize;
+        let k = if b >= self.n_yaw { 0 } else { b };
+        Some((iy * self.nx + ix) * self.n_yaw + k)
     }
 }
 
@@ -306,6 +476,37 @@ mod tests {
         let nom = m.nominal().to_vec();
         let (_, feasible) = m.rollout_cost(&map, state, goal, |t| nom[t]);
         assert!(feasible, "the nominal plan crosses the wall");
+    }
+
+    #[test]
+    fn feasible_beats_violating_and_a_later_violation_beats_an_earlier_one() {
+        let mut map = CvarMap::uniform(60, 20, 0.5, 13, [1.0, 1.0, 0.0, 0.0]);
+        for iy in 0..20 {
+            for ix in 30..32 {
+                map.set_cell(ix, iy, [1.0, 1.0, 1.0, 0.0]); // a wall at x = 15..16 m
+            }
+        }
+        let m = Mppi::new(MppiConfig::default(), 0);
+        let goal = [29.0f32, 5.0];
+        // Full speed from x = 11 hits the wall after ~4 s; from x = 13 after ~2 s.
+        let (late, ok_late) = m.rollout_cost(&map, [11.0, 5.0, 0.0], goal, |_| [1.0, 0.0]);
+        let (early, ok_early) = m.rollout_cost(&map, [13.0, 5.0, 0.0], goal, |_| [1.0, 0.0]);
+        assert!(!ok_late && !ok_early);
+        assert!(early > late, "early {early} vs late {late}");
+        // Standing still in front of the wall is feasible and beats both.
+        let (stay, ok) = m.rollout_cost(&map, [11.0, 5.0, 0.0], goal, |_| [0.0, 0.0]);
+        assert!(ok && stay < late, "stay {stay} vs late {late}");
+        // The start cell itself is never a violation: the car is where it is.
+        let (_, ok_start) = m.rollout_cost(&map, [15.2, 5.0, 0.0], goal, |_| [0.0, 0.0]);
+        assert!(!ok_start, "standing on the wall stays on the wall at t = 1");
+        let inside = m
+            .rollout_cost(&map, [15.2, 5.0, 0.0], goal, |_| [1.0, 0.0])
+            .0;
+        assert!(
+            inside
+                < m.rollout_cost(&map, [15.2, 5.0, 0.0], goal, |_| [0.0, 0.0])
+                    .0
+        );
     }
 
     #[test]

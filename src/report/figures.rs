@@ -222,3 +222,119 @@ pub fn error_vs_unevenness(
         Ok(())
     })
 }
+
+/// One bar group of the navigation figure: method, and per alpha `(alpha, success rate, time to
+/// goal mean, time to goal std)` (NaN times where no trial succeeded).
+pub type NavSeries = (String, Vec<(f64, f64, f64, f64)>);
+
+/// The paper's navigation figure: success rate (left) and time to goal of the successful trials
+/// with its standard deviation (right), per method, grouped by risk tolerance alpha.
+pub fn draw_navigation(path: &Path, series: &[NavSeries]) -> Result<()> {
+    let mut alphas: Vec<f64> = series
+        .iter()
+        .flat_map(|(_, v)| v.iter().map(|x| x.0))
+        .collect();
+    alphas.sort_by(f64::total_cmp);
+    alphas.dedup();
+    let n_groups = alphas.len().max(1);
+    let n_methods = series.len().max(1);
+    let t_max = series
+        .iter()
+        .flat_map(|(_, v)| {
+            v.iter()
+                .filter(|x| x.2.is_finite())
+                .map(|x| x.2 + x.3.max(0.0))
+        })
+        .fold(1.0, f64::max)
+        * 1.15;
+    let width = 0.8 / n_methods as f64;
+    let bar_x = |group: usize, i: usize| group as f64 - 0.4 + (i as f64 + 0.5) * width;
+    let group_of = |a: f64| alphas.iter().position(|&x| x == a).unwrap_or(0);
+    render_png(path, 1300, 560, |root| {
+        let panels = root.split_evenly((1, 2));
+        for (p, area) in panels.iter().enumerate() {
+            let (title, y_max, y_desc) = if p == 0 {
+                ("Success rate", 1.35, "success rate")
+            } else {
+                (
+                    "Time to goal (successful trials)",
+                    t_max,
+                    "time to goal [s]",
+                )
+            };
+            let mut chart = ChartBuilder::on(area)
+                .caption(title, ("sans-serif", 22))
+                .margin(12)
+                .x_label_area_size(44)
+                .y_label_area_size(60)
+                .build_cartesian_2d(-0.5..n_groups as f64 - 0.5, 0.0..y_max)
+                .map_err(plot_err)?;
+            let labels = alphas.clone();
+            chart
+                .configure_mesh()
+                .disable_x_mesh()
+                .x_labels(n_groups.max(2) * 2 + 1)
+                .x_label_formatter(&|x: &f64| {
+                    let g = x.round();
+                    if (x - g).abs() < 1e-6 && g >= 0.0 && (g as usize) < labels.len() {
+                        format!("alpha = {}", labels[g as usize])
+                    } else {
+                        String::new()
+                    }
+                })
+                .x_desc("risk tolerance")
+                .y_desc(y_desc)
+                .label_style(("sans-serif", 15))
+                .draw()
+                .map_err(plot_err)?;
+            for (i, (name, pts)) in series.iter().enumerate() {
+                let col = Palette99::pick(i).to_rgba();
+                let bars: Vec<Rectangle<(f64, f64)>> = pts
+                    .iter()
+                    .filter_map(|&(a, s, m, _)| {
+                        let y = if p == 0 { s } else { m };
+                        y.is_finite().then(|| {
+                            let x = bar_x(group_of(a), i);
+                            Rectangle::new(
+                                [(x - width / 2.0, 0.0), (x + width / 2.0, y)],
+                                col.filled(),
+                            )
+                        })
+                    })
+                    .collect();
+                chart
+                    .draw_series(bars)
+                    .map_err(plot_err)?
+                    .label(name.clone())
+                    .legend(move |(x, y)| {
+                        Rectangle::new([(x, y - 6), (x + 14, y + 6)], col.filled())
+                    });
+                if p == 1 {
+                    let whiskers: Vec<PathElement<(f64, f64)>> = pts
+                        .iter()
+                        .filter(|x| x.2.is_finite() && x.3.is_finite())
+                        .map(|&(a, _, m, sd)| {
+                            let x = bar_x(group_of(a), i);
+                            PathElement::new(
+                                vec![(x, (m - sd).max(0.0)), (x, m + sd)],
+                                BLACK.stroke_width(2),
+                            )
+                        })
+                        .collect();
+                    chart.draw_series(whiskers).map_err(plot_err)?;
+                }
+            }
+            if p == 0 {
+                chart
+                    .configure_series_labels()
+                    .position(SeriesLabelPosition::UpperRight)
+                    .background_style(WHITE.mix(0.85))
+                    .border_style(BLACK)
+                    .label_font(("sans-serif", 14))
+                    .draw()
+                    .map_err(plot_err)?;
+            }
+        }
+        Ok(())
+    })
+}

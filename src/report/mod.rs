@@ -4,6 +4,7 @@
 mod dataset_report;
 mod figures;
 mod learning_report;
+mod navigation_report;
 #[cfg(feature = "rerun")]
 pub mod rerun;
 mod table;
@@ -11,8 +12,11 @@ mod table;
 pub use dataset_report::{
     DatasetReport, SplitRow, unevenness_figure_from_csv, write_dataset_report,
 };
-pub use figures::{draw_unevenness, error_vs_unevenness, unevenness_hist};
+pub use figures::{
+    NavSeries, draw_navigation, draw_unevenness, error_vs_unevenness, unevenness_hist,
+};
 pub use learning_report::{
     auroc, binned_figure_from_csv, masked_error, tables_from_csv, write_learning_report,
 };
+pub use navigation_report::{FAILURES, summary_from_csv, write_navigation_report};
 pub use table::Table;

@@ -6,12 +6,17 @@
 //! `sim_time` timeline, coloured by the traction at that time.
 
 use re_sdk::{RecordingStream, RecordingStreamBuilder};
-use re_sdk_types::archetypes::{Mesh3D, Points3D, ViewCoordinates};
-use re_sdk_types::components::Color;
+use re_sdk_types::archetypes::{
+    Boxes3D, Image, LineStrips3D, Mesh3D, Points3D, TextDocument, ViewCoordinates,
+};
+use re_sdk_types::components::{Color, RotationQuat};
+use re_sdk_types::datatypes::Quaternion;
 use std::path::Path;
 
+use crate::bench::navigation::TrialResult;
 use crate::dataset::Dataset;
 use crate::error::{Error, Result};
+use crate::plan::{CvarMap, PlanTrace};
 use crate::terrain::Map;
 
 /// An open recording.
@@ -136,8 +141,145 @@ impl Recorder {
         Ok(())
     }
 
+    /// Logs `archetype` at `entity` on the current time.
+    pub fn log(&self, entity: &str, archetype: &impl re_sdk::AsComponents) -> Result<()> {
+        self.rec
+            .log(entity, archetype)
+            .map_err(|e| rr_err(&self.path, e))
+    }
+
+    /// Logs `archetype` at `entity` as static.
+    pub fn log_static(&self, entity: &str, archetype: &impl re_sdk::AsComponents) -> Result<()> {
+        self.rec
+            .log_static(entity, archetype)
+            .map_err(|e| rr_err(&self.path, e))
+    }
+
     /// Flushes everything to disk.
     pub fn finish(self) -> Result<()> {
         self.rec.flush_blocking().map_err(|e| rr_err(&self.path, e))
     }
+}
+
+/// The quaternion `[x, y, z, w]` of ZYX Euler angles (roll, pitch, yaw).
+fn quat_from_rpy([r, p, y]: [f32; 3]) -> [f32; 4] {
+    let ((sr, cr), (sp, cp), (sy, cy)) = (
+        (r / 2.0).sin_cos(),
+        (p / 2.0).sin_cos(),
+        (y / 2.0).sin_cos(),
+    );
+    [
+        sr * cp * cy - cr * sp * sy,
+        cr * sp * cy + sr * cp * sy,
+        cr * cp * sy - sr * sp * cy,
+        cr * cp * cy + sr * sp * sy,
+    ]
+}
+
+/// The CVaR of psi1 at heading bin `k` as an RGB image, north up.
+fn cvar_image(m: &CvarMap, k: usize) -> Image {
+    let mut px = Vec::with_capacity(m.nx * m.ny * 3);
+    for row in 0..m.ny {
+        let iy = m.ny - 1 - row;
+        for ix in 0..m.nx {
+            let v = m.at((iy * m.nx + ix) * m.n_yaw + k)[0];
+            let c = traction_colour(v as f64).to_array();
+            px.extend_from_slice(&c[..3]);
+        }
+    }
+    Image::from_rgb24(px, [m.nx as u32, m.ny as u32])
+}
+
+/// A recording of one navigation trial: terrain, start and goal, the car's pose over simulated
+/// time, the CVaR map of psi1 at the car's heading bin, and MPPI's sampled rollouts and chosen
+/// plan at every replanning step.
+///
+/// Entities: `world/terrain`, `world/start`, `world/goal`, `world/path` (static), `world/car`,
+/// `world/mppi/samples`, `world/mppi/plan` (on `sim_time`), `cvar/psi1` (image, re-logged when
+/// the heading bin changes), `info` (the trial's outcome as text).
+pub fn record_navigation(
+    path: &Path,
+    terrain: &Map,
+    cmap: &CvarMap,
+    r: &TrialResult,
+    traces: &[PlanTrace],
+    goal_radius_m: f64,
+) -> Result<()> {
+    let rec = Recorder::create(path, "pietra-navigate")?;
+    rec.log_terrain("world/terrain", terrain, 0.5)?;
+    let lift = |x: f32, y: f32| [x, y, terrain.height_at(x as f64, y as f64) as f32 + 0.3];
+    let (s, g) = (r.pair.start, r.pair.goal);
+    rec.log_static(
+        "world/start",
+        &Points3D::new([lift(s[0] as f32, s[1] as f32)])
+            .with_colors([Color::from_rgb(40, 90, 230)])
+            .with_radii([0.5f32]),
+    )?;
+    let ring: Vec<[f32; 3]> = (0..=48)
+        .map(|i| {
+            let a = i as f64 / 48.0 * std::f64::consts::TAU;
+            lift(
+                (g[0] + goal_radius_m * a.cos()) as f32,
+                (g[1] + goal_radius_m * a.sin()) as f32,
+            )
+        })
+        .collect();
+    rec.log_static(
+        "world/goal",
+        &LineStrips3D::new([ring]).with_colors([Color::from_rgb(40, 200, 60)]),
+    )?;
+    let driven: Vec<[f32; 3]> = r.log.iter().map(|p| lift(p.pos_m[0], p.pos_m[1])).collect();
+    rec.log_static(
+        "world/path",
+        &LineStrips3D::new([driven]).with_colors([Color::from_rgb(30, 30, 30)]),
+    )?;
+    rec.log_static(
+        "info",
+        &TextDocument::new(format!(
+            "{} alpha {} map {} pair {}: {} after {:.1} s, path {:.1} m, max roll {:.1} deg, max pitch {:.1} deg, model {}",
+            r.trial.method,
+            r.trial.alpha,
+            r.trial.map_id,
+            r.trial.pair,
+            r.end.name(),
+            r.duration_s,
+            r.path_length_m,
+            r.max_roll_deg,
+            r.max_pitch_deg,
+            r.model_key
+        )),
+    )?;
+    let mut last_bin = usize::MAX;
+    for (i, p) in r.log.iter().enumerate() {
+        rec.stream().set_duration_secs("sim_time", p.t_s as f64);
+        let q = quat_from_rpy(p.rpy_rad);
+        rec.log(
+            "world/car",
+            &Boxes3D::from_centers_and_half_sizes([p.pos_m], [[1.7f32, 0.9, 0.4]])
+                .with_quaternions([RotationQuat(Quaternion::from_xyzw(q))])
+                .with_colors([Color::from_rgb(230, 120, 30)]),
+        )?;
+        if let Some(slot) = cmap.index(p.pos_m[0], p.pos_m[1], p.rpy_rad[2]) {
+            let bin = slot % cmap.n_yaw;
+            if bin != last_bin {
+                rec.log("cvar/psi1", &cvar_image(cmap, bin))?;
+                last_bin = bin;
+            }
+        }
+        if let Some(t) = traces.get(i) {
+            let lifted = |v: &[[f32; 2]]| v.iter().map(|q| lift(q[0], q[1])).collect::<Vec<_>>();
+            rec.log(
+                "world/mppi/samples",
+                &LineStrips3D::new(t.samples.iter().map(|v| lifted(v)))
+                    .with_colors([Color::from_unmultiplied_rgba(120, 120, 220, 110)]),
+            )?;
+            rec.log(
+                "world/mppi/plan",
+                &LineStrips3D::new([lifted(&t.plan)])
+                    .with_colors([Color::from_rgb(220, 30, 200)])
+                    .with_radii([0.08f32]),
+            )?;
+        }
+    }
+    rec.finish()
 }

@@ -26,17 +26,20 @@ pub enum EndReason {
     NonFinite = 4,
     /// A planner reached its goal (navigation only).
     Goal = 5,
+    /// |roll| or |pitch| passed the driver's attitude limit (navigation only).
+    AttitudeLimit = 6,
 }
 
 impl EndReason {
     /// All reasons, in code order.
-    pub const ALL: [EndReason; 6] = [
+    pub const ALL: [EndReason; 7] = [
         EndReason::TimeLimit,
         EndReason::Rollover,
         EndReason::Stuck,
         EndReason::LeftMap,
         EndReason::NonFinite,
         EndReason::Goal,
+        EndReason::AttitudeLimit,
     ];
     /// Name used in CSV files.
     pub fn name(self) -> &'static str {
@@ -47,6 +50,7 @@ impl EndReason {
             EndReason::LeftMap => "left_map",
             EndReason::NonFinite => "non_finite",
             EndReason::Goal => "goal",
+            EndReason::AttitudeLimit => "attitude_limit",
         }
     }
     /// Inverse of the `u8` code.
@@ -111,6 +115,10 @@ pub trait Driver {
     fn command(&mut self, t_s: f64, state: &CarState) -> Command;
     /// Whether the driver considers its task done (a planner at its goal).
     fn done(&self, _state: &CarState) -> bool {
+        false
+    }
+    /// Whether the state breaks a limit of the driver's task (a planner's roll / pitch limit).
+    fn violated(&self, _state: &CarState) -> bool {
         false
     }
 }
@@ -194,6 +202,10 @@ pub fn run_episode(
         log.push(StepLog::new(&state, cmd, t));
         if state.tilt_rad > rollover {
             end = EndReason::Rollover;
+            break;
+        }
+        if driver.violated(&state) {
+            end = EndReason::AttitudeLimit;
             break;
         }
         let (cy, sy) = (state.rpy_rad[2].cos(), state.rpy_rad[2].sin());

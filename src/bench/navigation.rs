@@ -1,0 +1,1044 @@
+//! The navigation benchmark (paper sec. sim_nav_results): on each test map, seeded start-goal
+//! pairs; for each method and risk level a CVaR map from the method's selected model (or the
+//! physics prior); the multibody car driven by MPPI at 10 Hz until goal, attitude violation,
+//! immobilisation, leaving the map or the time limit.
+//!
+//! Resumable: CVaR maps are cached in `navigation/cvar_maps/`, every finished trial writes
+//! `navigation/trials/<key>.bin` atomically, and a re-run skips both. Trials run in parallel,
+//! one per rayon task; each trial's MPPI noise comes from its (map, pair), so every method meets
+//! the same random numbers on the same task and nothing depends on the thread count.
+
+use rayon::prelude::*;
+use std::collections::{BTreeMap, BTreeSet};
+use std::path::{Path, PathBuf};
+
+use crate::config::{NAV_METHODS, RecordSpec, Scenario, Split, TrialConfig, fnv1a64};
+use crate::dataset::{Dataset, FeatureLayout, Progress, load_map};
+use crate::error::{Error, Result};
+use crate::model::load_model;
+use crate::plan::{
+    CvarMap, MapModel, Mppi, MppiConfig, MppiDriver, PlanStep, PlanTrace, cvar_maps,
+};
+use crate::prior::{ParamBins, PhysicsPrior};
+use crate::rng::{self, Stage};
+use crate::sim::{EndReason, run_episode};
+use crate::storage::{Container, Data};
+use crate::terrain::{Map, SpawnPose};
+use crate::train::{Method, Trained};
+
+use super::learning::{self, method_by_name, model_file};
+
+/// The model a navigation method plans with (`None`: the physics prior) and whether it avoids
+/// OOD cells.
+pub fn nav_method(name: &str) -> Option<(Option<Method>, bool)> {
+    Some(match name {
+        "PIETRA" => (Some(Method::Pietra), false),
+        "PIETRA+avoid" => (Some(Method::Pietra), true),
+        "EVORA" => (Some(Method::Evora), true),
+        "PI" => (Some(Method::Pi), false),
+        "Vanilla" => (Some(Method::Vanilla), false),
+        "Physics prior" => (None, false),
+        _ => return None,
+    })
+}
+
+/// A file-name form of a method name.
+fn slug(name: &str) -> String {
+    name.replace(['+', ' '], "-")
+}
+
+/// Name of a CVaR-map source (a learned method or the physics prior).
+fn source_name(m: Option<Method>) -> &'static str {
+    m.map_or("Physics prior", Method::name)
+}
+
+/// One closed-loop trial.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Trial {
+    /// Navigation method (one of [`NAV_METHODS`]).
+    pub method: String,
+    /// Risk tolerance.
+    pub alpha: f64,
+    /// Map id.
+    pub map_id: usize,
+    /// Pair index on the map.
+    pub pair: usize,
+}
+
+impl Trial {
+    /// File-name key.
+    pub fn key(&self) -> String {
+        format!(
+            "{}_a{}_m{:03}_p{:02}",
+            slug(&self.method),
+            self.alpha,
+            self.map_id,
+            self.pair
+        )
+    }
+}
+
+/// A start and a goal.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Pair {
+    /// Start position; the car starts facing the goal.
+    pub start: [f64; 2],
+    /// Goal position.
+    pub goal: [f64; 2],
+}
+
+/// The seeded start-goal pairs of `map`: `pairs_per_map` pairs `pair_distance_m` apart, both
+/// ends at least `pair_margin_m` inside the map.
+pub fn pairs(sc: &Scenario, map: &Map) -> Result<Vec<Pair>> {
+    use rand::RngExt;
+    let n = &sc.navigation;
+    let mut r = rng::stream(sc.scenario.seed, Stage::NavPairs, map.id as u64);
+    let (m, d) = (n.pair_margin_m, n.pair_distance_m);
+    let (w, h) = (map.size_x_m(), map.size_y_m());
+    if w <= 2.0 * m || h <= 2.0 * m {
+        return Err(Error::config(
+            sc.source.display().to_string(),
+            "navigation.pair_margin_m",
+            format!("leaves no room on map {} ({w:.1} m x {h:.1} m)", map.id),
+        ));
+    }
+    let inside = |p: [f64; 2]| p[0] >= m && p[0] <= w - m && p[1] >= m && p[1] <= h - m;
+    let mut out = Vec::with_capacity(n.pairs_per_map);
+    for _ in 0..n.pairs_per_map {
+        let mut found = None;
+        for _ in 0..10_000 {
+            let start = [r.random_range(m..=w - m), r.random_range(m..=h - m)];
+            let a: f64 = r.random_range(-std::f64::consts::PI..std::f64::consts::PI);
+            let goal = [start[0] + d * a.cos(), start[1] + d * a.sin()];
+            if inside(goal) {
+                found = Some(Pair { start, goal });
+                break;
+            }
+        }
+        out.push(found.ok_or_else(|| {
+            Error::config(
+                sc.source.display().to_string(),
+                "navigation.pair_distance_m",
+                format!(
+                    "no start-goal pair {d} m apart fits on map {} ({w:.1} m x {h:.1} m, {m} m margins)",
+                    map.id
+                ),
+            )
+        })?);
+    }
+    Ok(out)
+}
+
+/// The outcome of one trial.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TrialResult {
+    /// The trial.
+    pub trial: Trial,
+    /// Key of the model file it planned with (`physics-prior` for the prior).
+    pub model_key: String,
+    /// Start and goal.
+    pub pair: Pair,
+    /// How it ended ([`EndReason::Goal`] is a success).
+    pub end: EndReason,
+    /// Simulated duration (the time to goal of a success).
+    pub duration_s: f32,
+    /// Distance driven.
+    pub path_length_m: f32,
+    /// Largest |roll| over the trial.
+    pub max_roll_deg: f32,
+    /// Largest |pitch|.
+    pub max_pitch_deg: f32,
+    /// Distance to the goal at the end.
+    pub final_distance_m: f32,
+    /// Share of replanning steps spent in cells the method flags OOD.
+    pub ood_fraction: f32,
+    /// The log, one row per replanning step.
+    pub log: Vec<PlanStep>,
+}
+
+impl TrialResult {
+    /// Whether the car reached the goal within the limits.
+    pub fn success(&self) -> bool {
+        self.end == EndReason::Goal
+    }
+}
+
+const LOG_COLS: usize = 11;
+
+fn trial_path(out: &Path, t: &Trial) -> PathBuf {
+    out.join("navigation")
+        .join("trials")
+        .join(format!("{}.bin", t.key()))
+}
+
+fn save_trial(path: &Path, r: &TrialResult, fp: u64) -> Result<()> {
+    let meta = serde_json::json!({"key": r.trial.key(), "model": r.model_key, "end": r.end.name()});
+    let mut c = Container::new("nav-trial", fp, meta);
+    c.push("end", 1, 1, Data::U8(vec![r.end as u8]));
+    c.push(
+        "metrics",
+        1,
+        10,
+        Data::F32(vec![
+            r.duration_s,
+            r.path_length_m,
+            r.max_roll_deg,
+            r.max_pitch_deg,
+            r.final_distance_m,
+            r.ood_fraction,
+            r.pair.start[0] as f32,
+            r.pair.start[1] as f32,
+            r.pair.goal[0] as f32,
+            r.pair.goal[1] as f32,
+        ]),
+    );
+    let log: Vec<f32> = r
+        .log
+        .iter()
+        .flat_map(|s| {
+            [
+                s.t_s,
+                s.pos_m[0],
+                s.pos_m[1],
+                s.pos_m[2],
+                s.rpy_rad[0],
+                s.rpy_rad[1],
+                s.rpy_rad[2],
+                s.speed_mps,
+                s.cmd_speed_mps,
+                s.cmd_steer_rad,
+                0.0,
+            ]
+        })
+        .collect();
+    c.push("log", r.log.len(), LOG_COLS, Data::F32(log));
+    c.write(path)
+}
+
+fn load_trial(path: &Path, t: &Trial, model_key: &str, fp: u64) -> Result<TrialResult> {
+    let c = Container::read(path, "nav-trial")?;
+    if c.fingerprint != fp
+        || c.meta["key"] != serde_json::json!(t.key())
+        || c.meta["model"] != serde_json::json!(model_key)
+    {
+        return Err(Error::bad_input(
+            path,
+            "made by other settings or another model",
+        ));
+    }
+    let end = EndReason::from_code(c.u8s("end", Some(1), 1, path)?[0])
+        .ok_or_else(|| Error::bad_input(path, "unknown end code"))?;
+    let m = c.f32s("metrics", Some(1), 10, path)?;
+    let log = c
+        .f32s("log", None, LOG_COLS, path)?
+        .chunks_exact(LOG_COLS)
+        .map(|r| PlanStep {
+            t_s: r[0],
+            pos_m: [r[1], r[2], r[3]],
+            rpy_rad: [r[4], r[5], r[6]],
+            speed_mps: r[7],
+            cmd_speed_mps: r[8],
+            cmd_steer_rad: r[9],
+        })
+        .collect();
+    // Through f32 like a fresh result (see `run_trial`), so both print the same.
+    Ok(TrialResult {
+        trial: t.clone(),
+        model_key: model_key.to_string(),
+        pair: Pair {
+            start: [m[6] as f64, m[7] as f64],
+            goal: [m[8] as f64, m[9] as f64],
+        },
+        end,
+        duration_s: m[0],
+        path_length_m: m[1],
+        max_roll_deg: m[2],
+        max_pitch_deg: m[3],
+        final_distance_m: m[4],
+        ood_fraction: m[5],
+        log,
+    })
+}
+
+/// A learned model chosen for navigation.
+pub struct SelectedModel {
+    /// Its run key (the model file's name).
+    pub key: String,
+    /// The network and its method.
+    pub trained: Trained,
+    /// Training-split normalisation.
+    pub norm: (Vec<f32>, Vec<f32>),
+}
+
+/// The run chosen for each method from `learning/runs.csv`: the sweep point with the lowest
+/// mean validation error over seeds (the tables' rule), and within it the seed with the lowest
+/// validation error (the first on ties). Returns the run keys.
+pub fn selected_runs(out: &Path) -> Result<BTreeMap<Method, String>> {
+    let p = out.join("learning").join("runs.csv");
+    let mut r = csv::Reader::from_path(&p)
+        .map_err(|e| Error::bad_input(&p, format!("cannot read: {e}")))?;
+    let h = r
+        .headers()
+        .map_err(|e| Error::bad_input(&p, e.to_string()))?
+        .clone();
+    let col = |n: &str| {
+        h.iter()
+            .position(|c| c == n)
+            .ok_or_else(|| Error::bad_input(&p, format!("column '{n}' is missing")))
+    };
+    let (cm, clr, ck, ce, cs, cv) = (
+        col("method")?,
+        col("lr")?,
+        col("kappa")?,
+        col("w_ent")?,
+        col("seed")?,
+        col("val_error")?,
+    );
+    type Point = (String, String, String, String);
+    let mut points: BTreeMap<Point, Vec<(String, f64)>> = BTreeMap::new();
+    let mut order: Vec<Point> = Vec::new();
+    for rec in r.records() {
+        let rec = rec.map_err(|e| Error::bad_input(&p, e.to_string()))?;
+        let v: f64 = rec[cv].parse().map_err(|_| {
+            Error::bad_input(&p, format!("val_error '{}' is not a number", &rec[cv]))
+        })?;
+        let point = (
+            rec[cm].to_string(),
+            rec[clr].to_string(),
+            rec[ck].to_string(),
+            rec[ce].to_string(),
+        );
+        if !points.contains_key(&point) {
+            order.push(point.clone());
+        }
+        points
+            .entry(point)
+            .or_default()
+            .push((rec[cs].to_string(), v));
+    }
+    let mut best: BTreeMap<Method, (f64, String)> = BTreeMap::new();
+    for point in &order {
+        let Some(method) = method_by_name(&point.0) else {
+            continue;
+        };
+        let seeds = &points[point];
+        let mean = seeds.iter().map(|s| s.1).sum::<f64>() / seeds.len() as f64;
+        if best.get(&method).is_none_or(|(b, _)| mean < *b) {
+            let (seed, _) = seeds
+                .iter()
+                .fold((&seeds[0].0, seeds[0].1), |(bs, bv), (s, v)| {
+                    if *v < bv { (s, *v) } else { (bs, bv) }
+                });
+            let key = format!(
+                "{}_lr{}_k{}_e{}_s{}",
+                point.0, point.1, point.2, point.3, seed
+            );
+            best.insert(method, (mean, key));
+        }
+    }
+    Ok(best.into_iter().map(|(m, (_, k))| (m, k)).collect())
+}
+
+fn load_selected(out: &Path, key: &str, fp: u64) -> Result<SelectedModel> {
+    let path = model_file(out, key);
+    let (net, net_config, meta) = load_model(&path, Some(fp))?;
+    let bad = |what: &str| Error::bad_input(&path, format!("model metadata lacks {what}"));
+    let method = meta["method"]
+        .as_str()
+        .and_then(method_by_name)
+        .ok_or_else(|| bad("a known method"))?;
+    let floats = |k: &str| -> Result<Vec<f32>> {
+        serde_json::from_value::<Vec<f32>>(meta[k].clone()).map_err(|_| bad(k))
+    };
+    let norm = (floats("norm_mean")?, floats("norm_std")?);
+    if norm.0.len() != net_config.n_features || norm.1.len() != net_config.n_features {
+        return Err(Error::bad_input(
+            &path,
+            "normalisation statistics do not match the network's input size",
+        ));
+    }
+    // Plain networks have no density (stored as null).
+    let min_train_log_q = match meta["min_train_log_q"].as_f64() {
+        Some(v) => v,
+        None if !method.evidential() => f64::NAN,
+        None => return Err(bad("min_train_log_q")),
+    };
+    Ok(SelectedModel {
+        key: key.to_string(),
+        trained: Trained {
+            method,
+            net,
+            net_config,
+            epochs: meta["epochs"].as_u64().unwrap_or(0) as usize,
+            best_val: meta["val_error"].as_f64().unwrap_or(f64::NAN),
+            min_train_log_q,
+        },
+        norm,
+    })
+}
+
+/// The CVaR maps of one source on one terrain map, one per alpha.
+struct MapSet {
+    maps: Vec<CvarMap>,
+}
+
+fn cvar_path(out: &Path, source: Option<Method>, map_id: usize) -> PathBuf {
+    out.join("navigation")
+        .join("cvar_maps")
+        .join(format!("{}_m{map_id:03}.bin", slug(source_name(source))))
+}
+
+fn save_mapset(path: &Path, s: &MapSet, key: &str, alphas: &[f64], fp: u64) -> Result<()> {
+    let m0 = &s.maps[0];
+    let meta = serde_json::json!({"model": key, "nx": m0.nx, "ny": m0.ny, "n_yaw": m0.n_yaw, "alphas": alphas});
+    let mut c = Container::new("cvar-maps", fp, meta);
+    for (i, m) in s.maps.iter().enumerate() {
+        c.push(
+            &format!("values_{i}"),
+            m.nx * m.ny * m.n_yaw,
+            4,
+            Data::F32(m.values.clone()),
+        );
+    }
+    c.push("ood", m0.nx * m0.ny * m0.n_yaw, 1, Data::U8(m0.ood.clone()));
+    c.write(path)
+}
+
+fn load_mapset(path: &Path, key: &str, n_alphas: usize, cell_m: f64, fp: u64) -> Result<MapSet> {
+    let c = Container::read(path, "cvar-maps")?;
+    if c.fingerprint != fp || c.meta["model"] != serde_json::json!(key) {
+        return Err(Error::bad_input(
+            path,
+            "made by other settings or another model",
+        ));
+    }
+    let dim = |k: &str| {
+        c.meta[k]
+            .as_u64()
+            .map(|v| v as usize)
+            .ok_or_else(|| Error::bad_input(path, format!("metadata lacks {k}")))
+    };
+    let (nx, ny, n_yaw) = (dim("nx")?, dim("ny")?, dim("n_yaw")?);
+    let n = nx * ny * n_yaw;
+    let ood = c.u8s("ood", Some(n), 1, path)?.to_vec();
+    let maps = (0..n_alphas)
+        .map(|i| {
+            Ok(CvarMap {
+                nx,
+                ny,
+                cell_m,
+                n_yaw,
+                values: c.f32s(&format!("values_{i}"), Some(n), 4, path)?.to_vec(),
+                ood: ood.clone(),
+            })
+        })
+        .collect::<Result<Vec<_>>>()?;
+    Ok(MapSet { maps })
+}
+
+/// Per source, map and alpha: what the CVaR map says (cvar_maps.csv).
+#[derive(Debug, Clone, PartialEq)]
+pub struct MapStat {
+    /// Source name (a learned method or "Physics prior").
+    pub source: String,
+    /// Map id.
+    pub map_id: usize,
+    /// Risk tolerance.
+    pub alpha: f64,
+    /// Mean over cells and headings of the four CVaR values (psi3, psi4 in degrees).
+    pub mean: [f64; 4],
+    /// Share of (cell, heading) slots whose CVaR roll or pitch exceeds the attitude limit.
+    pub frac_over_limit: f64,
+    /// Share of slots flagged OOD.
+    pub frac_ood: f64,
+}
+
+fn map_stats(
+    source: Option<Method>,
+    map_id: usize,
+    set: &MapSet,
+    alphas: &[f64],
+    limit: f32,
+) -> Vec<MapStat> {
+    set.maps
+        .iter()
+        .zip(alphas)
+        .map(|(m, &alpha)| {
+            let n = (m.nx * m.ny * m.n_yaw).max(1);
+            let mut mean = [0.0f64; 4];
+            let mut over = 0usize;
+            for i in 0..n {
+                let v = m.at(i);
+                for k in 0..4 {
+                    mean[k] += v[k] as f64;
+                }
+                over += usize::from(v[2] > limit || v[3] > limit);
+            }
+            for (k, x) in mean.iter_mut().enumerate() {
+                *x /= n as f64;
+                if k >= 2 {
+                    *x = x.to_degrees();
+                }
+            }
+            MapStat {
+                source: source_name(source).to_string(),
+                map_id,
+                alpha,
+                mean,
+                frac_over_limit: over as f64 / n as f64,
+                frac_ood: m.ood.iter().filter(|&&o| o != 0).count() as f64 / n as f64,
+            }
+        })
+        .collect()
+}
+
+/// Everything the navigation stage produced, for the report.
+pub struct NavOutcome {
+    /// Every trial, in trial order.
+    pub results: Vec<TrialResult>,
+    /// Trials run in this invocation (the rest were reused).
+    pub ran: usize,
+    /// CVaR map sets computed in this invocation.
+    pub maps_built: usize,
+    /// CVaR map statistics.
+    pub map_stats: Vec<MapStat>,
+    /// Recordings written in this invocation.
+    pub recordings: Vec<PathBuf>,
+    /// Physics steps simulated in this invocation.
+    pub physics_steps: u64,
+}
+
+/// The test maps the benchmark uses: the first `navigation.maps` of the test split.
+pub fn nav_maps(sc: &Scenario, d: &Dataset) -> Result<Vec<usize>> {
+    let ids: Vec<usize> = d
+        .index
+        .splits
+        .iter()
+        .enumerate()
+        .filter(|(_, s)| **s == Split::Test)
+        .map(|(i, _)| i)
+        .take(sc.navigation.maps)
+        .collect();
+    if ids.is_empty() {
+        return Err(Error::config(
+            sc.source.display().to_string(),
+            "terrain.n_test",
+            "navigation needs at least one test map",
+        ));
+    }
+    Ok(ids)
+}
+
+/// All trials of the scenario, in a fixed order (map, pair, alpha, method).
+pub fn trials(sc: &Scenario, maps: &[usize]) -> Vec<Trial> {
+    let n = &sc.navigation;
+    let mut out = Vec::new();
+    for &map_id in maps {
+        for pair in 0..n.pairs_per_map {
+            for &alpha in &n.alphas {
+                for m in NAV_METHODS
+                    .iter()
+                    .filter(|m| n.methods.iter().any(|x| x == *m))
+                {
+                    out.push(Trial {
+                        method: m.to_string(),
+                        alpha,
+                        map_id,
+                        pair,
+                    });
+                }
+            }
+        }
+    }
+    out
+}
+
+/// The stage's fingerprint: the learning stage's and `[navigation]` (recordings aside).
+pub fn fingerprint(sc: &Scenario, d: &Dataset) -> u64 {
+    let mut n = sc.navigation.clone();
+    n.record = None;
+    n.record_rollouts = 0;
+    learning::fingerprint(sc, d)
+        ^ fnv1a64(serde_json::to_string(&n).unwrap_or_default().as_bytes()).rotate_left(1)
+}
+
+/// Runs one trial on `terrain` with the CVaR map `cmap`; `trace` sampled rollouts per step are
+/// kept for recordings (0: none).
+pub fn run_trial(
+    sc: &Scenario,
+    terrain: &Map,
+    cmap: &CvarMap,
+    trial: &Trial,
+    pair: Pair,
+    model_key: &str,
+    trace: usize,
+) -> (TrialResult, Vec<PlanTrace>) {
+    let n = &sc.navigation;
+    let (_, avoid) = nav_method(&trial.method).unwrap_or((None, false));
+    let cfg = MppiConfig::from_scenario(n, &sc.vehicle, avoid);
+    // Common random numbers: the noise depends on the task (map, pair), not on the method.
+    let seed = rng::child_seed(
+        sc.scenario.seed,
+        Stage::Navigate,
+        (trial.map_id as u64) << 32 | trial.pair as u64,
+    );
+    let goal = [pair.goal[0] as f32, pair.goal[1] as f32];
+    let mut driver = MppiDriver::new(Mppi::new(cfg, seed), cmap, goal, 1.0 / n.replan_hz)
+        .with_attitude_limit(n.attitude_limit_deg.to_radians())
+        .with_trace(trace);
+    let limits = TrialConfig {
+        time_limit_s: n.time_limit_s,
+        stuck_time_s: n.stuck_time_s,
+        ..sc.trials.clone()
+    };
+    let spawn = SpawnPose {
+        x_m: pair.start[0],
+        y_m: pair.start[1],
+        yaw_rad: (pair.goal[1] - pair.start[1]).atan2(pair.goal[0] - pair.start[0]),
+    };
+    let ep = run_episode(terrain, &sc.vehicle, &sc.sim, &limits, spawn, &mut driver);
+    let mut length = 0.0f64;
+    let (mut max_roll, mut max_pitch) = (0.0f32, 0.0f32);
+    let mut prev = [pair.start[0] as f32, pair.start[1] as f32];
+    for s in &ep.log {
+        length += ((s.pos_m[0] - prev[0]) as f64).hypot((s.pos_m[1] - prev[1]) as f64);
+        prev = [s.pos_m[0], s.pos_m[1]];
+        max_roll = max_roll.max(s.rpy_rad[0].abs());
+        max_pitch = max_pitch.max(s.rpy_rad[1].abs());
+    }
+    let last = ep.log.last().map_or(prev, |s| [s.pos_m[0], s.pos_m[1]]);
+    let log = driver.log().to_vec();
+    let in_ood = log
+        .iter()
+        .filter(|s| {
+            cmap.index(s.pos_m[0], s.pos_m[1], s.rpy_rad[2])
+                .is_some_and(|i| cmap.ood[i] != 0)
+        })
+        .count();
+    let res = TrialResult {
+        trial: trial.clone(),
+        model_key: model_key.to_string(),
+        // Through f32, as stored, so fresh and reloaded results print the same.
+        pair: Pair {
+            start: pair.start.map(|v| v as f32 as f64),
+            goal: pair.goal.map(|v| v as f32 as f64),
+        },
+        end: ep.end,
+        duration_s: ep.duration_s as f32,
+        path_length_m: length as f32,
+        max_roll_deg: max_roll.to_degrees(),
+        max_pitch_deg: max_pitch.to_degrees(),
+        final_distance_m: (last[0] - goal[0]).hypot(last[1] - goal[1]),
+        ood_fraction: in_ood as f32 / log.len().max(1) as f32,
+        log,
+    };
+    (res, driver.traces().to_vec())
+}
+
+/// The trials to record: the scenario's list, or by default the first pair of the first map at
+/// the first alpha for every method.
+pub fn record_specs(sc: &Scenario, maps: &[usize]) -> Vec<RecordSpec> {
+    let n = &sc.navigation;
+    match &n.record {
+        Some(r) => r.clone(),
+        None => NAV_METHODS
+            .iter()
+            .filter(|m| n.methods.iter().any(|x| x == *m))
+            .map(|m| RecordSpec {
+                method: m.to_string(),
+                alpha: n.alphas[0],
+                map: maps[0],
+                pair: 0,
+            })
+            .collect(),
+    }
+}
+
+/// Where the recording of a trial goes.
+pub fn recording_path(out: &Path, t: &Trial) -> PathBuf {
+    out.join("navigation")
+        .join("recordings")
+        .join(format!("{}.rrd", t.key()))
+}
+
+/// Runs the navigation benchmark of `sc` on the dataset and models in `out`.
+pub fn navigate(
+    sc: &Scenario,
+    out: &Path,
+    d: &Dataset,
+    progress: &dyn Progress,
+) -> Result<NavOutcome> {
+    let n = &sc.navigation;
+    let maps = nav_maps(sc, d)?;
+    let all = trials(sc, &maps);
+    let learn_fp = learning::fingerprint(sc, d);
+    let fp = fingerprint(sc, d);
+    let specs = record_specs(sc, &maps);
+    for (i, r) in specs.iter().enumerate() {
+        if !maps.contains(&r.map) {
+            return Err(Error::config(
+                sc.source.display().to_string(),
+                format!("navigation.record[{i}]"),
+                format!("map {} is not one of the navigation maps {maps:?}", r.map),
+            ));
+        }
+    }
+
+    // Which model each source uses.
+    let sources: BTreeSet<Option<Method>> = n
+        .methods
+        .iter()
+        .filter_map(|m| nav_method(m).map(|x| x.0))
+        .collect();
+    let runs = if sources.iter().any(Option::is_some) {
+        selected_runs(out)?
+    } else {
+        BTreeMap::new()
+    };
+    let mut keys: BTreeMap<Option<Method>, String> = BTreeMap::new();
+    for &s in &sources {
+        let key = match s {
+            None => "physics-prior".to_string(),
+            Some(m) => runs.get(&m).cloned().ok_or_else(|| {
+                Error::bad_input(
+                    out.join("learning").join("runs.csv"),
+                    format!(
+                        "has no run of {} (navigation.methods needs it: add it to learning.methods)",
+                        m.name()
+                    ),
+                )
+            })?,
+        };
+        keys.insert(s, key);
+    }
+    let key_of = |t: &Trial| -> &str {
+        let (s, _) = nav_method(&t.method).unwrap_or((None, false));
+        &keys[&s]
+    };
+
+    // Finished trials.
+    let loaded: Vec<Option<TrialResult>> = all
+        .par_iter()
+        .map(|t| load_trial(&trial_path(out, t), t, key_of(t), fp).ok())
+        .collect();
+    let todo: Vec<usize> = (0..all.len()).filter(|&i| loaded[i].is_none()).collect();
+    let to_record: Vec<Trial> = specs
+        .iter()
+        .map(|r| Trial {
+            method: r.method.clone(),
+            alpha: r.alpha,
+            map_id: r.map,
+            pair: r.pair,
+        })
+        // Without the `rerun` feature there is nothing to write them with.
+        .filter(|t| cfg!(feature = "rerun") && !recording_path(out, t).exists())
+        .collect();
+
+    // Terrain maps and pairs.
+    let terrains: BTreeMap<usize, Map> = maps
+        .iter()
+        .map(|&id| Ok((id, load_map(out, id, Some(d.index.fingerprint))?)))
+        .collect::<Result<_>>()?;
+    let pair_sets: BTreeMap<usize, Vec<Pair>> = terrains
+        .iter()
+        .map(|(&id, m)| Ok((id, pairs(sc, m)?)))
+        .collect::<Result<_>>()?;
+
+    // CVaR maps: cached, else computed from the selected model (all of them, for the stats).
+    let bins = ParamBins::from_config(&sc.dataset);
+    let phys = PhysicsPrior::new(&sc.prior, bins);
+    let layout: &FeatureLayout = &d.index.layout;
+    let alphas32: Vec<f32> = n.alphas.iter().map(|&a| a as f32).collect();
+    let combos: Vec<(Option<Method>, usize)> = sources
+        .iter()
+        .flat_map(|&s| maps.iter().map(move |&m| (s, m)))
+        .collect();
+    let cached: Vec<Option<MapSet>> = combos
+        .par_iter()
+        .map(|&(s, m)| {
+            load_mapset(
+                &cvar_path(out, s, m),
+                &keys[&s],
+                n.alphas.len(),
+                n.cell_m,
+                fp,
+            )
+            .ok()
+        })
+        .collect();
+    let need_models: BTreeSet<Method> = combos
+        .iter()
+        .zip(&cached)
+        .filter(|(_, c)| c.is_none())
+        .filter_map(|((s, _), _)| *s)
+        .collect();
+    let models: BTreeMap<Method, SelectedModel> = need_models
+        .iter()
+        .map(|&m| Ok((m, load_selected(out, &keys[&Some(m)], learn_fp)?)))
+        .collect::<Result<_>>()?;
+    let missing = cached.iter().filter(|c| c.is_none()).count();
+    progress.begin("cvar maps", missing as u64);
+    let identity = (vec![0.0f32; layout.len()], vec![1.0f32; layout.len()]);
+    let sets: Vec<MapSet> = combos
+        .par_iter()
+        .zip(cached)
+        .map(|(&(s, m), c)| -> Result<MapSet> {
+            if let Some(c) = c {
+                return Ok(c);
+            }
+            let sel = s.map(|m| &models[&m]);
+            let mm = MapModel {
+                trained: sel.map(|x| &x.trained),
+                norm: sel.map_or(&identity, |x| &x.norm),
+                ood_log_q: sel
+                    .filter(|x| x.trained.method.evidential())
+                    .map(|x| x.trained.min_train_log_q),
+            };
+            let set = MapSet {
+                maps: cvar_maps(
+                    &terrains[&m],
+                    &mm,
+                    layout,
+                    &sc.vehicle,
+                    &phys,
+                    n.cell_m,
+                    n.n_yaw,
+                    &alphas32,
+                ),
+            };
+            save_mapset(&cvar_path(out, s, m), &set, &keys[&s], &n.alphas, fp)?;
+            progress.advance("cvar maps", 1);
+            Ok(set)
+        })
+        .collect::<Result<_>>()?;
+    progress.end("cvar maps");
+    let limit = n.attitude_limit_deg.to_radians() as f32;
+    let mut stats = Vec::new();
+    for ((s, m), set) in combos.iter().zip(&sets) {
+        stats.extend(map_stats(*s, *m, set, &n.alphas, limit));
+    }
+    let set_of = |t: &Trial| -> &CvarMap {
+        let (s, _) = nav_method(&t.method).unwrap_or((None, false));
+        let i = combos
+            .iter()
+            .position(|c| *c == (s, t.map_id))
+            .expect("every trial's source and map have a CVaR map set");
+        let a = n
+            .alphas
+            .iter()
+            .position(|&a| a == t.alpha)
+            .expect("trial alphas come from the scenario");
+        &sets[i].maps[a]
+    };
+
+    // The trials.
+    progress.begin("trials", todo.len() as u64);
+    let fresh: Vec<(usize, TrialResult, u64)> = todo
+        .par_iter()
+        .map(|&i| -> Result<(usize, TrialResult, u64)> {
+            let t = &all[i];
+            let pair = pair_sets[&t.map_id][t.pair];
+            let (r, _) = run_trial(sc, &terrains[&t.map_id], set_of(t), t, pair, key_of(t), 0);
+            save_trial(&trial_path(out, t), &r, fp)?;
+            progress.advance("trials", 1);
+            let steps = (r.duration_s as f64 / sc.sim.dt_s).round() as u64;
+            Ok((i, r, steps))
+        })
+        .collect::<Result<_>>()?;
+    progress.end("trials");
+    let ran = fresh.len();
+    let physics_steps = fresh.iter().map(|f| f.2).sum();
+    let mut results = loaded;
+    for (i, r, _) in fresh {
+        results[i] = Some(r);
+    }
+    let results: Vec<TrialResult> = results.into_iter().flatten().collect();
+
+    // Recordings: the trial again with tracing (deterministic: it must match its stored result).
+    let recordings = to_record
+        .par_iter()
+        .map(|t| -> Result<PathBuf> {
+            let pair = pair_sets[&t.map_id][t.pair];
+            let cmap = set_of(t);
+            let (r, traces) = run_trial(
+                sc,
+                &terrains[&t.map_id],
+                cmap,
+                t,
+                pair,
+                key_of(t),
+                n.record_rollouts,
+            );
+            let stored = results.iter().find(|x| x.trial == *t);
+            if stored.is_some_and(|s| s.end != r.end || s.log != r.log) {
+                return Err(Error::Internal(format!(
+                    "trial {} gave a different result when run again for its recording",
+                    t.key()
+                )));
+            }
+            let path = recording_path(out, t);
+            write_recording(
+                &path,
+                &terrains[&t.map_id],
+                cmap,
+                &r,
+                &traces,
+                n.goal_radius_m,
+            )?;
+            Ok(path)
+        })
+        .collect::<Result<Vec<_>>>()?;
+
+    Ok(NavOutcome {
+        results,
+        ran,
+        maps_built: missing,
+        map_stats: stats,
+        recordings,
+        physics_steps,
+    })
+}
+
+#[cfg(feature = "rerun")]
+fn write_recording(
+    path: &Path,
+    terrain: &Map,
+    cmap: &CvarMap,
+    r: &TrialResult,
+    traces: &[PlanTrace],
+    goal_radius_m: f64,
+) -> Result<()> {
+    crate::report::rerun::record_navigation(path, terrain, cmap, r, traces, goal_radius_m)
+}
+
+#[cfg(not(feature = "rerun"))]
+fn write_recording(
+    _path: &Path,
+    _terrain: &Map,
+    _cmap: &CvarMap,
+    _r: &TrialResult,
+    _traces: &[PlanTrace],
+    _goal_radius_m: f64,
+) -> Result<()> {
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn scenario(extra: &str) -> Scenario {
+        Scenario::parse(
+            &format!("[scenario]\nname = \"t\"\nseed = 3\n{extra}"),
+            "test.toml",
+        )
+        .unwrap()
+    }
+
+    #[test]
+    fn pairs_are_seeded_in_bounds_and_the_set_distance_apart() {
+        let sc = scenario("");
+        let map = Map::flat(4, Split::Test, 251, 251, 0.2); // 50 m
+        let p = pairs(&sc, &map).unwrap();
+        assert_eq!(p.len(), 10);
+        for q in &p {
+            let d = (q.goal[0] - q.start[0]).hypot(q.goal[1] - q.start[1]);
+            assert!((d - 40.0).abs() < 1e-9, "{d}");
+            for v in [q.start, q.goal] {
+                assert!(v.iter().all(|&c| (5.0..=45.0).contains(&c)), "{v:?}");
+            }
+        }
+        assert_eq!(p, pairs(&sc, &map).unwrap());
+        let other = Map {
+            id: 5,
+            ..map.clone()
+        };
+        assert_ne!(p, pairs(&sc, &other).unwrap());
+        // A map too small for 40 m pairs is a clear configuration error.
+        let small = Map::flat(4, Split::Test, 101, 101, 0.2); // 20 m
+        let e = pairs(&sc, &small).unwrap_err().to_string();
+        assert!(e.contains("navigation.pair_distance_m"), "{e}");
+    }
+
+    #[test]
+    fn a_trial_is_deterministic_and_its_file_round_trips() {
+        let sc = scenario("[navigation]\npair_distance_m = 12.0\ntime_limit_s = 30.0\n");
+        let terrain = Map::flat(0, Split::Test, 121, 121, 0.2); // 24 m
+        let cmap = CvarMap::uniform(24, 24, 1.0, 13, [0.9, 0.9, 0.02, 0.02]);
+        let pair = Pair {
+            start: [6.0, 6.0],
+            goal: [15.0, 14.0],
+        };
+        let t = Trial {
+            method: "Physics prior".into(),
+            alpha: 0.4,
+            map_id: 0,
+            pair: 0,
+        };
+        let (a, traces) = run_trial(&sc, &terrain, &cmap, &t, pair, "physics-prior", 4);
+        let (b, _) = run_trial(&sc, &terrain, &cmap, &t, pair, "physics-prior", 0);
+        assert_eq!(a, b, "tracing or a second run changed the trial");
+        assert_eq!(a.end, EndReason::Goal, "{a:?}");
+        assert!(a.final_distance_m <= 2.0 + 0.1);
+        // 12 m to the goal, 10 m to its 2 m radius, at up to 1 m/s from standstill.
+        assert!(
+            a.duration_s > 10.0 && a.duration_s < 30.0,
+            "{}",
+            a.duration_s
+        );
+        assert_eq!(traces.len(), a.log.len());
+        assert!(
+            traces
+                .iter()
+                .all(|t| t.samples.len() == 4 && !t.plan.is_empty())
+        );
+        // Another pair index changes the noise stream (so the log).
+        let t2 = Trial {
+            pair: 1,
+            ..t.clone()
+        };
+        let (c, _) = run_trial(&sc, &terrain, &cmap, &t2, pair, "physics-prior", 0);
+        assert_ne!(a.log, c.log);
+
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("t.bin");
+        save_trial(&p, &a, 42).unwrap();
+        assert_eq!(load_trial(&p, &t, "physics-prior", 42).unwrap(), a);
+        assert!(load_trial(&p, &t, "physics-prior", 43).is_err());
+        assert!(load_trial(&p, &t, "another-model", 42).is_err());
+        assert!(load_trial(&p, &t2, "physics-prior", 42).is_err());
+    }
+
+    #[test]
+    fn the_selected_run_is_the_best_point_then_the_best_seed() {
+        let dir = tempfile::tempdir().unwrap();
+        std::fs::create_dir_all(dir.path().join("learning")).unwrap();
+        std::fs::write(
+            dir.path().join("learning/runs.csv"),
+            "method,lr,kappa,w_ent,seed,val_error\n\
+             PIETRA,1e-4,0.1,1e-4,0,0.50\nPIETRA,1e-4,0.1,1e-4,1,0.30\n\
+             PIETRA,1e-3,0.1,1e-4,0,0.35\nPIETRA,1e-3,0.1,1e-4,1,0.36\n\
+             PI,1e-4,0.1,0e0,0,0.2\nPI,1e-4,0.1,0e0,1,0.2\n",
+        )
+        .unwrap();
+        let s = selected_runs(dir.path()).unwrap();
+        // PIETRA: point 1e-3 has mean 0.355 < 0.40; within it seed 0. PI: a tie picks seed 0.
+        assert_eq!(s[&Method::Pietra], "PIETRA_lr1e-3_k0.1_e1e-4_s0");
+        assert_eq!(s[&Method::Pi], "PI_lr1e-4_k0.1_e0e0_s0");
+        assert!(!s.contains_key(&Method::Evora));
+    }
+
+    #[test]
+    fn method_names_map_to_models_and_avoidance() {
+        for m in NAV_METHODS {
+            assert!(nav_method(m).is_some(), "{m}");
+        }
+        assert_eq!(nav_method("EVORA"), Some((Some(Method::Evora), true)));
+        assert_eq!(
+            nav_method("PIETRA+avoid"),
+            Some((Some(Method::Pietra), true))
+        );
+        assert_eq!(nav_method("Physics prior"), Some((None, false)));
+        assert_eq!(nav_method("Uniform prior"), None);
+    }
+}

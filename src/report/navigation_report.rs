@@ -1,0 +1,264 @@
+//! Tables and figures of the navigation benchmark: `navigation/trials.csv` (one row per trial),
+//! `navigation/logs/<trial>.csv` (its per-step log), `navigation/cvar_maps.csv` (what each
+//! method's CVaR maps say), `navigation/summary.csv` and `navigation/navigation.png` (the paper's
+//! navigation figure). Summary and figure are redrawn from trials.csv alone.
+
+use std::collections::BTreeMap;
+use std::path::Path;
+
+use super::figures::{NavSeries, draw_navigation};
+use super::table::{Table, f};
+use crate::bench::navigation::NavOutcome;
+use crate::config::NAV_METHODS;
+use crate::error::{Error, Result};
+use crate::sim::EndReason;
+
+/// Failure kinds counted in summary.csv, in column order.
+pub const FAILURES: [EndReason; 6] = [
+    EndReason::AttitudeLimit,
+    EndReason::Rollover,
+    EndReason::Stuck,
+    EndReason::LeftMap,
+    EndReason::TimeLimit,
+    EndReason::NonFinite,
+];
+
+/// Writes trials.csv, the per-trial logs, cvar_maps.csv, summary.csv and navigation.png.
+pub fn write_navigation_report(out: &Path, o: &NavOutcome) -> Result<String> {
+    let dir = out.join("navigation");
+    let mut t = Table::new(&[
+        "method",
+        "alpha",
+        "map",
+        "pair",
+        "success",
+        "end",
+        "time_to_goal_s",
+        "duration_s",
+        "path_length_m",
+        "max_roll_deg",
+        "max_pitch_deg",
+        "final_distance_m",
+        "ood_fraction",
+        "start_x_m",
+        "start_y_m",
+        "goal_x_m",
+        "goal_y_m",
+        "model",
+    ]);
+    for r in &o.results {
+        let ok = r.success();
+        t.row(vec![
+            r.trial.method.clone(),
+            format!("{}", r.trial.alpha),
+            r.trial.map_id.to_string(),
+            r.trial.pair.to_string(),
+            u8::from(ok).to_string(),
+            r.end.name().to_string(),
+            if ok {
+                f(r.duration_s as f64, 2)
+            } else {
+                "nan".into()
+            },
+            f(r.duration_s as f64, 2),
+            f(r.path_length_m as f64, 3),
+            f(r.max_roll_deg as f64, 3),
+            f(r.max_pitch_deg as f64, 3),
+            f(r.final_distance_m as f64, 3),
+            f(r.ood_fraction as f64, 4),
+            f(r.pair.start[0], 3),
+            f(r.pair.start[1], 3),
+            f(r.pair.goal[0], 3),
+            f(r.pair.goal[1], 3),
+            r.model_key.clone(),
+        ]);
+        let mut log = Table::new(&[
+            "t_s",
+            "x_m",
+            "y_m",
+            "z_m",
+            "roll_rad",
+            "pitch_rad",
+            "yaw_rad",
+            "speed_mps",
+            "cmd_speed_mps",
+            "cmd_steer_rad",
+        ]);
+        for s in &r.log {
+            log.row(
+                [
+                    s.t_s,
+                    s.pos_m[0],
+                    s.pos_m[1],
+                    s.pos_m[2],
+                    s.rpy_rad[0],
+                    s.rpy_rad[1],
+                    s.rpy_rad[2],
+                    s.speed_mps,
+                    s.cmd_speed_mps,
+                    s.cmd_steer_rad,
+                ]
+                .iter()
+                .map(|&v| f(v as f64, 4))
+                .collect(),
+            );
+        }
+        log.write(&dir.join("logs").join(format!("{}.csv", r.trial.key())))?;
+    }
+    t.write(&dir.join("trials.csv"))?;
+
+    let mut m = Table::new(&[
+        "source",
+        "map",
+        "alpha",
+        "mean_cvar_psi1",
+        "mean_cvar_psi2",
+        "mean_cvar_roll_deg",
+        "mean_cvar_pitch_deg",
+        "frac_over_attitude_limit",
+        "frac_ood",
+    ]);
+    for s in &o.map_stats {
+        m.row(vec![
+            s.source.clone(),
+            s.map_id.to_string(),
+            format!("{}", s.alpha),
+            f(s.mean[0], 4),
+            f(s.mean[1], 4),
+            f(s.mean[2], 3),
+            f(s.mean[3], 3),
+            f(s.frac_over_limit, 4),
+            f(s.frac_ood, 4),
+        ]);
+    }
+    m.write(&dir.join("cvar_maps.csv"))?;
+    summary_from_csv(&dir)
+}
+
+fn mean_std(v: &[f64]) -> (f64, f64) {
+    if v.is_empty() {
+        return (f64::NAN, f64::NAN);
+    }
+    let n = v.len() as f64;
+    let m = v.iter().sum::<f64>() / n;
+    let s = if v.len() > 1 {
+        (v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (n - 1.0)).sqrt()
+    } else {
+        0.0
+    };
+    (m, s)
+}
+
+/// summary.csv and navigation.png from trials.csv alone (used by `navigate` and `report`);
+/// returns a printable summary.
+pub fn summary_from_csv(dir: &Path) -> Result<String> {
+    let p = dir.join("trials.csv");
+    let mut rd = csv::Reader::from_path(&p)
+        .map_err(|e| Error::bad_input(&p, format!("cannot read: {e}")))?;
+    let h = rd
+        .headers()
+        .map_err(|e| Error::bad_input(&p, e.to_string()))?
+        .clone();
+    let col = |n: &str| {
+        h.iter()
+            .position(|c| c == n)
+            .ok_or_else(|| Error::bad_input(&p, format!("column '{n}' is missing")))
+    };
+    let (cm, ca, cs, ce, ct, cl) = (
+        col("method")?,
+        col("alpha")?,
+        col("success")?,
+        col("end")?,
+        col("time_to_goal_s")?,
+        col("path_length_m")?,
+    );
+    let num = |v: &str| -> Result<f64> {
+        v.parse()
+            .map_err(|_| Error::bad_input(&p, format!("'{v}' is not a number")))
+    };
+    // (method order, alpha) -> (trials, successes, times, failures by kind, path lengths)
+    type Acc = (usize, usize, Vec<f64>, BTreeMap<String, usize>, Vec<f64>);
+    let mut groups: BTreeMap<(usize, String, u64), Acc> = BTreeMap::new();
+    for (line, rec) in rd.records().enumerate() {
+        let rec = rec.map_err(|e| Error::bad_input(&p, e.to_string()))?;
+        let method = rec[cm].to_string();
+        let order = NAV_METHODS
+            .iter()
+            .position(|m| *m == method)
+            .ok_or_else(|| {
+                Error::bad_input(&p, format!("row {}: unknown method '{method}'", line + 2))
+            })?;
+        let alpha = num(&rec[ca])?;
+        let g = groups
+            .entry((order, method, alpha.to_bits()))
+            .or_insert_with(|| (0, 0, Vec::new(), BTreeMap::new(), Vec::new()));
+        g.0 += 1;
+        g.4.push(num(&rec[cl])?);
+        if &rec[cs] == "1" {
+            g.1 += 1;
+            g.2.push(num(&rec[ct])?);
+        } else {
+            *g.3.entry(rec[ce].to_string()).or_default() += 1;
+        }
+    }
+    if groups.is_empty() {
+        return Err(Error::bad_input(&p, "has no trials"));
+    }
+    let mut header = vec![
+        "method",
+        "alpha",
+        "n_trials",
+        "success_rate",
+        "time_to_goal_mean",
+        "time_to_goal_std",
+        "n_success",
+    ];
+    let fail_cols: Vec<String> = FAILURES.iter().map(|e| format!("n_{}", e.name())).collect();
+    header.extend(fail_cols.iter().map(String::as_str));
+    header.push("path_length_mean_m");
+    let mut t = Table::new(&header);
+    let mut series: Vec<NavSeries> = Vec::new();
+    let mut text = String::new();
+    for ((_, method, a_bits), (n, ok, times, fails, lengths)) in &groups {
+        let alpha = f64::from_bits(*a_bits);
+        let (tm, ts) = mean_std(times);
+        let rate = *ok as f64 / *n as f64;
+        let mut row = vec![
+            method.clone(),
+            format!("{alpha}"),
+            n.to_string(),
+            f(rate, 4),
+            f(tm, 2),
+            f(ts, 2),
+            ok.to_string(),
+        ];
+        row.extend(
+            FAILURES
+                .iter()
+                .map(|e| fails.get(e.name()).copied().unwrap_or(0).to_string()),
+        );
+        row.push(f(mean_std(lengths).0, 2));
+        t.row(row);
+        if series.last().is_none_or(|(m, _)| m != method) {
+            series.push((method.clone(), Vec::new()));
+        }
+        series
+            .last_mut()
+            .expect("pushed above")
+            .1
+            .push((alpha, rate, tm, ts));
+        let fails_txt: Vec<String> = fails.iter().map(|(k, v)| format!("{k} {v}")).collect();
+        text.push_str(&format!(
+            "    {method:<14} alpha {alpha:<4} success {ok:>3}/{n:<3} ({:>5.1} %)  time to goal {tm:>6.1} +- {ts:>5.1} s  failures: {}\n",
+            100.0 * rate,
+            if fails_txt.is_empty() {
+                "none".to_string()
+            } else {
+                fails_txt.join(", ")
+            }
+        ));
+    }
+    t.write(&dir.join("summary.csv"))?;
+    draw_navigation(&dir.join("navigation.png"), &series)?;
+    Ok(text)
+}
