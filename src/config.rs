@@ -434,6 +434,9 @@ pub struct NavigationConfig {
     pub pair_distance_m: f64,
     /// Starts and goals keep this distance from the map edge.
     pub pair_margin_m: f64,
+    /// Starts and goals lie where the footprint unevenness is at most this multiple of the ID
+    /// threshold tau (so no trial starts high-centred on a boulder).
+    pub pair_unevenness_factor: f64,
     /// Cell size of the CVaR maps (the car is 3.4 m long).
     pub cell_m: f64,
     /// Heading bins of the CVaR maps (paper: 13).
@@ -469,7 +472,9 @@ pub struct NavigationConfig {
     pub distance_weight: f64,
     /// Cost of a rollout step that breaks a constraint or leaves the map.
     pub violation_cost: f64,
-    /// Extra cost per second in cells flagged OOD, for the methods with OOD avoidance.
+    /// Extra cost per second in cells flagged OOD, for the methods with OOD avoidance: 1 makes
+    /// a second on OOD terrain count as two. (Measured on quick.toml: 10 paralyses EVORA and
+    /// PIETRA+avoid where most cells are OOD — 79 of 90 EVORA trials timed out standing still.)
     pub ood_cost: f64,
     /// The planner keeps the chassis centre this far inside the map (half the footprint
     /// diagonal plus `trials.edge_margin_m` at least, or the car "leaves the map" first).
@@ -504,6 +509,7 @@ impl Default for NavigationConfig {
             pairs_per_map: 10,
             pair_distance_m: 40.0,
             pair_margin_m: 5.0,
+            pair_unevenness_factor: 1.0,
             cell_m: 1.0,
             n_yaw: 13,
             time_limit_s: 120.0,
@@ -521,7 +527,7 @@ impl Default for NavigationConfig {
             lambda: 0.5,
             distance_weight: 0.1,
             violation_cost: 1000.0,
-            ood_cost: 10.0,
+            ood_cost: 1.0,
             bounds_margin_m: 3.0,
             record: None,
             record_rollouts: 32,
@@ -900,6 +906,10 @@ impl Scenario {
         c.at_least("navigation.pairs_per_map", n.pairs_per_map, 1)?;
         c.positive("navigation.pair_distance_m", n.pair_distance_m)?;
         c.non_negative("navigation.pair_margin_m", n.pair_margin_m)?;
+        c.positive(
+            "navigation.pair_unevenness_factor",
+            n.pair_unevenness_factor,
+        )?;
         c.within("navigation.cell_m", n.cell_m, 0.05, 10.0)?;
         c.at_least("navigation.n_yaw", n.n_yaw, 1)?;
         c.positive("navigation.time_limit_s", n.time_limit_s)?;

@@ -13,7 +13,7 @@ use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
 
 use crate::config::{NAV_METHODS, RecordSpec, Scenario, Split, TrialConfig, fnv1a64};
-use crate::dataset::{Dataset, FeatureLayout, Progress, load_map};
+use crate::dataset::{Dataset, FeatureLayout, Progress, extract_patch, load_map};
 use crate::error::{Error, Result};
 use crate::model::load_model;
 use crate::plan::{
@@ -88,8 +88,10 @@ pub struct Pair {
 }
 
 /// The seeded start-goal pairs of `map`: `pairs_per_map` pairs `pair_distance_m` apart, both
-/// ends at least `pair_margin_m` inside the map.
-pub fn pairs(sc: &Scenario, map: &Map) -> Result<Vec<Pair>> {
+/// ends at least `pair_margin_m` inside the map and on ground whose footprint unevenness (facing
+/// the other end) is at most `pair_unevenness_factor` x the ID threshold `tau_m`, so that no trial
+/// starts high-centred on a boulder or aims at a goal on one.
+pub fn pairs(sc: &Scenario, map: &Map, layout: &FeatureLayout, tau_m: f64) -> Result<Vec<Pair>> {
     use rand::RngExt;
     let n = &sc.navigation;
     let mut r = rng::stream(sc.scenario.seed, Stage::NavPairs, map.id as u64);
@@ -102,15 +104,19 @@ pub fn pairs(sc: &Scenario, map: &Map) -> Result<Vec<Pair>> {
             format!("leaves no room on map {} ({w:.1} m x {h:.1} m)", map.id),
         ));
     }
+    let max_u = n.pair_unevenness_factor * tau_m;
+    let mut patch = vec![0.0f32; layout.len()];
+    let mut smooth =
+        |p: [f64; 2], yaw: f64| extract_patch(map, layout, p[0], p[1], yaw, &mut patch) <= max_u;
     let inside = |p: [f64; 2]| p[0] >= m && p[0] <= w - m && p[1] >= m && p[1] <= h - m;
     let mut out = Vec::with_capacity(n.pairs_per_map);
     for _ in 0..n.pairs_per_map {
         let mut found = None;
-        for _ in 0..10_000 {
+        for _ in 0..100_000 {
             let start = [r.random_range(m..=w - m), r.random_range(m..=h - m)];
             let a: f64 = r.random_range(-std::f64::consts::PI..std::f64::consts::PI);
             let goal = [start[0] + d * a.cos(), start[1] + d * a.sin()];
-            if inside(goal) {
+            if inside(goal) && smooth(start, a) && smooth(goal, a) {
                 found = Some(Pair { start, goal });
                 break;
             }
@@ -120,7 +126,7 @@ pub fn pairs(sc: &Scenario, map: &Map) -> Result<Vec<Pair>> {
                 sc.source.display().to_string(),
                 "navigation.pair_distance_m",
                 format!(
-                    "no start-goal pair {d} m apart fits on map {} ({w:.1} m x {h:.1} m, {m} m margins)",
+                    "no start-goal pair {d} m apart fits on map {} ({w:.1} m x {h:.1} m, {m} m margins, ends at most {max_u:.3} m uneven; see also navigation.pair_unevenness_factor)",
                     map.id
                 ),
             )
@@ -741,7 +747,7 @@ pub fn navigate(
         .collect::<Result<_>>()?;
     let pair_sets: BTreeMap<usize, Vec<Pair>> = terrains
         .iter()
-        .map(|(&id, m)| Ok((id, pairs(sc, m)?)))
+        .map(|(&id, m)| Ok((id, pairs(sc, m, &d.index.layout, d.index.tau_unevenness_m)?)))
         .collect::<Result<_>>()?;
 
     // CVaR maps: cached, else computed from the selected model (all of them, for the stats).
@@ -939,7 +945,8 @@ mod tests {
     fn pairs_are_seeded_in_bounds_and_the_set_distance_apart() {
         let sc = scenario("");
         let map = Map::flat(4, Split::Test, 251, 251, 0.2); // 50 m
-        let p = pairs(&sc, &map).unwrap();
+        let layout = FeatureLayout::new(&sc.dataset, &sc.vehicle);
+        let p = pairs(&sc, &map, &layout, 0.05).unwrap();
         assert_eq!(p.len(), 10);
         for q in &p {
             let d = (q.goal[0] - q.start[0]).hypot(q.goal[1] - q.start[1]);
@@ -948,16 +955,35 @@ mod tests {
                 assert!(v.iter().all(|&c| (5.0..=45.0).contains(&c)), "{v:?}");
             }
         }
-        assert_eq!(p, pairs(&sc, &map).unwrap());
+        assert_eq!(p, pairs(&sc, &map, &layout, 0.05).unwrap());
         let other = Map {
             id: 5,
             ..map.clone()
         };
-        assert_ne!(p, pairs(&sc, &other).unwrap());
+        assert_ne!(p, pairs(&sc, &other, &layout, 0.05).unwrap());
         // A map too small for 40 m pairs is a clear configuration error.
         let small = Map::flat(4, Split::Test, 101, 101, 0.2); // 20 m
-        let e = pairs(&sc, &small).unwrap_err().to_string();
+        let e = pairs(&sc, &small, &layout, 0.05).unwrap_err().to_string();
         assert!(e.contains("navigation.pair_distance_m"), "{e}");
+        // Ends avoid rough ground: 1 m blocks of 0.3 m everywhere except a band y = 20..30 m.
+        let mut rough = map.clone();
+        for iy in 0..251 {
+            for ix in 0..251 {
+                let y = iy as f64 * 0.2;
+                if !(20.0..=30.0).contains(&y) {
+                    rough.elevation_m[iy * 251 + ix] =
+                        if (ix / 5 + iy / 5) % 2 == 0 { 0.3 } else { 0.0 };
+                }
+            }
+        }
+        for q in pairs(&sc, &rough, &layout, 0.05).unwrap() {
+            for v in [q.start, q.goal] {
+                assert!(
+                    (20.0..=30.0).contains(&v[1]),
+                    "an end on rough ground: {v:?}"
+                );
+            }
+        }
     }
 
     #[test]

@@ -116,6 +116,8 @@ pub struct Mppi {
     /// Perturbations `[rollout][step][2]` after clipping.
     eps: Vec<[f32; 2]>,
     costs: Vec<f32>,
+    /// Weighted perturbation sum per step (f64).
+    update: Vec<[f64; 2]>,
     rng: Rng,
 }
 
@@ -126,12 +128,14 @@ impl Mppi {
         let sampled_nominal = nominal.clone();
         let eps = vec![[0.0; 2]; cfg.n_rollouts * cfg.horizon];
         let costs = vec![0.0; cfg.n_rollouts];
+        let update = vec![[0.0; 2]; cfg.horizon];
         Mppi {
             cfg,
             nominal,
             sampled_nominal,
             eps,
             costs,
+            update,
             rng: Rng::seed_from_u64(seed),
         }
     }
@@ -168,57 +172,117 @@ impl Mppi {
         u: impl Fn(usize) -> [f32; 2],
         mut visit: impl FnMut(f32, f32),
     ) -> (f32, bool) {
-        let c = &self.cfg;
-        let look = Lookup::new(map, c.bounds_margin_m);
-        let r2 = c.goal_radius_m * c.goal_radius_m;
-        let step_cost = c.dt_s;
-        let dist_cost = c.dt_s * c.distance_weight;
-        let ood_cost = c.dt_s * c.ood_cost;
-        let turn = c.dt_s / c.wheelbase_m;
-        let [mut x, mut y, mut th] = state;
-        let mut cost = 0.0f32;
-        visit(x, y);
-        let on_map = Lookup::new(map, 0.0);
-        for t in 0..c.horizon {
-            let (dx, dy) = (x - goal[0], y - goal[1]);
-            let d2 = dx * dx + dy * dy;
-            if d2 <= r2 {
-                return (cost, true);
+        let k = Consts::new(&self.cfg, map);
+        let mut s = Lane::new(state);
+        visit(s.x, s.y);
+        for t in 0..self.cfg.horizon {
+            if let Some(end) = self.step(&k, map, goal, t, &mut s, &u) {
+                return end;
             }
-            // The start is where the car is: constraints apply to the states the controls reach.
-            let slot = if t == 0 {
-                on_map.index(x, y, th)
-            } else {
-                look.index(x, y, th)
-            };
-            let Some(i) = slot else {
-                return (cost + self.violation(t, d2.sqrt()), false);
-            };
-            let [p1, p2, roll, pitch] = map.at(i);
-            if t > 0 && (roll > c.roll_max_rad || pitch > c.pitch_max_rad) {
-                return (cost + self.violation(t, d2.sqrt()), false);
-            }
-            let [v, delta] = u(t);
-            // eq. bicycle with psi1, psi2 replaced by their left-tail CVaR.
-            let (s, co) = th.sin_cos();
-            let dist = c.dt_s * p1 * v;
-            x += dist * co;
-            y += dist * s;
-            th += turn * p2 * v * delta.tan();
-            cost += step_cost + dist_cost * d2.sqrt();
-            if map.ood[i] != 0 {
-                cost += ood_cost;
-            }
-            visit(x, y);
+            visit(s.x, s.y);
         }
-        let d = (x - goal[0]).hypot(y - goal[1]);
-        // Cost-to-go: the remaining distance at full speed.
-        let ctg = if d <= c.goal_radius_m {
+        (s.cost + self.cost_to_go(&s, goal), true)
+    }
+
+    /// The costs of sampled rollouts `k0 .. k0 + L` into `out`, stepped in lockstep: the lanes
+    /// are independent dependency chains the CPU overlaps. Each lane does exactly what
+    /// [`Mppi::rollout`] does (same operations, same order), so the costs are identical.
+    #[inline(always)]
+    fn rollout_lanes<const L: usize>(
+        &self,
+        map: &CvarMap,
+        state: [f32; 3],
+        goal: [f32; 2],
+        k0: usize,
+        out: &mut [f32],
+    ) {
+        let h = self.cfg.horizon;
+        let k = Consts::new(&self.cfg, map);
+        let mut lanes = [Lane::new(state); L];
+        let mut done = [false; L];
+        let nom = &self.nominal;
+        for t in 0..h {
+            let mut live = false;
+            for (l, s) in lanes.iter_mut().enumerate() {
+                if done[l] {
+                    continue;
+                }
+                let e = &self.eps[(k0 + l) * h..(k0 + l + 1) * h];
+                let u = |t: usize| [nom[t][0] + e[t][0], nom[t][1] + e[t][1]];
+                if let Some((c, _)) = self.step(&k, map, goal, t, s, &u) {
+                    out[l] = c;
+                    done[l] = true;
+                } else {
+                    live = true;
+                }
+            }
+            if !live {
+                return;
+            }
+        }
+        for (l, s) in lanes.iter().enumerate() {
+            if !done[l] {
+                out[l] = s.cost + self.cost_to_go(s, goal);
+            }
+        }
+    }
+
+    /// One step of a rollout from `s` at step `t`: `Some((cost, feasible))` if the rollout ends
+    /// here (goal, violation, off the map), else the state and cost advance.
+    #[inline(always)]
+    fn step(
+        &self,
+        k: &Consts,
+        map: &CvarMap,
+        goal: [f32; 2],
+        t: usize,
+        s: &mut Lane,
+        u: &impl Fn(usize) -> [f32; 2],
+    ) -> Option<(f32, bool)> {
+        let c = &self.cfg;
+        let (dx, dy) = (s.x - goal[0], s.y - goal[1]);
+        let d2 = dx * dx + dy * dy;
+        if d2 <= k.r2 {
+            return Some((s.cost, true));
+        }
+        // The start is where the car is: constraints apply to the states the controls reach.
+        let slot = if t == 0 {
+            k.on_map.index(s.x, s.y, s.th)
+        } else {
+            k.look.index(s.x, s.y, s.th)
+        };
+        let Some(i) = slot else {
+            return Some((s.cost + self.violation(t, d2.sqrt()), false));
+        };
+        let [p1, p2, roll, pitch] = map.at(i);
+        if t > 0 && (roll > c.roll_max_rad || pitch > c.pitch_max_rad) {
+            return Some((s.cost + self.violation(t, d2.sqrt()), false));
+        }
+        let [v, delta] = u(t);
+        // eq. bicycle with psi1, psi2 replaced by their left-tail CVaR.
+        let dist = c.dt_s * p1 * v;
+        s.x += dist * s.cs;
+        s.y += dist * s.sn;
+        let dth = k.turn * p2 * v * tan_small(delta);
+        s.th += dth;
+        let (sd, cd) = sin_cos_small(dth);
+        (s.sn, s.cs) = (s.sn * cd + s.cs * sd, s.cs * cd - s.sn * sd);
+        s.cost += k.step_cost + k.dist_cost * d2.sqrt();
+        if map.ood[i] != 0 {
+            s.cost += k.ood_cost;
+        }
+        None
+    }
+
+    /// Cost-to-go at the end of the horizon: the remaining distance at full speed.
+    #[inline(always)]
+    fn cost_to_go(&self, s: &Lane, goal: [f32; 2]) -> f32 {
+        let d = (s.x - goal[0]).hypot(s.y - goal[1]);
+        if d <= self.cfg.goal_radius_m {
             0.0
         } else {
-            d / c.v_max
-        };
-        (cost + ctg, true)
+            d / self.cfg.v_max
+        }
     }
 
     /// Cost of a rollout that breaks a constraint at step `t`, `d` from the goal: it stops
@@ -306,13 +370,21 @@ impl Mppi {
             }
         }
         self.sampled_nominal.copy_from_slice(&self.nominal);
-        for k in 0..k_n {
-            let (nom, eps) = (&self.nominal, &self.eps[k * h..(k + 1) * h]);
-            let (cost, _) = self.rollout_cost(map, state, goal, |t| {
-                [nom[t][0] + eps[t][0], nom[t][1] + eps[t][1]]
-            });
-            self.costs[k] = cost;
+        const LANES: usize = 8;
+        let mut costs = std::mem::take(&mut self.costs);
+        let full = k_n / LANES * LANES;
+        for k0 in (0..full).step_by(LANES) {
+            self.rollout_lanes::<LANES>(map, state, goal, k0, &mut costs[k0..k0 + LANES]);
         }
+        for (k, c) in costs.iter_mut().enumerate().skip(full) {
+            let (nom, eps) = (&self.nominal, &self.eps[k * h..(k + 1) * h]);
+            *c = self
+                .rollout_cost(map, state, goal, |t| {
+                    [nom[t][0] + eps[t][0], nom[t][1] + eps[t][1]]
+                })
+                .0;
+        }
+        self.costs = costs;
         let min = self.costs.iter().copied().fold(f32::INFINITY, f32::min);
         let lambda = self.cfg.lambda;
         let mut total = 0.0f64;
@@ -320,25 +392,107 @@ impl Mppi {
             *c = (-(*c - min) / lambda).exp();
             total += *c as f64;
         }
-        for t in 0..h {
-            let (mut dv, mut dd) = (0.0f64, 0.0f64);
-            for k in 0..k_n {
-                let w = self.costs[k] as f64 / total;
-                dv += w * self.eps[k * h + t][0] as f64;
-                dd += w * self.eps[k * h + t][1] as f64;
+        self.update.fill([0.0; 2]);
+        for k in 0..k_n {
+            let w = self.costs[k] as f64 / total;
+            if w < 1e-12 {
+                continue; // exp underflow: contributes nothing at f32 precision
             }
-            let [v0, d0] = self.nominal[t];
-            self.nominal[t] = [
-                (v0 + dv as f32).clamp(0.0, vmax),
-                (d0 + dd as f32).clamp(-dmax, dmax),
+            for (acc, e) in self.update.iter_mut().zip(&self.eps[k * h..(k + 1) * h]) {
+                acc[0] += w * e[0] as f64;
+                acc[1] += w * e[1] as f64;
+            }
+        }
+        for (n, du) in self.nominal.iter_mut().zip(&self.update) {
+            *n = [
+                (n[0] + du[0] as f32).clamp(0.0, vmax),
+                (n[1] + du[1] as f32).clamp(-dmax, dmax),
             ];
         }
         let u0 = self.nominal[0];
         self.nominal.rotate_left(1);
-        let last = self.nominal[h - 2];
-        self.nominal[h - 1] = last;
+        if h >= 2 {
+            self.nominal[h - 1] = self.nominal[h - 2];
+        }
         u0
     }
+}
+
+/// Per-solve constants of the rollout.
+struct Consts {
+    look: Lookup,
+    on_map: Lookup,
+    r2: f32,
+    step_cost: f32,
+    dist_cost: f32,
+    ood_cost: f32,
+    turn: f32,
+}
+
+impl Consts {
+    #[inline(always)]
+    fn new(c: &MppiConfig, map: &CvarMap) -> Consts {
+        Consts {
+            look: Lookup::new(map, c.bounds_margin_m),
+            on_map: Lookup::new(map, 0.0),
+            r2: c.goal_radius_m * c.goal_radius_m,
+            step_cost: c.dt_s,
+            dist_cost: c.dt_s * c.distance_weight,
+            ood_cost: c.dt_s * c.ood_cost,
+            turn: c.dt_s / c.wheelbase_m,
+        }
+    }
+}
+
+/// The state of one rollout: pose, the heading's sine and cosine (followed by exact small
+/// rotations, no sin / cos per step: a step turns by at most dt v_max tan(delta_max) / L), cost.
+#[derive(Clone, Copy)]
+struct Lane {
+    x: f32,
+    y: f32,
+    th: f32,
+    sn: f32,
+    cs: f32,
+    cost: f32,
+}
+
+impl Lane {
+    #[inline(always)]
+    fn new([x, y, th]: [f32; 3]) -> Lane {
+        let (sn, cs) = th.sin_cos();
+        Lane {
+            x,
+            y,
+            th,
+            sn,
+            cs,
+            cost: 0.0,
+        }
+    }
+}
+
+/// tan(x): its Taylor series to x^9 up to 30 degrees (relative error < 1e-5), `f32::tan`
+/// beyond.
+#[inline(always)]
+fn tan_small(x: f32) -> f32 {
+    if x.abs() > 0.53 {
+        return x.tan();
+    }
+    let x2 = x * x;
+    x * (1.0 + x2 * (1.0 / 3.0 + x2 * (2.0 / 15.0 + x2 * (17.0 / 315.0 + x2 * (62.0 / 2835.0)))))
+}
+
+/// sin and cos: Taylor series for |x| <= 0.1 (error below 1e-9), `f32::sin_cos` beyond.
+#[inline(always)]
+fn sin_cos_small(x: f32) -> (f32, f32) {
+    if x.abs() > 0.1 {
+        return x.sin_cos();
+    }
+    let x2 = x * x;
+    (
+        x * (1.0 - x2 * (1.0 / 6.0 - x2 / 120.0)),
+        1.0 - x2 * (0.5 - x2 / 24.0),
+    )
 }
 
 /// Cell and heading-bin lookup with the reciprocals precomputed (the rollout's inner loop).
@@ -378,8 +532,22 @@ impl Lookup {
         if ix >= self.nx || iy >= self.ny {
             return None;
         }
-        let b = (yaw * self.yaw_scale).round().rem_euclid(self.n_yaw as f32) as usize;
-        let k = if b >= self.n_yaw { 0 } else { b };
+        // Nearest bin centre: floor(v + 1/2), by truncation corrected for negative values (no
+        // libm round / fmod calls in the rollout's inner loop), then wrapped.
+        let v = yaw * self.yaw_scale + 0.5;
+        let t = v as i64;
+        let f = t - i64::from(v < t as f32);
+        let n = self.n_yaw as i64;
+        // Headings of rollouts stay within a turn or two of the start: no division then.
+        let k = if (0..n).contains(&f) {
+            f
+        } else if (-n..0).contains(&f) {
+            f + n
+        } else if (n..2 * n).contains(&f) {
+            f - n
+        } else {
+            f.rem_euclid(n)
+        } as usize;
         Some((iy * self.nx + ix) * self.n_yaw + k)
     }
 }
@@ -507,6 +675,60 @@ mod tests {
                 < m.rollout_cost(&map, [15.2, 5.0, 0.0], goal, |_| [0.0, 0.0])
                     .0
         );
+    }
+
+    #[test]
+    fn lockstep_rollouts_cost_exactly_what_single_rollouts_cost() {
+        let mut map = CvarMap::uniform(60, 60, 0.5, 13, [0.8, 0.9, 0.1, 0.1]);
+        for iy in 20..40 {
+            for ix in 25..30 {
+                map.set_cell(ix, iy, [0.4, 0.5, 0.7, 0.1]);
+            }
+        }
+        let cfg = MppiConfig {
+            n_rollouts: 1000, // not a multiple of the lanes
+            ood_cost: 2.0,
+            bounds_margin_m: 1.0,
+            ..MppiConfig::default()
+        };
+        let mut m = Mppi::new(cfg, 11);
+        let (state, goal) = ([5.0f32, 14.0, 0.2], [25.0f32, 16.0]);
+        for _ in 0..3 {
+            m.solve(&map, state, goal);
+        }
+        // After a solve, `costs` holds weights; recompute the raw costs both ways.
+        let h = m.cfg.horizon;
+        let mut lanes = vec![0.0f32; 8];
+        for k0 in (0..992).step_by(8) {
+            m.rollout_lanes::<8>(&map, state, goal, k0, &mut lanes);
+            for (l, got) in lanes.iter().enumerate() {
+                let (nom, eps) = (&m.nominal, &m.eps[(k0 + l) * h..(k0 + l + 1) * h]);
+                let want = m
+                    .rollout_cost(&map, state, goal, |t| {
+                        [nom[t][0] + eps[t][0], nom[t][1] + eps[t][1]]
+                    })
+                    .0;
+                assert_eq!(got.to_bits(), want.to_bits(), "rollout {}", k0 + l);
+            }
+        }
+    }
+
+    #[test]
+    fn the_fast_trigonometry_matches_the_library_functions() {
+        for i in -1000..=1000 {
+            let x = i as f32 * 1.2e-3; // +-1.2 rad: both branches
+            let t = tan_small(x);
+            assert!(
+                (t - x.tan()).abs() <= 2e-5 * x.tan().abs().max(1e-3),
+                "tan {x}"
+            );
+            let (s, c) = sin_cos_small(x * 0.2);
+            let (s0, c0) = (x * 0.2).sin_cos();
+            assert!(
+                (s - s0).abs() < 1e-6 && (c - c0).abs() < 1e-6,
+                "sin_cos {x}"
+            );
+        }
     }
 
     #[test]

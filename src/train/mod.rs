@@ -514,46 +514,62 @@ pub struct Prediction {
     pub log_evidence: Vec<f32>,
 }
 
-/// Runs the model on samples `idx` (no gradients).
+/// Runs the model on samples `idx` (no gradients), in chunks of 4096 samples spread over the
+/// rayon pool: a chunk's result depends only on its samples, so not on the thread count.
 pub fn predict(t: &Trained, data: &Prepared, idx: &[usize]) -> Prediction {
-    let device = model::device(false);
+    use rayon::prelude::*;
     let net = t.net.clone().valid();
-    let (mut pmf, mut log_q, mut log_ev) = (Vec::new(), Vec::new(), Vec::new());
     let budget = log_budget(t.net_config.latent_dim);
-    for chunk in idx.chunks(4096) {
-        let batch = data.gather(chunk, &device);
-        // One forward pass gives the PMFs, the density and the scales.
-        let out = net.forward(
-            batch.x.clone(),
-            t.method.evidential(),
-            t.method.evidence_scales(),
-        );
-        if t.method.evidential() {
-            let lq = model::values(out.log_q.clone().expect("density"));
-            let ls = out.log_scale.clone().map(model::values);
-            for (i, &q) in lq.iter().enumerate() {
-                let mean_scale = ls
-                    .as_ref()
-                    .map_or(0.0, |s| s[i * 4..i * 4 + 4].iter().sum::<f32>() / 4.0);
-                log_ev.push((q as f64 + budget + mean_scale as f64).clamp(-30.0, 30.0) as f32);
+    let parts: Vec<Prediction> = idx
+        .par_chunks(4096)
+        .map(|chunk| {
+            let device = model::device(false);
+            let batch = data.gather(chunk, &device);
+            // One forward pass gives the PMFs, the density and the scales.
+            let out = net.forward(
+                batch.x.clone(),
+                t.method.evidential(),
+                t.method.evidence_scales(),
+            );
+            let (mut log_q, mut log_ev) = (Vec::new(), Vec::new());
+            if t.method.evidential() {
+                let lq = model::values(out.log_q.clone().expect("density"));
+                let ls = out.log_scale.clone().map(model::values);
+                for (i, &q) in lq.iter().enumerate() {
+                    let mean_scale = ls
+                        .as_ref()
+                        .map_or(0.0, |s| s[i * 4..i * 4 + 4].iter().sum::<f32>() / 4.0);
+                    log_ev.push((q as f64 + budget + mean_scale as f64).clamp(-30.0, 30.0) as f32);
+                }
+                log_q = lq;
+            } else {
+                log_q.extend(std::iter::repeat_n(f32::NAN, chunk.len()));
+                log_ev.extend(std::iter::repeat_n(f32::NAN, chunk.len()));
             }
-            log_q.extend(lq);
-        } else {
-            log_q.extend(std::iter::repeat_n(f32::NAN, chunk.len()));
-            log_ev.extend(std::iter::repeat_n(f32::NAN, chunk.len()));
-        }
-        pmf.extend(model::values(mean_of(method_posterior(
-            t.method,
-            out,
-            &batch,
-            t.net_config.latent_dim,
-        ))));
+            let pmf = model::values(mean_of(method_posterior(
+                t.method,
+                out,
+                &batch,
+                t.net_config.latent_dim,
+            )));
+            Prediction {
+                pmf,
+                log_q,
+                log_evidence: log_ev,
+            }
+        })
+        .collect();
+    let mut all = Prediction {
+        pmf: Vec::with_capacity(idx.len() * 4 * data.n_bins),
+        log_q: Vec::with_capacity(idx.len()),
+        log_evidence: Vec::with_capacity(idx.len()),
+    };
+    for p in parts {
+        all.pmf.extend(p.pmf);
+        all.log_q.extend(p.log_q);
+        all.log_evidence.extend(p.log_evidence);
     }
-    Prediction {
-        pmf,
-        log_q,
-        log_evidence: log_ev,
-    }
+    all
 }
 
 /// One optimisation step of `method` on samples `idx` (for benches and custom loops).
