@@ -345,6 +345,10 @@ fn run_report(out: &Path) -> Result<()> {
 fn run_suite(sc: &Scenario, out: &Path) -> Result<()> {
     let t0 = Instant::now();
     run_generate(sc, out, None)?;
+    // Fail on impossible start-goal pairs now, not after the trainings.
+    let d = ensure_dataset(sc, out)?;
+    crate::bench::navigation::maps_and_pairs(sc, out, &d)?;
+    drop(d);
     run_learn(sc, out)?;
     run_navigate(sc, out)?;
     run_report(out)?;
@@ -443,6 +447,7 @@ fn learning_done(sc: &Scenario, out: &Path, d: &dataset::Dataset) -> bool {
 
 fn run_navigate(sc: &Scenario, out: &Path) -> Result<()> {
     let d = ensure_dataset(sc, out)?;
+    crate::bench::navigation::maps_and_pairs(sc, out, &d)?;
     let needs_models = sc.navigation.methods.iter().any(|m| m != "Physics prior");
     if needs_models && !learning_done(sc, out, &d) {
         run_learn(sc, out)?;

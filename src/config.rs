@@ -435,7 +435,9 @@ pub struct NavigationConfig {
     /// Starts and goals keep this distance from the map edge.
     pub pair_margin_m: f64,
     /// Starts and goals lie where the footprint unevenness is at most this multiple of the ID
-    /// threshold tau (so no trial starts high-centred on a boulder).
+    /// threshold tau, so no trial starts high-centred on a boulder. (Measured on quick.toml: 2
+    /// accepts 77 % of random footprints on a test map and 89 % on a training map; 1 accepts 4 %
+    /// on a test map, whose ground texture is scaled too.)
     pub pair_unevenness_factor: f64,
     /// Cell size of the CVaR maps (the car is 3.4 m long).
     pub cell_m: f64,
@@ -509,7 +511,7 @@ impl Default for NavigationConfig {
             pairs_per_map: 10,
             pair_distance_m: 40.0,
             pair_margin_m: 5.0,
-            pair_unevenness_factor: 1.0,
+            pair_unevenness_factor: 2.0,
             cell_m: 1.0,
             n_yaw: 13,
             time_limit_s: 120.0,
@@ -530,7 +532,7 @@ impl Default for NavigationConfig {
             ood_cost: 1.0,
             bounds_margin_m: 3.0,
             record: None,
-            record_rollouts: 32,
+            record_rollouts: 16,
         }
     }
 }

@@ -667,6 +667,25 @@ pub fn recording_path(out: &Path, t: &Trial) -> PathBuf {
         .join(format!("{}.rrd", t.key()))
 }
 
+/// The navigation maps of `sc` and their start-goal pairs (a cheap check that the pairs can
+/// be drawn, which `pietra run` makes before training anything).
+#[allow(clippy::type_complexity)]
+pub fn maps_and_pairs(
+    sc: &Scenario,
+    out: &Path,
+    d: &Dataset,
+) -> Result<(BTreeMap<usize, Map>, BTreeMap<usize, Vec<Pair>>)> {
+    let terrains: BTreeMap<usize, Map> = nav_maps(sc, d)?
+        .iter()
+        .map(|&id| Ok((id, load_map(out, id, Some(d.index.fingerprint))?)))
+        .collect::<Result<_>>()?;
+    let pair_sets = terrains
+        .iter()
+        .map(|(&id, m)| Ok((id, pairs(sc, m, &d.index.layout, d.index.tau_unevenness_m)?)))
+        .collect::<Result<_>>()?;
+    Ok((terrains, pair_sets))
+}
+
 /// Runs the navigation benchmark of `sc` on the dataset and models in `out`.
 pub fn navigate(
     sc: &Scenario,
@@ -740,15 +759,7 @@ pub fn navigate(
         .filter(|t| cfg!(feature = "rerun") && !recording_path(out, t).exists())
         .collect();
 
-    // Terrain maps and pairs.
-    let terrains: BTreeMap<usize, Map> = maps
-        .iter()
-        .map(|&id| Ok((id, load_map(out, id, Some(d.index.fingerprint))?)))
-        .collect::<Result<_>>()?;
-    let pair_sets: BTreeMap<usize, Vec<Pair>> = terrains
-        .iter()
-        .map(|(&id, m)| Ok((id, pairs(sc, m, &d.index.layout, d.index.tau_unevenness_m)?)))
-        .collect::<Result<_>>()?;
+    let (terrains, pair_sets) = maps_and_pairs(sc, out, d)?;
 
     // CVaR maps: cached, else computed from the selected model (all of them, for the stats).
     let bins = ParamBins::from_config(&sc.dataset);
