@@ -69,6 +69,7 @@ fn cvar_map(c: &mut Criterion) {
     let norm = (vec![0.0; layout.len()], vec![1.0; layout.len()]);
     let mm = MapModel {
         trained: Some(&trained),
+        uniform: false,
         norm: &norm,
         ood_log_q: Some(0.0),
     };

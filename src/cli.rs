@@ -448,7 +448,10 @@ fn learning_done(sc: &Scenario, out: &Path, d: &dataset::Dataset) -> bool {
 fn run_navigate(sc: &Scenario, out: &Path) -> Result<()> {
     let d = ensure_dataset(sc, out)?;
     crate::bench::navigation::maps_and_pairs(sc, out, &d)?;
-    let needs_models = sc.navigation.methods.iter().any(|m| m != "Physics prior");
+    let needs_models = sc.navigation.methods.iter().any(|m| {
+        crate::bench::navigation::nav_method(m)
+            .is_some_and(|(s, _)| matches!(s, crate::bench::navigation::Source::Model(_)))
+    });
     if needs_models && !learning_done(sc, out, &d) {
         run_learn(sc, out)?;
     }

@@ -406,14 +406,17 @@ pub struct RerunConfig {
     pub maps: Vec<usize>,
 }
 
-/// The navigation methods, by the names summary.csv uses.
-pub const NAV_METHODS: [&str; 6] = [
+/// The navigation methods, by the names summary.csv uses, in its order. The first six are the
+/// paper's and the default; "Uniform prior" (the same PMF everywhere: a terrain-blind planner)
+/// is an optional extra baseline.
+pub const NAV_METHODS: [&str; 7] = [
     "PIETRA",
     "PIETRA+avoid",
     "EVORA",
     "PI",
     "Vanilla",
     "Physics prior",
+    "Uniform prior",
 ];
 
 /// `[navigation]`: the closed-loop benchmark (paper sec. sim_nav_results): start-goal pairs on
@@ -422,7 +425,7 @@ pub const NAV_METHODS: [&str; 6] = [
 #[serde(deny_unknown_fields, default)]
 pub struct NavigationConfig {
     /// Methods: PIETRA, PIETRA+avoid, EVORA (always with OOD avoidance, as in its paper), PI,
-    /// Vanilla, Physics prior.
+    /// Vanilla, Physics prior (the default: all six), and optionally Uniform prior.
     pub methods: Vec<String>,
     /// Risk tolerances alpha of the CVaR (paper: 0.4, 0.6, 0.8).
     pub alphas: Vec<f64>,
@@ -505,7 +508,7 @@ pub struct RecordSpec {
 impl Default for NavigationConfig {
     fn default() -> Self {
         Self {
-            methods: NAV_METHODS.iter().map(|s| s.to_string()).collect(),
+            methods: NAV_METHODS[..6].iter().map(|s| s.to_string()).collect(),
             alphas: vec![0.4, 0.6, 0.8],
             maps: 10,
             pairs_per_map: 10,

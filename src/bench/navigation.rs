@@ -28,16 +28,38 @@ use crate::train::{Method, Trained};
 
 use super::learning::{self, method_by_name, model_file};
 
-/// The model a navigation method plans with (`None`: the physics prior) and whether it avoids
-/// OOD cells.
-pub fn nav_method(name: &str) -> Option<(Option<Method>, bool)> {
+/// Where a navigation method's CVaR maps come from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
+pub enum Source {
+    /// The selected model of a learned method.
+    Model(Method),
+    /// The physics prior itself.
+    Physics,
+    /// The uniform prior (the same PMF everywhere: a terrain-blind planner).
+    Uniform,
+}
+
+impl Source {
+    /// Name in cvar_maps.csv.
+    pub fn name(self) -> &'static str {
+        match self {
+            Source::Model(m) => m.name(),
+            Source::Physics => "Physics prior",
+            Source::Uniform => "Uniform prior",
+        }
+    }
+}
+
+/// The CVaR-map source a navigation method plans with and whether it avoids OOD cells.
+pub fn nav_method(name: &str) -> Option<(Source, bool)> {
     Some(match name {
-        "PIETRA" => (Some(Method::Pietra), false),
-        "PIETRA+avoid" => (Some(Method::Pietra), true),
-        "EVORA" => (Some(Method::Evora), true),
-        "PI" => (Some(Method::Pi), false),
-        "Vanilla" => (Some(Method::Vanilla), false),
-        "Physics prior" => (None, false),
+        "PIETRA" => (Source::Model(Method::Pietra), false),
+        "PIETRA+avoid" => (Source::Model(Method::Pietra), true),
+        "EVORA" => (Source::Model(Method::Evora), true),
+        "PI" => (Source::Model(Method::Pi), false),
+        "Vanilla" => (Source::Model(Method::Vanilla), false),
+        "Physics prior" => (Source::Physics, false),
+        "Uniform prior" => (Source::Uniform, false),
         _ => return None,
     })
 }
@@ -45,11 +67,6 @@ pub fn nav_method(name: &str) -> Option<(Option<Method>, bool)> {
 /// A file-name form of a method name.
 fn slug(name: &str) -> String {
     name.replace(['+', ' '], "-")
-}
-
-/// Name of a CVaR-map source (a learned method or the physics prior).
-fn source_name(m: Option<Method>) -> &'static str {
-    m.map_or("Physics prior", Method::name)
 }
 
 /// One closed-loop trial.
@@ -388,10 +405,10 @@ struct MapSet {
     maps: Vec<CvarMap>,
 }
 
-fn cvar_path(out: &Path, source: Option<Method>, map_id: usize) -> PathBuf {
+fn cvar_path(out: &Path, source: Source, map_id: usize) -> PathBuf {
     out.join("navigation")
         .join("cvar_maps")
-        .join(format!("{}_m{map_id:03}.bin", slug(source_name(source))))
+        .join(format!("{}_m{map_id:03}.bin", slug(source.name())))
 }
 
 fn save_mapset(path: &Path, s: &MapSet, key: &str, alphas: &[f64], fp: u64) -> Result<()> {
@@ -460,7 +477,7 @@ pub struct MapStat {
 }
 
 fn map_stats(
-    source: Option<Method>,
+    source: Source,
     map_id: usize,
     set: &MapSet,
     alphas: &[f64],
@@ -487,7 +504,7 @@ fn map_stats(
                 }
             }
             MapStat {
-                source: source_name(source).to_string(),
+                source: source.name().to_string(),
                 map_id,
                 alpha,
                 mean,
@@ -580,7 +597,7 @@ pub fn run_trial(
     trace: usize,
 ) -> (TrialResult, Vec<PlanTrace>) {
     let n = &sc.navigation;
-    let (_, avoid) = nav_method(&trial.method).unwrap_or((None, false));
+    let (_, avoid) = nav_method(&trial.method).unwrap_or((Source::Physics, false));
     let cfg = MppiConfig::from_scenario(n, &sc.vehicle, avoid);
     // Common random numbers: the noise depends on the task (map, pair), not on the method.
     let seed = rng::child_seed(
@@ -710,21 +727,22 @@ pub fn navigate(
     }
 
     // Which model each source uses.
-    let sources: BTreeSet<Option<Method>> = n
+    let sources: BTreeSet<Source> = n
         .methods
         .iter()
         .filter_map(|m| nav_method(m).map(|x| x.0))
         .collect();
-    let runs = if sources.iter().any(Option::is_some) {
+    let runs = if sources.iter().any(|s| matches!(s, Source::Model(_))) {
         selected_runs(out)?
     } else {
         BTreeMap::new()
     };
-    let mut keys: BTreeMap<Option<Method>, String> = BTreeMap::new();
+    let mut keys: BTreeMap<Source, String> = BTreeMap::new();
     for &s in &sources {
         let key = match s {
-            None => "physics-prior".to_string(),
-            Some(m) => runs.get(&m).cloned().ok_or_else(|| {
+            Source::Physics => "physics-prior".to_string(),
+            Source::Uniform => "uniform-prior".to_string(),
+            Source::Model(m) => runs.get(&m).cloned().ok_or_else(|| {
                 Error::bad_input(
                     out.join("learning").join("runs.csv"),
                     format!(
@@ -737,7 +755,7 @@ pub fn navigate(
         keys.insert(s, key);
     }
     let key_of = |t: &Trial| -> &str {
-        let (s, _) = nav_method(&t.method).unwrap_or((None, false));
+        let (s, _) = nav_method(&t.method).unwrap_or((Source::Physics, false));
         &keys[&s]
     };
 
@@ -766,7 +784,7 @@ pub fn navigate(
     let phys = PhysicsPrior::new(&sc.prior, bins);
     let layout: &FeatureLayout = &d.index.layout;
     let alphas32: Vec<f32> = n.alphas.iter().map(|&a| a as f32).collect();
-    let combos: Vec<(Option<Method>, usize)> = sources
+    let combos: Vec<(Source, usize)> = sources
         .iter()
         .flat_map(|&s| maps.iter().map(move |&m| (s, m)))
         .collect();
@@ -787,11 +805,14 @@ pub fn navigate(
         .iter()
         .zip(&cached)
         .filter(|(_, c)| c.is_none())
-        .filter_map(|((s, _), _)| *s)
+        .filter_map(|((s, _), _)| match s {
+            Source::Model(m) => Some(*m),
+            _ => None,
+        })
         .collect();
     let models: BTreeMap<Method, SelectedModel> = need_models
         .iter()
-        .map(|&m| Ok((m, load_selected(out, &keys[&Some(m)], learn_fp)?)))
+        .map(|&m| Ok((m, load_selected(out, &keys[&Source::Model(m)], learn_fp)?)))
         .collect::<Result<_>>()?;
     let missing = cached.iter().filter(|c| c.is_none()).count();
     progress.begin("cvar maps", missing as u64);
@@ -803,9 +824,13 @@ pub fn navigate(
             if let Some(c) = c {
                 return Ok(c);
             }
-            let sel = s.map(|m| &models[&m]);
+            let sel = match s {
+                Source::Model(m) => Some(&models[&m]),
+                _ => None,
+            };
             let mm = MapModel {
                 trained: sel.map(|x| &x.trained),
+                uniform: s == Source::Uniform,
                 norm: sel.map_or(&identity, |x| &x.norm),
                 ood_log_q: sel
                     .filter(|x| x.trained.method.evidential())
@@ -835,7 +860,7 @@ pub fn navigate(
         stats.extend(map_stats(*s, *m, set, &n.alphas, limit));
     }
     let set_of = |t: &Trial| -> &CvarMap {
-        let (s, _) = nav_method(&t.method).unwrap_or((None, false));
+        let (s, _) = nav_method(&t.method).unwrap_or((Source::Physics, false));
         let i = combos
             .iter()
             .position(|c| *c == (s, t.map_id))
@@ -1070,12 +1095,16 @@ mod tests {
         for m in NAV_METHODS {
             assert!(nav_method(m).is_some(), "{m}");
         }
-        assert_eq!(nav_method("EVORA"), Some((Some(Method::Evora), true)));
+        assert_eq!(
+            nav_method("EVORA"),
+            Some((Source::Model(Method::Evora), true))
+        );
         assert_eq!(
             nav_method("PIETRA+avoid"),
-            Some((Some(Method::Pietra), true))
+            Some((Source::Model(Method::Pietra), true))
         );
-        assert_eq!(nav_method("Physics prior"), Some((None, false)));
-        assert_eq!(nav_method("Uniform prior"), None);
+        assert_eq!(nav_method("Physics prior"), Some((Source::Physics, false)));
+        assert_eq!(nav_method("Uniform prior"), Some((Source::Uniform, false)));
+        assert_eq!(nav_method("Magic"), None);
     }
 }

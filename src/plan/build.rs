@@ -14,8 +14,11 @@ use crate::train::{Prepared, Trained, predict};
 
 /// What to evaluate on the map.
 pub struct MapModel<'a> {
-    /// The trained model, or `None` for the physics prior itself.
+    /// The trained model, or `None` for a prior itself (the physics prior unless `uniform`).
     pub trained: Option<&'a Trained>,
+    /// With `trained` None: the uniform prior (the same PMF everywhere) instead of the physics
+    /// prior.
+    pub uniform: bool,
     /// Training-split normalisation (mean, std) of the features.
     pub norm: &'a (Vec<f32>, Vec<f32>),
     /// Cells whose latent log-density is below this count as OOD (None: no flags).
@@ -40,6 +43,14 @@ pub fn cvar_maps(
     let ny = (terrain.size_y_m() / cell_m).floor() as usize;
     let f = layout.len();
     let b = phys.n_bins();
+    if model.trained.is_none() && model.uniform {
+        let u = crate::prior::uniform_pmf(b);
+        let pmf: Vec<f32> = (0..nx * ny * n_yaw * 4).flat_map(|_| u.clone()).collect();
+        return alphas
+            .iter()
+            .map(|&a| CvarMap::from_pmfs(nx, ny, cell_m, n_yaw, &pmf, &phys.bins, a))
+            .collect();
+    }
     // Features and prior inputs, row by row in parallel, collected in order.
     let rows: Vec<(Vec<f32>, Vec<f32>)> = (0..ny)
         .into_par_iter()
@@ -132,6 +143,7 @@ mod tests {
         let norm = (vec![0.0; layout.len()], vec![1.0; layout.len()]);
         let mm = MapModel {
             trained: None,
+            uniform: false,
             norm: &norm,
             ood_log_q: None,
         };
@@ -157,5 +169,21 @@ mod tests {
         }
         // alpha = 1 is the mean: 0.2 * 0.5 + 0.8 * (23 / 24).
         assert!((maps[0].at(0)[0] - (0.1 + 0.8 * 23.0 / 24.0)).abs() < 1e-5);
+        // The uniform prior: the same CVaR everywhere, that of the uniform PMF.
+        let um = MapModel {
+            uniform: true,
+            ..mm
+        };
+        let maps = cvar_maps(&terrain, &um, &layout, &v, &phys, 1.0, 13, &[0.4]);
+        let u = vec![1.0f32 / 12.0; 12];
+        let want = [
+            cvar_left(&u, &bins.0[0].centres(), 0.4),
+            cvar_left(&u, &bins.0[1].centres(), 0.4),
+            cvar_right(&u, &bins.0[2].centres(), 0.4),
+            cvar_right(&u, &bins.0[3].centres(), 0.4),
+        ];
+        for slot in 0..maps[0].nx * maps[0].ny * maps[0].n_yaw {
+            assert_eq!(maps[0].at(slot), want);
+        }
     }
 }
