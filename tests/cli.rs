@@ -713,3 +713,37 @@ fn bad_navigation_settings_give_one_line_exit_2_and_write_nothing() {
         );
     }
 }
+
+#[test]
+fn impossible_start_goal_pairs_stop_the_suite_before_any_training() {
+    // Valid settings, but no smooth enough footprint exists on the test map: found after
+    // generate (it depends on the terrain), reported before learn spends anything.
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("out");
+    let base = std::fs::read_to_string(root().join("scenarios/smoke.toml")).unwrap();
+    let sc = tmp.path().join("rough.toml");
+    std::fs::write(
+        &sc,
+        base.replace(
+            "[navigation]\n",
+            "[navigation]\npair_unevenness_factor = 0.001\n",
+        ),
+    )
+    .unwrap();
+    let o = run(&[
+        "run",
+        "--scenario",
+        sc.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("pair_unevenness_factor"), "{err}");
+    assert_eq!(err.trim_end().lines().count(), 1, "one line: {err}");
+    assert!(out.join("dataset/index.json").exists());
+    assert!(
+        !out.join("learning").exists(),
+        "learn ran before the pairs were checked"
+    );
+}
