@@ -368,7 +368,34 @@ pub struct LearningConfig {
     pub scaler_hidden: usize,
     /// Unevenness bins of the error-vs-unevenness figure.
     pub unevenness_bins: usize,
+    /// Explicit sweep points (`[[learning.points]]`): a method named here trains only these
+    /// points, each with `seeds` seeds, instead of the `lr` x `kappa` x `w_ent` grid. Used to
+    /// retrain the points a full sweep selected without rerunning the sweep: a training's
+    /// random stream depends only on the scenario seed and its key, so the models are the
+    /// sweep's own.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub points: Vec<LearningPoint>,
 }
+
+/// One explicit sweep point of `[[learning.points]]`.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LearningPoint {
+    /// Method, by table name (one of `learning.methods`).
+    pub method: String,
+    /// Learning rate.
+    pub lr: f64,
+    /// Physics-loss weight: required for PIETRA, PI and UPI, not allowed for the others.
+    pub kappa: Option<f64>,
+    /// Entropy weight: required for the evidential methods (PIETRA, EVORA, UPI, PP), not
+    /// allowed for PI and Vanilla.
+    pub w_ent: Option<f64>,
+}
+
+/// The methods of `[learning]` that have a physics-loss term.
+pub const PHYSICS_LOSS_METHODS: [&str; 3] = ["PIETRA", "PI", "UPI"];
+/// The methods of `[learning]` that are evidential (have an entropy term).
+pub const EVIDENTIAL_METHODS: [&str; 4] = ["PIETRA", "EVORA", "UPI", "PP"];
 
 impl Default for LearningConfig {
     fn default() -> Self {
@@ -392,6 +419,7 @@ impl Default for LearningConfig {
             flow_layers: 8,
             scaler_hidden: 32,
             unevenness_bins: 10,
+            points: Vec::new(),
         }
     }
 }
@@ -863,6 +891,42 @@ impl Scenario {
         if l.encoder_hidden.contains(&0) {
             return Err(c.err("learning.encoder_hidden", "sizes must be at least 1"));
         }
+        for (i, pt) in l.points.iter().enumerate() {
+            let key = |f: &str| format!("learning.points[{i}].{f}");
+            if !l.methods.contains(&pt.method) {
+                return Err(c.err(
+                    &key("method"),
+                    format!("\"{}\" is not one of learning.methods", pt.method),
+                ));
+            }
+            c.positive(&key("lr"), pt.lr)?;
+            for (field, value, needed) in [
+                (
+                    "kappa",
+                    pt.kappa,
+                    PHYSICS_LOSS_METHODS.contains(&pt.method.as_str()),
+                ),
+                (
+                    "w_ent",
+                    pt.w_ent,
+                    EVIDENTIAL_METHODS.contains(&pt.method.as_str()),
+                ),
+            ] {
+                match (value, needed) {
+                    (Some(x), true) => c.non_negative(&key(field), x)?,
+                    (None, true) => {
+                        return Err(c.err(&key(field), format!("{} needs a value", pt.method)));
+                    }
+                    (Some(_), false) => {
+                        return Err(c.err(
+                            &key(field),
+                            format!("{} has no such term; leave it out", pt.method),
+                        ));
+                    }
+                    (None, false) => {}
+                }
+            }
+        }
 
         for (i, u) in self.user_maps.iter().enumerate() {
             c.positive(&format!("user_map[{i}].cell_m"), u.cell_m)?;
@@ -1121,6 +1185,52 @@ mod tests {
             let e = Scenario::parse(&format!("{MIN}{body}"), "x.toml").unwrap_err();
             assert!(e.to_string().contains(key), "{e} should name {key}");
         }
+    }
+
+    #[test]
+    fn bad_learning_points_are_named() {
+        let pt = |body: &str| format!("{MIN}[[learning.points]]\n{body}");
+        for (body, key, says) in [
+            (
+                "method = \"PIETRA\"\nlr = 1e-4\nw_ent = 1e-4\n",
+                "learning.points[0].kappa",
+                "needs a value",
+            ),
+            (
+                "method = \"EVORA\"\nlr = 1e-4\nkappa = 0.1\nw_ent = 1e-4\n",
+                "learning.points[0].kappa",
+                "no such term",
+            ),
+            (
+                "method = \"Vanilla\"\nlr = 1e-4\nw_ent = 1e-4\n",
+                "learning.points[0].w_ent",
+                "no such term",
+            ),
+            (
+                "method = \"Vanilla\"\nlr = 0.0\n",
+                "learning.points[0].lr",
+                "",
+            ),
+            (
+                "method = \"NatPN\"\nlr = 1e-4\n",
+                "learning.points[0].method",
+                "",
+            ),
+        ] {
+            let e = Scenario::parse(&pt(body), "x.toml").unwrap_err();
+            let s = e.to_string();
+            assert!(s.contains(key) && s.contains(says), "{s} should name {key}");
+            assert_eq!(e.exit_code(), 2);
+        }
+        let ok = pt("method = \"PI\"\nlr = 1e-3\nkappa = 0.5\n");
+        assert_eq!(
+            Scenario::parse(&ok, "x.toml")
+                .unwrap()
+                .learning
+                .points
+                .len(),
+            1
+        );
     }
 
     #[test]

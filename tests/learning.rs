@@ -309,13 +309,81 @@ fn training_on_smoke_beats_the_uniform_prior_and_is_reproducible() {
             "{}: {err} does not beat the uniform prior {uniform_err}",
             method.name()
         );
+        // The same training again, traced: tracing must not change the weights.
         let mut r2 = pietra::rng::stream(1, pietra::rng::Stage::Train, 0);
-        let b2 = train(method, &cfg, &net, &data, &mut r2);
+        let mut rows = Vec::new();
+        let mut keep = |t: pietra::train::EpochTrace| rows.push(t);
+        let b2 = pietra::train::train_traced(method, &cfg, &net, &data, &mut r2, Some(&mut keep));
+        let phases: Vec<&str> = rows.iter().map(|t| t.phase).collect();
+        let count = |p: &str| phases.iter().filter(|&&q| q == p).count();
+        assert_eq!(phases[0], "init");
+        assert_eq!(count("joint"), a.epochs, "{}", method.name());
+        let (w, f) = if method.evidential() {
+            (cfg.warmup_epochs, cfg.finetune_epochs)
+        } else {
+            (0, 0)
+        };
+        assert_eq!((count("warmup"), count("finetune")), (w, f));
+        for t in &rows {
+            assert!(t.val.is_finite() && t.val_heads.is_finite());
+            let [med, min, max] = t.log_n_train;
+            assert_eq!(method.evidential(), med.is_finite());
+            assert!(!method.evidential() || (min <= med && med <= max));
+        }
+        let best_joint = rows
+            .iter()
+            .filter(|t| t.phase == "joint")
+            .map(|t| t.val)
+            .fold(f64::INFINITY, f64::min);
+        assert!(b2.best_val <= best_joint, "the best weights are kept");
         let bits = |v: Vec<f32>| v.into_iter().map(f32::to_bits).collect::<Vec<_>>();
         assert_eq!(
             bits(errors(&a, &data, &data.test)),
             bits(errors(&b2, &data, &data.test)),
             "same seed, different model"
         );
+    }
+}
+
+#[test]
+fn paper_selected_retrains_the_paper_sweeps_own_jobs_on_its_data() {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios");
+    let paper = pietra::Scenario::load(&root.join("paper.toml")).unwrap();
+    let sel = pietra::Scenario::load(&root.join("paper_selected.toml")).unwrap();
+    // Same data, same seed, same training settings apart from the grid: same models.
+    assert_eq!(paper.data_fingerprint(), sel.data_fingerprint());
+    assert_eq!(paper.scenario.seed, sel.scenario.seed);
+    let (mut a, mut b) = (paper.learning.clone(), sel.learning.clone());
+    (a.lr, a.kappa, a.w_ent, a.points) = (vec![], vec![], vec![], vec![]);
+    (b.lr, b.kappa, b.w_ent, b.points) = (vec![], vec![], vec![], vec![]);
+    assert_eq!(
+        serde_json::to_string(&a).unwrap(),
+        serde_json::to_string(&b).unwrap()
+    );
+    let full: Vec<String> = pietra::bench::learning::jobs(&paper.learning)
+        .iter()
+        .map(|j| j.key())
+        .collect();
+    let some = pietra::bench::learning::jobs(&sel.learning);
+    assert_eq!(some.len(), 6 * 5, "one point per method, 5 seeds");
+    for j in &some {
+        assert!(
+            full.contains(&j.key()),
+            "{} is not in the paper sweep",
+            j.key()
+        );
+    }
+    let json = |v: &serde_json::Value| v.to_string();
+    for (x, y) in [
+        (
+            serde_json::to_value(&paper.navigation),
+            serde_json::to_value(&sel.navigation),
+        ),
+        (
+            serde_json::to_value(&paper.prior),
+            serde_json::to_value(&sel.prior),
+        ),
+    ] {
+        assert_eq!(json(&x.unwrap()), json(&y.unwrap()));
     }
 }

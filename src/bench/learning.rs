@@ -81,6 +81,21 @@ pub fn jobs(l: &LearningConfig) -> Vec<Job> {
         let Some(method) = method_by_name(name) else {
             continue;
         };
+        let points: Vec<_> = l.points.iter().filter(|p| &p.method == name).collect();
+        if !points.is_empty() {
+            for p in points {
+                for seed in 0..l.seeds {
+                    out.push(Job {
+                        method,
+                        lr: p.lr,
+                        kappa: p.kappa.unwrap_or(0.0),
+                        w_ent: p.w_ent.unwrap_or(0.0),
+                        seed,
+                    });
+                }
+            }
+            continue;
+        }
         for &lr in &l.lr {
             let kappas = if method.physics_loss() {
                 l.kappa.clone()
@@ -253,6 +268,27 @@ pub fn net_config(l: &LearningConfig, data: &Prepared) -> NetConfig {
     }
 }
 
+/// The training settings of `job`.
+pub fn train_config(l: &LearningConfig, job: &Job) -> TrainConfig {
+    TrainConfig {
+        lr: job.lr,
+        kappa: job.kappa,
+        w_ent: job.w_ent,
+        batch_size: l.batch_size,
+        max_epochs: l.max_epochs,
+        patience: l.patience,
+        warmup_epochs: l.warmup_epochs,
+        finetune_epochs: l.finetune_epochs,
+    }
+}
+
+/// The random stream of `job`: one per sweep point and seed (the method, hyperparameters and
+/// seed pick it), so a training does not depend on which others run.
+pub fn job_rng(sc: &Scenario, job: &Job) -> rng::Rng {
+    let key_hash = crate::config::fnv1a64(job.key().as_bytes());
+    rng::stream(sc.scenario.seed, Stage::Train, key_hash)
+}
+
 /// Trains and evaluates one job.
 fn run_job(
     job: &Job,
@@ -262,20 +298,8 @@ fn run_job(
     out: &Path,
     fingerprint: u64,
 ) -> Result<RunResult> {
-    let l = &sc.learning;
-    let cfg = TrainConfig {
-        lr: job.lr,
-        kappa: job.kappa,
-        w_ent: job.w_ent,
-        batch_size: l.batch_size,
-        max_epochs: l.max_epochs,
-        patience: l.patience,
-        warmup_epochs: l.warmup_epochs,
-        finetune_epochs: l.finetune_epochs,
-    };
-    // One stream per sweep point and seed: the method, hyperparameters and seed pick it.
-    let key_hash = crate::config::fnv1a64(job.key().as_bytes());
-    let mut r = rng::stream(sc.scenario.seed, Stage::Train, key_hash);
+    let cfg = train_config(&sc.learning, job);
+    let mut r = job_rng(sc, job);
     let t = train(job.method, &cfg, net_cfg, data, &mut r);
     let pred = predict(&t, data, &data.test);
     let test_err = pmf_errors(&pred.pmf, data, &data.test);
@@ -398,4 +422,69 @@ pub fn learn(
         test_unevenness: data.test.iter().map(|&i| d.samples.unevenness[i]).collect(),
         tau: d.index.tau_unevenness_m,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::config::{EVIDENTIAL_METHODS, LearningPoint, PHYSICS_LOSS_METHODS};
+
+    #[test]
+    fn config_method_lists_agree_with_the_methods() {
+        for name in ["PIETRA", "EVORA", "PI", "Vanilla", "UPI", "PP"] {
+            let m = method_by_name(name).unwrap();
+            assert_eq!(
+                m.physics_loss(),
+                PHYSICS_LOSS_METHODS.contains(&name),
+                "{name}"
+            );
+            assert_eq!(m.evidential(), EVIDENTIAL_METHODS.contains(&name), "{name}");
+        }
+    }
+
+    #[test]
+    fn explicit_points_pick_the_grids_own_jobs() {
+        let grid = LearningConfig {
+            lr: vec![1e-3, 1e-4],
+            kappa: vec![0.1, 1.0],
+            w_ent: vec![1e-4, 1e-5],
+            seeds: 2,
+            ..LearningConfig::default()
+        };
+        let full = jobs(&grid);
+        let mut picked = grid.clone();
+        picked.points = vec![
+            LearningPoint {
+                method: "PIETRA".into(),
+                lr: 1e-4,
+                kappa: Some(1.0),
+                w_ent: Some(1e-4),
+            },
+            LearningPoint {
+                method: "Vanilla".into(),
+                lr: 1e-3,
+                kappa: None,
+                w_ent: None,
+            },
+        ];
+        let some = jobs(&picked);
+        // The named methods train only their points; the others keep the whole grid.
+        let count = |js: &[Job], m: &str| js.iter().filter(|j| j.method.name() == m).count();
+        assert_eq!(count(&some, "PIETRA"), 2);
+        assert_eq!(count(&some, "Vanilla"), 2);
+        assert_eq!(count(&some, "EVORA"), count(&full, "EVORA"));
+        // Every picked job is one of the grid's, with the same key (hence the same stream).
+        for j in &some {
+            assert!(full.iter().any(|f| f.key() == j.key()), "{}", j.key());
+        }
+        let keys: Vec<String> = some
+            .iter()
+            .filter(|j| j.method.name() == "PIETRA")
+            .map(Job::key)
+            .collect();
+        assert_eq!(
+            keys,
+            ["PIETRA_lr1e-4_k1_e1e-4_s0", "PIETRA_lr1e-4_k1_e1e-4_s1"]
+        );
+    }
 }

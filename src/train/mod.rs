@@ -387,6 +387,23 @@ pub fn masked_error(errs: &[f32], keep: impl Fn(usize) -> bool) -> f64 {
     }
 }
 
+/// What one epoch of [`train_traced`] left behind (for studying the training dynamics).
+#[derive(Debug, Clone)]
+pub struct EpochTrace {
+    /// "warmup", "joint" or "finetune".
+    pub phase: &'static str,
+    /// Epoch number within the phase, from 1.
+    pub epoch: usize,
+    /// Validation EMD2 of the method's expected PMF (the early-stopping criterion).
+    pub val: f64,
+    /// Validation EMD2 of the softmax heads alone (what the posterior would be with unlimited
+    /// evidence).
+    pub val_heads: f64,
+    /// Median, minimum and maximum over the training samples of the log evidence averaged over
+    /// the four parameters, before the clamp (NaN for plain networks).
+    pub log_n_train: [f64; 3],
+}
+
 /// Trains `method` on `data`; all randomness (initialisation, shuffling) comes from `rng`.
 pub fn train(
     method: Method,
@@ -394,6 +411,56 @@ pub fn train(
     net_cfg: &NetConfig,
     data: &Prepared,
     rng: &mut Rng,
+) -> Trained {
+    train_traced(method, cfg, net_cfg, data, rng, None)
+}
+
+/// The log evidence (mean over the four parameters, unclamped; empty for plain networks) and
+/// the per-sample EMD2 of the heads' softmax PMFs (NaN where masked) for samples `idx`.
+fn evidence_and_heads(
+    method: Method,
+    net: &EvidentialNet,
+    data: &Prepared,
+    idx: &[usize],
+) -> (Vec<f32>, Vec<f32>) {
+    let device = model::device(false);
+    let net = net.clone().valid();
+    let d = net.flow.dim();
+    let (mut log_n, mut head_err) = (Vec::new(), Vec::new());
+    for chunk in idx.chunks(4096) {
+        let batch = data.gather(chunk, &device);
+        let out = net.forward(batch.x, method.evidential(), method.evidence_scales());
+        let e = model::values(lt::emd2(flat(out.probs), flat(batch.y)));
+        let m = model::values(batch.mask);
+        head_err.extend(
+            e.iter()
+                .zip(&m)
+                .map(|(&e, &m)| if m > 0.0 { e } else { f32::NAN }),
+        );
+        if let Some(lq) = out.log_q {
+            let lq = model::values(lq);
+            let ls = out.log_scale.map(model::values);
+            for (i, q) in lq.iter().enumerate() {
+                let s = ls
+                    .as_ref()
+                    .map_or(0.0, |ls| ls[i * 4..i * 4 + 4].iter().sum::<f32>() / 4.0);
+                log_n.push(q + s + log_budget(d) as f32);
+            }
+        }
+    }
+    (log_n, head_err)
+}
+
+/// [`train`], calling `trace` after every epoch of every phase (and once, as "init", before
+/// the first) with the quantities that show whether the evidence or the heads win the race at
+/// the start of joint training. Tracing does not change the trained weights.
+pub fn train_traced(
+    method: Method,
+    cfg: &TrainConfig,
+    net_cfg: &NetConfig,
+    data: &Prepared,
+    rng: &mut Rng,
+    mut trace: Option<&mut dyn FnMut(EpochTrace)>,
 ) -> Trained {
     let device = model::device(true);
     let mut net = EvidentialNet::new(net_cfg, rng, &device);
@@ -452,9 +519,37 @@ pub fn train(
         };
         mean_error(&errors(&t, data, &data.val))
     };
+    let traced = trace.is_some();
+    let mut emit = |net: &EvidentialNet, phase: &'static str, epoch: usize, val: f64| {
+        if let Some(f) = trace.as_mut() {
+            let (mut log_n, _) = evidence_and_heads(method, net, data, &data.train);
+            let (_, heads) = evidence_and_heads(method, net, data, &data.val);
+            let val_heads = mean_error(&heads);
+            log_n.sort_by(f32::total_cmp);
+            let log_n_train = if log_n.is_empty() {
+                [f64::NAN; 3]
+            } else {
+                [
+                    log_n[log_n.len() / 2] as f64,
+                    log_n[0] as f64,
+                    log_n[log_n.len() - 1] as f64,
+                ]
+            };
+            f(EpochTrace {
+                phase,
+                epoch,
+                val,
+                val_heads,
+                log_n_train,
+            });
+        }
+    };
+    let val_if = |net: &EvidentialNet| if traced { eval(net) } else { f64::NAN };
+    emit(&net, "init", 0, val_if(&net));
     if method.evidential() {
-        for _ in 0..cfg.warmup_epochs {
+        for e in 1..=cfg.warmup_epochs {
             net = run_epoch(net, &mut optim, Phase::Warmup, rng);
+            emit(&net, "warmup", e, val_if(&net));
         }
     }
     let mut best = (eval(&net), net.clone(), 0usize);
@@ -463,6 +558,7 @@ pub fn train(
         net = run_epoch(net, &mut optim, Phase::Joint, rng);
         epochs = epoch;
         let v = eval(&net);
+        emit(&net, "joint", epoch, v);
         if v < best.0 {
             best = (v, net.clone(), epoch);
         } else if epoch - best.2 >= cfg.patience {
@@ -472,9 +568,10 @@ pub fn train(
     let (mut best_val, mut net, _) = best;
     if method.evidential() && cfg.finetune_epochs > 0 {
         let mut fine = AdamConfig::new().init();
-        for _ in 0..cfg.finetune_epochs {
+        for e in 1..=cfg.finetune_epochs {
             let candidate = run_epoch(net.clone(), &mut fine, Phase::Finetune, rng);
             let v = eval(&candidate);
+            emit(&candidate, "finetune", e, v);
             if v < best_val {
                 best_val = v;
                 net = candidate;
