@@ -15,6 +15,7 @@ use crate::error::{Error, Result};
 use crate::prior::ParamBins;
 use crate::report::{self, Table};
 use crate::sim::EndReason;
+use crate::storage::CsvFile;
 
 /// `pietra`: the PIETRA simulation-and-benchmark harness.
 #[derive(Debug, Parser)]
@@ -283,25 +284,13 @@ fn run_generate(sc: &Scenario, out: &Path, rerun: Option<&Path>) -> Result<()> {
 
 /// The ID threshold recorded in `<out>/dataset/summary.csv`.
 fn tau_from_summary(out: &Path) -> Result<f64> {
-    let p = out.join("dataset/summary.csv");
-    let mut r = csv::Reader::from_path(&p)
-        .map_err(|e| Error::bad_input(&p, format!("cannot read: {e}")))?;
-    let h = r
-        .headers()
-        .map_err(|e| Error::bad_input(&p, e.to_string()))?
-        .clone();
-    let col = h
-        .iter()
-        .position(|c| c == "tau_unevenness_m")
-        .ok_or_else(|| Error::bad_input(&p, "column 'tau_unevenness_m' is missing"))?;
-    let rec = r
-        .records()
-        .next()
-        .ok_or_else(|| Error::bad_input(&p, "no rows"))?
-        .map_err(|e| Error::bad_input(&p, e.to_string()))?;
-    rec.get(col)
-        .and_then(|v| v.parse().ok())
-        .ok_or_else(|| Error::bad_input(&p, "tau_unevenness_m is not a number"))
+    let summary = CsvFile::read(&out.join("dataset/summary.csv"))?;
+    let col = summary.col("tau_unevenness_m")?;
+    let row = summary
+        .rows
+        .first()
+        .ok_or_else(|| Error::bad_input(&summary.path, "no rows"))?;
+    summary.num(&row[col])
 }
 
 fn run_report(out: &Path) -> Result<()> {

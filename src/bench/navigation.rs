@@ -22,7 +22,7 @@ use crate::plan::{
 use crate::prior::{ParamBins, PhysicsPrior};
 use crate::rng::{self, Stage};
 use crate::sim::{EndReason, run_episode};
-use crate::storage::{Container, Data};
+use crate::storage::{Container, CsvFile, Data};
 use crate::terrain::{Map, SpawnPose};
 use crate::train::{Method, Trained};
 
@@ -297,18 +297,8 @@ pub struct SelectedModel {
 /// mean validation error over seeds (the tables' rule), and within it the seed with the lowest
 /// validation error (the first on ties). Returns the run keys.
 pub fn selected_runs(out: &Path) -> Result<BTreeMap<Method, String>> {
-    let p = out.join("learning").join("runs.csv");
-    let mut r = csv::Reader::from_path(&p)
-        .map_err(|e| Error::bad_input(&p, format!("cannot read: {e}")))?;
-    let h = r
-        .headers()
-        .map_err(|e| Error::bad_input(&p, e.to_string()))?
-        .clone();
-    let col = |n: &str| {
-        h.iter()
-            .position(|c| c == n)
-            .ok_or_else(|| Error::bad_input(&p, format!("column '{n}' is missing")))
-    };
+    let runs = CsvFile::read(&out.join("learning").join("runs.csv"))?;
+    let col = |n: &str| runs.col(n);
     let (cm, clr, ck, ce, cs, cv) = (
         col("method")?,
         col("lr")?,
@@ -320,11 +310,8 @@ pub fn selected_runs(out: &Path) -> Result<BTreeMap<Method, String>> {
     type Point = (String, String, String, String);
     let mut points: BTreeMap<Point, Vec<(String, f64)>> = BTreeMap::new();
     let mut order: Vec<Point> = Vec::new();
-    for rec in r.records() {
-        let rec = rec.map_err(|e| Error::bad_input(&p, e.to_string()))?;
-        let v: f64 = rec[cv].parse().map_err(|_| {
-            Error::bad_input(&p, format!("val_error '{}' is not a number", &rec[cv]))
-        })?;
+    for rec in &runs.rows {
+        let v = runs.num(&rec[cv])?;
         let point = (
             rec[cm].to_string(),
             rec[clr].to_string(),

@@ -5,10 +5,10 @@ use std::collections::BTreeMap;
 use std::path::Path;
 
 use super::figures::error_vs_unevenness;
-use super::table::{Table, f};
+use super::table::{Table, f, mean_std};
 use crate::bench::learning::{ALPHAS, LearnOutcome, RunResult};
 use crate::error::Result;
-use crate::storage::write_atomic;
+use crate::storage::{CsvFile, write_atomic};
 use crate::train::Method;
 
 pub use crate::train::masked_error;
@@ -26,17 +26,6 @@ fn per_param(err: &[f32], k: usize) -> f64 {
     } else {
         v.iter().sum::<f64>() / v.len() as f64
     }
-}
-
-fn mean_std(v: &[f64]) -> (f64, f64) {
-    let n = v.len() as f64;
-    let m = v.iter().sum::<f64>() / n;
-    let s = if v.len() > 1 {
-        (v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (n - 1.0)).sqrt()
-    } else {
-        0.0
-    };
-    (m, s)
 }
 
 /// AUROC of `score` separating ID (positive) from OOD samples (Mann-Whitney, ties count half).
@@ -135,44 +124,12 @@ fn write_table(dir: &Path, stem: &str, title: &str, rows: &[(String, Row)]) -> R
     write_atomic(&dir.join(format!("{stem}.md")), md.as_bytes())
 }
 
-fn read_rows(path: &Path) -> Result<(Vec<String>, Vec<Vec<String>>)> {
-    let mut r = csv::Reader::from_path(path)
-        .map_err(|e| crate::error::Error::bad_input(path, format!("cannot read: {e}")))?;
-    let h: Vec<String> = r
-        .headers()
-        .map_err(|e| crate::error::Error::bad_input(path, e.to_string()))?
-        .iter()
-        .map(String::from)
-        .collect();
-    let mut rows = Vec::new();
-    for rec in r.records() {
-        rows.push(
-            rec.map_err(|e| crate::error::Error::bad_input(path, e.to_string()))?
-                .iter()
-                .map(String::from)
-                .collect(),
-        );
-    }
-    Ok((h, rows))
-}
-
-fn column(path: &Path, h: &[String], name: &str) -> Result<usize> {
-    h.iter()
-        .position(|c| c == name)
-        .ok_or_else(|| crate::error::Error::bad_input(path, format!("column '{name}' is missing")))
-}
-
-fn number(path: &Path, v: &str) -> Result<f64> {
-    v.parse()
-        .map_err(|_| crate::error::Error::bad_input(path, format!("'{v}' is not a number")))
-}
-
 /// Tables 1 and 2 from `runs.csv` and `priors.csv` alone (used by `learn` and by `report`):
 /// each method's sweep point is the one with the lowest mean validation error over its seeds.
 pub fn tables_from_csv(dir: &Path) -> Result<(TableRows, TableRows)> {
     let rp = dir.join("runs.csv");
-    let (h, rows) = read_rows(&rp)?;
-    let c = |n: &str| column(&rp, &h, n);
+    let runs = CsvFile::read(&rp)?;
+    let c = |n: &str| runs.col(n);
     let (cm, clr, ck, ce, cv) = (
         c("method")?,
         c("lr")?,
@@ -187,7 +144,7 @@ pub fn tables_from_csv(dir: &Path) -> Result<(TableRows, TableRows)> {
         c("test_ood_phys_if_ood")?,
     ];
     let mut points: BTreeMap<(String, String, String, String), Vec<&Vec<String>>> = BTreeMap::new();
-    for r in &rows {
+    for r in &runs.rows {
         points
             .entry((r[cm].clone(), r[clr].clone(), r[ck].clone(), r[ce].clone()))
             .or_default()
@@ -197,7 +154,7 @@ pub fn tables_from_csv(dir: &Path) -> Result<(TableRows, TableRows)> {
     for ((m, ..), rs) in &points {
         let mut v = 0.0;
         for r in rs {
-            v += number(&rp, &r[cv])?;
+            v += runs.num(&r[cv])?;
         }
         v /= rs.len() as f64;
         if selected.get(m).is_none_or(|(best, _)| v < *best) {
@@ -212,7 +169,7 @@ pub fn tables_from_csv(dir: &Path) -> Result<(TableRows, TableRows)> {
         for (j, &col) in cols.iter().enumerate() {
             let v = rs
                 .iter()
-                .map(|r| number(&rp, &r[col]))
+                .map(|r| runs.num(&r[col]))
                 .collect::<Result<Vec<f64>>>()?;
             out[j] = mean_std(&v);
         }
@@ -225,20 +182,20 @@ pub fn tables_from_csv(dir: &Path) -> Result<(TableRows, TableRows)> {
         }
     }
     let pp = dir.join("priors.csv");
-    let (ph, prow) = read_rows(&pp)?;
+    let priors = CsvFile::read(&pp)?;
     let (pm, po, pi, pd) = (
-        column(&pp, &ph, "method")?,
-        column(&pp, &ph, "overall")?,
-        column(&pp, &ph, "id")?,
-        column(&pp, &ph, "ood")?,
+        priors.col("method")?,
+        priors.col("overall")?,
+        priors.col("id")?,
+        priors.col("ood")?,
     );
-    for r in &prow {
+    for r in &priors.rows {
         t1.push((
             r[pm].clone(),
             [
-                (number(&pp, &r[po])?, 0.0),
-                (number(&pp, &r[pi])?, 0.0),
-                (number(&pp, &r[pd])?, 0.0),
+                (priors.num(&r[po])?, 0.0),
+                (priors.num(&r[pi])?, 0.0),
+                (priors.num(&r[pd])?, 0.0),
             ],
         ));
     }
@@ -267,21 +224,21 @@ pub fn tables_from_csv(dir: &Path) -> Result<(TableRows, TableRows)> {
 /// Redraws `binned.png` from `binned.csv` alone.
 pub fn binned_figure_from_csv(dir: &Path, tau: f64) -> Result<()> {
     let p = dir.join("binned.csv");
-    let (h, rows) = read_rows(&p)?;
+    let b = CsvFile::read(&p)?;
     let (cm, clo, chi, cn, ce) = (
-        column(&p, &h, "method")?,
-        column(&p, &h, "u_lo_m")?,
-        column(&p, &h, "u_hi_m")?,
-        column(&p, &h, "n_samples")?,
-        column(&p, &h, "error_mean")?,
+        b.col("method")?,
+        b.col("u_lo_m")?,
+        b.col("u_hi_m")?,
+        b.col("n_samples")?,
+        b.col("error_mean")?,
     );
     let mut curves: Vec<(String, Vec<(f64, f64)>)> = Vec::new();
-    for r in &rows {
+    for r in &b.rows {
         let (lo, hi, n, e) = (
-            number(&p, &r[clo])?,
-            number(&p, &r[chi])?,
-            number(&p, &r[cn])?,
-            number(&p, &r[ce])?,
+            b.num(&r[clo])?,
+            b.num(&r[chi])?,
+            b.num(&r[cn])?,
+            b.num(&r[ce])?,
         );
         if curves.last().is_none_or(|(m, _)| *m != r[cm]) {
             curves.push((r[cm].clone(), Vec::new()));

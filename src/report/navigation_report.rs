@@ -7,11 +7,12 @@ use std::collections::BTreeMap;
 use std::path::Path;
 
 use super::figures::{NavSeries, draw_navigation};
-use super::table::{Table, f};
+use super::table::{Table, f, mean_std};
 use crate::bench::navigation::NavOutcome;
 use crate::config::NAV_METHODS;
 use crate::error::{Error, Result};
 use crate::sim::EndReason;
+use crate::storage::CsvFile;
 
 /// Failure kinds counted in summary.csv, in column order.
 pub const FAILURES: [EndReason; 6] = [
@@ -135,35 +136,12 @@ pub fn write_navigation_report(out: &Path, o: &NavOutcome) -> Result<String> {
     summary_from_csv(&dir)
 }
 
-fn mean_std(v: &[f64]) -> (f64, f64) {
-    if v.is_empty() {
-        return (f64::NAN, f64::NAN);
-    }
-    let n = v.len() as f64;
-    let m = v.iter().sum::<f64>() / n;
-    let s = if v.len() > 1 {
-        (v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (n - 1.0)).sqrt()
-    } else {
-        0.0
-    };
-    (m, s)
-}
-
 /// summary.csv and navigation.png from trials.csv alone (used by `navigate` and `report`);
 /// returns a printable summary.
 pub fn summary_from_csv(dir: &Path) -> Result<String> {
     let p = dir.join("trials.csv");
-    let mut rd = csv::Reader::from_path(&p)
-        .map_err(|e| Error::bad_input(&p, format!("cannot read: {e}")))?;
-    let h = rd
-        .headers()
-        .map_err(|e| Error::bad_input(&p, e.to_string()))?
-        .clone();
-    let col = |n: &str| {
-        h.iter()
-            .position(|c| c == n)
-            .ok_or_else(|| Error::bad_input(&p, format!("column '{n}' is missing")))
-    };
+    let csv = CsvFile::read(&p)?;
+    let col = |n: &str| csv.col(n);
     let (cm, ca, cs, ce, ct, cl) = (
         col("method")?,
         col("alpha")?,
@@ -172,15 +150,11 @@ pub fn summary_from_csv(dir: &Path) -> Result<String> {
         col("time_to_goal_s")?,
         col("path_length_m")?,
     );
-    let num = |v: &str| -> Result<f64> {
-        v.parse()
-            .map_err(|_| Error::bad_input(&p, format!("'{v}' is not a number")))
-    };
+    let num = |v: &str| csv.num(v);
     // (method order, alpha) -> (trials, successes, times, failures by kind, path lengths)
     type Acc = (usize, usize, Vec<f64>, BTreeMap<String, usize>, Vec<f64>);
     let mut groups: BTreeMap<(usize, String, u64), Acc> = BTreeMap::new();
-    for (line, rec) in rd.records().enumerate() {
-        let rec = rec.map_err(|e| Error::bad_input(&p, e.to_string()))?;
+    for (line, rec) in csv.rows.iter().enumerate() {
         let method = rec[cm].to_string();
         let order = NAV_METHODS
             .iter()
