@@ -7,6 +7,7 @@
 //! `learning/models/<key>.bin` (its weights) atomically; a re-run skips them.
 
 use rayon::prelude::*;
+use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use crate::config::{LearningConfig, Scenario};
@@ -16,7 +17,7 @@ use crate::loss::emd2;
 use crate::model::{NetConfig, save_model};
 use crate::prior::{ParamBins, PhysicsPrior, uniform_pmf};
 use crate::rng::{self, Stage};
-use crate::storage::{Container, Data};
+use crate::storage::{Container, CsvFile, Data};
 use crate::train::{Method, Prepared, TrainConfig, predict, train};
 
 /// Risk levels of the calibration check.
@@ -361,6 +362,42 @@ pub fn fingerprint(sc: &Scenario, d: &Dataset) -> u64 {
                 .unwrap_or_default()
                 .as_bytes(),
         )
+}
+
+/// The tables' selection rule on `runs.csv`: for each method (by its name in the file), the
+/// rows of its sweep point (lr, kappa, w_ent) with the lowest mean validation error over seeds,
+/// the first point in file order on ties. Rows are indices into `runs.rows`, in file order.
+/// Tables 1 and 2 and the navigation benchmark's model choice both use it.
+pub fn selected_points(runs: &CsvFile) -> Result<BTreeMap<String, Vec<usize>>> {
+    let (cm, clr, ck, ce, cv) = (
+        runs.col("method")?,
+        runs.col("lr")?,
+        runs.col("kappa")?,
+        runs.col("w_ent")?,
+        runs.col("val_error")?,
+    );
+    // Points in order of first appearance, each with its rows.
+    let mut points: Vec<(&[String], Vec<usize>)> = Vec::new();
+    for (i, r) in runs.rows.iter().enumerate() {
+        let same =
+            |p: &[String]| p[cm] == r[cm] && p[clr] == r[clr] && p[ck] == r[ck] && p[ce] == r[ce];
+        match points.iter_mut().find(|(p, _)| same(p)) {
+            Some((_, rows)) => rows.push(i),
+            None => points.push((r, vec![i])),
+        }
+    }
+    let mut best: BTreeMap<String, (f64, Vec<usize>)> = BTreeMap::new();
+    for (p, rows) in points {
+        let mut mean = 0.0;
+        for &i in &rows {
+            mean += runs.num(&runs.rows[i][cv])?;
+        }
+        mean /= rows.len() as f64;
+        if best.get(&p[cm]).is_none_or(|(b, _)| mean < *b) {
+            best.insert(p[cm].clone(), (mean, rows));
+        }
+    }
+    Ok(best.into_iter().map(|(m, (_, rows))| (m, rows)).collect())
 }
 
 /// Where the weights of a training are.

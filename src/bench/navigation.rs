@@ -26,7 +26,7 @@ use crate::storage::{Container, CsvFile, Data};
 use crate::terrain::{Map, SpawnPose};
 use crate::train::{Method, Trained};
 
-use super::learning::{self, method_by_name, model_file};
+use super::learning::{self, method_by_name, model_file, selected_points};
 
 /// Where a navigation method's CVaR maps come from.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
@@ -298,55 +298,32 @@ pub struct SelectedModel {
 /// validation error (the first on ties). Returns the run keys.
 pub fn selected_runs(out: &Path) -> Result<BTreeMap<Method, String>> {
     let runs = CsvFile::read(&out.join("learning").join("runs.csv"))?;
-    let col = |n: &str| runs.col(n);
     let (cm, clr, ck, ce, cs, cv) = (
-        col("method")?,
-        col("lr")?,
-        col("kappa")?,
-        col("w_ent")?,
-        col("seed")?,
-        col("val_error")?,
+        runs.col("method")?,
+        runs.col("lr")?,
+        runs.col("kappa")?,
+        runs.col("w_ent")?,
+        runs.col("seed")?,
+        runs.col("val_error")?,
     );
-    type Point = (String, String, String, String);
-    let mut points: BTreeMap<Point, Vec<(String, f64)>> = BTreeMap::new();
-    let mut order: Vec<Point> = Vec::new();
-    for rec in &runs.rows {
-        let v = runs.num(&rec[cv])?;
-        let point = (
-            rec[cm].to_string(),
-            rec[clr].to_string(),
-            rec[ck].to_string(),
-            rec[ce].to_string(),
-        );
-        if !points.contains_key(&point) {
-            order.push(point.clone());
-        }
-        points
-            .entry(point)
-            .or_default()
-            .push((rec[cs].to_string(), v));
-    }
-    let mut best: BTreeMap<Method, (f64, String)> = BTreeMap::new();
-    for point in &order {
-        let Some(method) = method_by_name(&point.0) else {
+    let mut out = BTreeMap::new();
+    for (name, rows) in selected_points(&runs)? {
+        let Some(method) = method_by_name(&name) else {
             continue;
         };
-        let seeds = &points[point];
-        let mean = seeds.iter().map(|s| s.1).sum::<f64>() / seeds.len() as f64;
-        if best.get(&method).is_none_or(|(b, _)| mean < *b) {
-            let (seed, _) = seeds
-                .iter()
-                .fold((&seeds[0].0, seeds[0].1), |(bs, bv), (s, v)| {
-                    if *v < bv { (s, *v) } else { (bs, bv) }
-                });
-            let key = format!(
-                "{}_lr{}_k{}_e{}_s{}",
-                point.0, point.1, point.2, point.3, seed
-            );
-            best.insert(method, (mean, key));
+        // The best-validated seed of the point, the first on ties.
+        let mut best = (f64::INFINITY, rows[0]);
+        for &i in &rows {
+            let v = runs.num(&runs.rows[i][cv])?;
+            if v < best.0 {
+                best = (v, i);
+            }
         }
+        let r = &runs.rows[best.1];
+        let key = format!("{}_lr{}_k{}_e{}_s{}", r[cm], r[clr], r[ck], r[ce], r[cs]);
+        out.insert(method, key);
     }
-    Ok(best.into_iter().map(|(m, (_, k))| (m, k)).collect())
+    Ok(out)
 }
 
 fn load_selected(out: &Path, key: &str, fp: u64) -> Result<SelectedModel> {

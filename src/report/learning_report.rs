@@ -6,7 +6,7 @@ use std::path::Path;
 
 use super::figures::error_vs_unevenness;
 use super::table::{Table, f, mean_std};
-use crate::bench::learning::{ALPHAS, LearnOutcome, RunResult};
+use crate::bench::learning::{ALPHAS, LearnOutcome, RunResult, selected_points};
 use crate::error::Result;
 use crate::storage::{CsvFile, write_atomic};
 use crate::train::Method;
@@ -130,46 +130,22 @@ pub fn tables_from_csv(dir: &Path) -> Result<(TableRows, TableRows)> {
     let rp = dir.join("runs.csv");
     let runs = CsvFile::read(&rp)?;
     let c = |n: &str| runs.col(n);
-    let (cm, clr, ck, ce, cv) = (
-        c("method")?,
-        c("lr")?,
-        c("kappa")?,
-        c("w_ent")?,
-        c("val_error")?,
-    );
     let test_cols = [c("test_overall")?, c("test_id")?, c("test_ood")?];
     let pio_cols = [
         c("test_overall_phys_if_ood")?,
         c("test_id_phys_if_ood")?,
         c("test_ood_phys_if_ood")?,
     ];
-    let mut points: BTreeMap<(String, String, String, String), Vec<&Vec<String>>> = BTreeMap::new();
-    for r in &runs.rows {
-        points
-            .entry((r[cm].clone(), r[clr].clone(), r[ck].clone(), r[ce].clone()))
-            .or_default()
-            .push(r);
-    }
-    let mut selected: BTreeMap<String, (f64, Vec<&Vec<String>>)> = BTreeMap::new();
-    for ((m, ..), rs) in &points {
-        let mut v = 0.0;
-        for r in rs {
-            v += runs.num(&r[cv])?;
-        }
-        v /= rs.len() as f64;
-        if selected.get(m).is_none_or(|(best, _)| v < *best) {
-            selected.insert(m.clone(), (v, rs.clone()));
-        }
-    }
+    let selected = selected_points(&runs)?;
     let row = |m: &str, cols: &[usize; 3]| -> Result<Option<Row>> {
-        let Some((_, rs)) = selected.get(m) else {
+        let Some(rows) = selected.get(m) else {
             return Ok(None);
         };
         let mut out = [(0.0, 0.0); 3];
         for (j, &col) in cols.iter().enumerate() {
-            let v = rs
+            let v = rows
                 .iter()
-                .map(|r| runs.num(&r[col]))
+                .map(|&i| runs.num(&runs.rows[i][col]))
                 .collect::<Result<Vec<f64>>>()?;
             out[j] = mean_std(&v);
         }
