@@ -480,6 +480,40 @@ mod tests {
     }
 
     #[test]
+    fn the_selected_point_has_the_lowest_mean_validation_error_first_on_ties() {
+        let row = |m: &str, lr: &str, seed: &str, v: &str| {
+            [m, lr, "0", "0e0", seed, v].map(String::from).to_vec()
+        };
+        let runs = CsvFile {
+            path: "runs.csv".into(),
+            header: ["method", "lr", "kappa", "w_ent", "seed", "val_error"]
+                .map(String::from)
+                .to_vec(),
+            rows: vec![
+                // Vanilla: 1e-3 has the best single seed, 1e-4 the best mean.
+                row("Vanilla", "1e-3", "0", "0.05"),
+                row("Vanilla", "1e-3", "1", "0.50"),
+                row("Vanilla", "1e-4", "0", "0.20"),
+                row("Vanilla", "1e-4", "1", "0.20"),
+                // PI: two points with equal means: the first in the file wins.
+                row("PI", "1e-5", "0", "0.30"),
+                row("PI", "1e-3", "0", "0.30"),
+            ],
+        };
+        let sel = selected_points(&runs).unwrap();
+        assert_eq!(sel["Vanilla"], vec![2, 3]);
+        assert_eq!(sel["PI"], vec![4]);
+        let mut bad = runs.clone();
+        bad.rows[0][5] = "x".into();
+        assert!(
+            selected_points(&bad)
+                .unwrap_err()
+                .to_string()
+                .contains("not a number")
+        );
+    }
+
+    #[test]
     fn explicit_points_pick_the_grids_own_jobs() {
         let grid = LearningConfig {
             lr: vec![1e-3, 1e-4],
