@@ -82,44 +82,41 @@ pub fn jobs(l: &LearningConfig) -> Vec<Job> {
         let Some(method) = method_by_name(name) else {
             continue;
         };
-        let points: Vec<_> = l.points.iter().filter(|p| &p.method == name).collect();
-        if !points.is_empty() {
-            for p in points {
-                for seed in 0..l.seeds {
-                    out.push(Job {
-                        method,
-                        lr: p.lr,
-                        kappa: p.kappa.unwrap_or(0.0),
-                        w_ent: p.w_ent.unwrap_or(0.0),
-                        seed,
-                    });
-                }
-            }
-            continue;
-        }
-        for &lr in &l.lr {
+        // The method's sweep points (lr, kappa, w_ent): its explicit ones, else the grid.
+        let mut points: Vec<(f64, f64, f64)> = l
+            .points
+            .iter()
+            .filter(|p| &p.method == name)
+            .map(|p| (p.lr, p.kappa.unwrap_or(0.0), p.w_ent.unwrap_or(0.0)))
+            .collect();
+        if points.is_empty() {
             let kappas = if method.physics_loss() {
-                l.kappa.clone()
+                &l.kappa[..]
             } else {
-                vec![0.0]
+                &[0.0]
             };
-            for &kappa in &kappas {
-                let ents = if method.evidential() {
-                    l.w_ent.clone()
-                } else {
-                    vec![0.0]
-                };
-                for &w_ent in &ents {
-                    for seed in 0..l.seeds {
-                        out.push(Job {
-                            method,
-                            lr,
-                            kappa,
-                            w_ent,
-                            seed,
-                        });
+            let ents = if method.evidential() {
+                &l.w_ent[..]
+            } else {
+                &[0.0]
+            };
+            for &lr in &l.lr {
+                for &kappa in kappas {
+                    for &w_ent in ents {
+                        points.push((lr, kappa, w_ent));
                     }
                 }
+            }
+        }
+        for (lr, kappa, w_ent) in points {
+            for seed in 0..l.seeds {
+                out.push(Job {
+                    method,
+                    lr,
+                    kappa,
+                    w_ent,
+                    seed,
+                });
             }
         }
     }

@@ -390,7 +390,7 @@ pub fn masked_error(errs: &[f32], keep: impl Fn(usize) -> bool) -> f64 {
 /// What one epoch of [`train_traced`] left behind (for studying the training dynamics).
 #[derive(Debug, Clone)]
 pub struct EpochTrace {
-    /// "warmup", "joint" or "finetune".
+    /// "init" (before any training), "warmup", "joint" or "finetune".
     pub phase: &'static str,
     /// Epoch number within the phase, from 1.
     pub epoch: usize,
