@@ -52,6 +52,7 @@ fn cvar_map(c: &mut Criterion) {
         n_bins: 12,
         flow_layers: 8,
         scaler_hidden: 32,
+        log_budget_offset: 0.0,
     };
     let net = EvidentialNet::new(
         &net_config,
@@ -65,6 +66,9 @@ fn cvar_map(c: &mut Criterion) {
         epochs: 0,
         best_val: 0.0,
         min_train_log_q: 0.0,
+        warmup_epochs: 0,
+        warmup_log_n_median: f64::NAN,
+        finetune_epochs: 0,
     };
     let norm = (vec![0.0; layout.len()], vec![1.0; layout.len()]);
     let mm = MapModel {

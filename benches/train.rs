@@ -41,6 +41,7 @@ fn step(c: &mut Criterion) {
         n_bins: b,
         flow_layers: 8,
         scaler_hidden: 32,
+        log_budget_offset: 0.0,
     };
     let cfg = TrainConfig {
         lr: 1e-4,
@@ -51,6 +52,11 @@ fn step(c: &mut Criterion) {
         patience: 1,
         warmup_epochs: 0,
         finetune_epochs: 0,
+        flow_patience: 1,
+        flow_min_delta: 0.01,
+        init_at_prior: false,
+        stop_evidence_gradient: false,
+        upi_on_network: false,
     };
     let mut g = c.benchmark_group("train_step_batch512");
     g.throughput(Throughput::Elements(batch as u64));

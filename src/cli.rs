@@ -116,8 +116,8 @@ fn run(cli: Cli) -> Result<()> {
             run_suite(&sc, &out)
         }
         Command::Report(a) => {
-            let (_, out) = setup(&a.common)?;
-            run_report(&out)
+            let (sc, out) = setup(&a.common)?;
+            run_report(&sc, &out)
         }
     }
 }
@@ -293,7 +293,7 @@ fn tau_from_summary(out: &Path) -> Result<f64> {
     summary.num(&row[col])
 }
 
-fn run_report(out: &Path) -> Result<()> {
+fn run_report(sc: &Scenario, out: &Path) -> Result<()> {
     let mut done = Vec::new();
     if out.join("dataset/unevenness_hist.csv").exists() {
         let tau = tau_from_summary(out)?;
@@ -302,9 +302,11 @@ fn run_report(out: &Path) -> Result<()> {
     }
     if out.join("learning/runs.csv").exists() {
         let tau = tau_from_summary(out)?;
-        report::tables_from_csv(&out.join("learning"))?;
+        report::tables_from_csv(&out.join("learning"), sc.dataset.n_bins)?;
+        report::evidence_from_csv(&out.join("learning"), sc.dataset.n_bins)?;
         report::binned_figure_from_csv(&out.join("learning"), tau)?;
         done.extend([
+            "learning/evidence.csv",
             "learning/table1.csv",
             "learning/table1.md",
             "learning/table2.csv",
@@ -340,7 +342,7 @@ fn run_suite(sc: &Scenario, out: &Path) -> Result<()> {
     drop(d);
     run_learn(sc, out)?;
     run_navigate(sc, out)?;
-    run_report(out)?;
+    run_report(sc, out)?;
     let wall = t0.elapsed().as_secs_f64();
     write_timings(
         out,

@@ -352,10 +352,32 @@ pub struct LearningConfig {
     pub max_epochs: usize,
     /// Early-stopping patience in epochs.
     pub patience: usize,
-    /// NatPN's flow-only warm-up epochs.
+    /// NatPN's flow-only warm-up (maximum likelihood of the frozen encoder's training latents):
+    /// at most this many epochs; it stops earlier on the plateau rule of `flow_patience`.
     pub warmup_epochs: usize,
-    /// NatPN's flow-only fine-tuning epochs.
+    /// NatPN's flow-only fine-tuning (maximum likelihood of the training latents, keeping the
+    /// epoch of best validation log-density): at most this many epochs (0: none).
     pub finetune_epochs: usize,
+    /// The flow phases stop after this many epochs without an improvement of at least
+    /// `flow_min_delta` nats of mean log-density (training latents in the warm-up, validation
+    /// latents in the fine-tuning). NatPN's early stopping on `val/log_prob` uses 0.01 nats.
+    pub flow_patience: usize,
+    /// The smallest improvement of mean log-density (nats) that counts for `flow_patience`.
+    pub flow_min_delta: f64,
+    /// Study variant (issue 10): start the posterior at the prior. After the warm-up, the
+    /// certainty budget of each evidential training is lowered by the excess of the median
+    /// training log evidence over ln(n_prior), so that the median training sample starts with
+    /// n <= n_prior. The same rule for every evidential method.
+    pub init_at_prior: bool,
+    /// Study variant (issue 10): in joint training the flow and the evidence scales see the
+    /// encoder's latent with its gradient stopped, so the loss cannot lower the evidence by
+    /// moving latents off the flow's mass (the flow and the scales still learn).
+    pub stop_evidence_gradient: bool,
+    /// Study variant (issue 10): where the physics term of the UPI loss (PIETRA, UPI) is taken:
+    /// "posterior" (the paper's eq. upi: kappa UEMD2(q, p_phys)) or "network" (kappa
+    /// EMD2(p_phi, p_phys) on the network's own PMF, as PI does; with the prior inside the
+    /// posterior the paper's form divides the gain from learning by 1 + kappa).
+    pub upi_physics_on: String,
     /// Hidden sizes of the encoder.
     pub encoder_hidden: Vec<usize>,
     /// Latent dimension D (NatPN: 16).
@@ -411,8 +433,13 @@ impl Default for LearningConfig {
             batch_size: 128,
             max_epochs: 200,
             patience: 15,
-            warmup_epochs: 3,
-            finetune_epochs: 3,
+            warmup_epochs: 100,
+            finetune_epochs: 100,
+            flow_patience: 5,
+            flow_min_delta: 0.01,
+            init_at_prior: false,
+            stop_evidence_gradient: false,
+            upi_physics_on: "posterior".into(),
             encoder_hidden: vec![256, 256],
             latent_dim: 16,
             decoder_hidden: 64,
@@ -884,6 +911,17 @@ impl Scenario {
         c.at_least("learning.batch_size", l.batch_size, 1)?;
         c.at_least("learning.max_epochs", l.max_epochs, 1)?;
         c.at_least("learning.patience", l.patience, 1)?;
+        c.at_least("learning.flow_patience", l.flow_patience, 1)?;
+        c.non_negative("learning.flow_min_delta", l.flow_min_delta)?;
+        if !["posterior", "network"].contains(&l.upi_physics_on.as_str()) {
+            return Err(c.err(
+                "learning.upi_physics_on",
+                format!(
+                    "must be \"posterior\" or \"network\", got \"{}\"",
+                    l.upi_physics_on
+                ),
+            ));
+        }
         c.at_least("learning.latent_dim", l.latent_dim, 1)?;
         c.at_least("learning.decoder_hidden", l.decoder_hidden, 1)?;
         c.at_least("learning.scaler_hidden", l.scaler_hidden, 1)?;

@@ -270,6 +270,7 @@ fn smoke_learn_end_to_end_is_deterministic_resumable_and_names_its_methods() {
         "table2.csv",
         "table1.md",
         "table2.md",
+        "evidence.csv",
         "binned.csv",
         "auroc.csv",
         "calibration.csv",
@@ -301,9 +302,66 @@ fn smoke_learn_end_to_end_is_deterministic_resumable_and_names_its_methods() {
             "id_mean",
             "id_std",
             "ood_mean",
-            "ood_std"
+            "ood_std",
+            "overall_sum_mean",
+            "overall_sum_std",
+            "id_sum_mean",
+            "id_sum_std",
+            "ood_sum_mean",
+            "ood_sum_std",
+            "psi1_mean",
+            "psi2_mean",
+            "psi3_mean",
+            "psi4_mean",
+            "seeds_learned",
+            "n_seeds",
         ]
     );
+    // The sum of four is four times the mean of four (every parameter has test targets), and
+    // the per-parameter means average to the mean of four.
+    for r in &rows {
+        let v = |i: usize| r[i].parse::<f64>().unwrap();
+        assert!((v(7) - 4.0 * v(1)).abs() < 1e-3, "{r:?}");
+        assert!(
+            ((v(13) + v(14) + v(15) + v(16)) / 4.0 - v(1)).abs() < 1e-3,
+            "{r:?}"
+        );
+    }
+    // Seeds learned: for the evidential rows only, and never more than the seeds.
+    for r in &rows {
+        let evidential = r[0] == "PIETRA" || r[0] == "EVORA";
+        assert_eq!(r[17] != "nan", evidential, "{r:?}");
+        if evidential {
+            assert!(r[17].parse::<usize>().unwrap() <= r[18].parse::<usize>().unwrap());
+        }
+    }
+    // evidence.csv: one row per training with the columns, `learned` by its rule.
+    let (h, ev) = read_csv(&a.join("learning/evidence.csv"));
+    assert_eq!(
+        h[..11],
+        [
+            "method",
+            "lr",
+            "kappa",
+            "w_ent",
+            "seed",
+            "train_log_n_median",
+            "val_id_log_n_median",
+            "test_id_log_n_median",
+            "test_ood_log_n_median",
+            "val_error",
+            "learned"
+        ]
+    );
+    assert_eq!(ev.len(), 12);
+    for r in &ev {
+        let plain = r[0] == "PI" || r[0] == "Vanilla";
+        assert_eq!(r[6] == "nan", plain, "{r:?}");
+        if !plain {
+            let v: f64 = r[6].parse().unwrap();
+            assert_eq!(r[10], if v >= 24f64.ln() { "1" } else { "0" }, "{r:?}");
+        }
+    }
     assert_eq!(
         rows.iter().map(|r| r[0].as_str()).collect::<Vec<_>>(),
         [
@@ -456,6 +514,7 @@ fn report_redraws_figures_and_tables_from_the_csvs_alone() {
         "learning/table1.md",
         "learning/table2.csv",
         "learning/table2.md",
+        "learning/evidence.csv",
         "learning/binned.png",
     ];
     let before: Vec<Vec<u8>> = files

@@ -243,6 +243,25 @@ fn posterior_falls_back_to_its_prior_without_evidence() {
     }
 }
 
+/// The reference plateau rule of the flow phases on a trace `q` (epoch 0 = the start): the
+/// number of epochs a phase runs before `patience` epochs in a row have not beaten the best so
+/// far by `min_delta`, or `cap`.
+fn plateau_stop(q: &[f64], patience: usize, min_delta: f64, cap: usize) -> usize {
+    let (mut best, mut since) = (q[0], 0);
+    for (e, &v) in q.iter().enumerate().skip(1) {
+        if v >= best + min_delta {
+            since = 0;
+        } else {
+            since += 1;
+        }
+        best = best.max(v);
+        if since >= patience || e >= cap {
+            return e;
+        }
+    }
+    0
+}
+
 fn smoke_data() -> (pietra::Scenario, pietra::train::Prepared) {
     let root = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR"));
     let sc = pietra::Scenario::load(&root.join("scenarios/smoke.toml")).unwrap();
@@ -265,6 +284,7 @@ fn training_on_smoke_beats_the_uniform_prior_and_is_reproducible() {
         n_bins: data.n_bins,
         flow_layers: 8,
         scaler_hidden: 16,
+        log_budget_offset: 0.0,
     };
     let cfg = TrainConfig {
         lr: 1e-3,
@@ -273,8 +293,13 @@ fn training_on_smoke_beats_the_uniform_prior_and_is_reproducible() {
         batch_size: 8,
         max_epochs: 40,
         patience: 40,
-        warmup_epochs: 2,
-        finetune_epochs: 2,
+        warmup_epochs: 4,
+        finetune_epochs: 4,
+        flow_patience: 2,
+        flow_min_delta: 0.01,
+        init_at_prior: false,
+        stop_evidence_gradient: false,
+        upi_on_network: false,
     };
     // The uniform prior's validation error: EMD2 of 1/B against the one-hot targets.
     let b = data.n_bins;
@@ -318,8 +343,9 @@ fn training_on_smoke_beats_the_uniform_prior_and_is_reproducible() {
         let count = |p: &str| phases.iter().filter(|&&q| q == p).count();
         assert_eq!(phases[0], "init");
         assert_eq!(count("joint"), a.epochs, "{}", method.name());
+        // The flow phases report their start as epoch 0, then every epoch they ran.
         let (w, f) = if method.evidential() {
-            (cfg.warmup_epochs, cfg.finetune_epochs)
+            (a.warmup_epochs + 1, a.finetune_epochs + 1)
         } else {
             (0, 0)
         };
@@ -329,13 +355,53 @@ fn training_on_smoke_beats_the_uniform_prior_and_is_reproducible() {
             let [med, min, max] = t.log_n_train;
             assert_eq!(method.evidential(), med.is_finite());
             assert!(!method.evidential() || (min <= med && med <= max));
+            assert_eq!(
+                t.flow_log_q.is_finite(),
+                t.phase == "warmup" || t.phase == "finetune"
+            );
         }
-        let best_joint = rows
-            .iter()
-            .filter(|t| t.phase == "joint")
-            .map(|t| t.val)
-            .fold(f64::INFINITY, f64::min);
-        assert!(b2.best_val <= best_joint, "the best weights are kept");
+        let flow_rows = |p: &str| -> Vec<f64> {
+            rows.iter()
+                .filter(|t| t.phase == p)
+                .map(|t| t.flow_log_q)
+                .collect()
+        };
+        if method.evidential() {
+            // The warm-up stopped exactly where the plateau rule (or the cap) says.
+            let q = flow_rows("warmup");
+            assert_eq!(
+                plateau_stop(&q, cfg.flow_patience, cfg.flow_min_delta, cfg.warmup_epochs),
+                a.warmup_epochs,
+                "{}: warm-up log q {q:?}",
+                method.name()
+            );
+            let q = flow_rows("finetune");
+            assert_eq!(
+                plateau_stop(
+                    &q,
+                    cfg.flow_patience,
+                    cfg.flow_min_delta,
+                    cfg.finetune_epochs
+                ),
+                a.finetune_epochs
+            );
+            // The fine-tuning kept the epoch of best validation log q (the first on ties):
+            // the model's validation error is that epoch's.
+            let best = (0..q.len()).fold(0, |b, i| if q[i] > q[b] { i } else { b });
+            let kept = rows
+                .iter()
+                .filter(|t| t.phase == "finetune")
+                .nth(best)
+                .unwrap();
+            assert_eq!(b2.best_val, kept.val, "{}", method.name());
+        } else {
+            let best_joint = rows
+                .iter()
+                .filter(|t| t.phase == "joint")
+                .map(|t| t.val)
+                .fold(f64::INFINITY, f64::min);
+            assert!(b2.best_val <= best_joint, "the best weights are kept");
+        }
         let bits = |v: Vec<f32>| v.into_iter().map(f32::to_bits).collect::<Vec<_>>();
         assert_eq!(
             bits(errors(&a, &data, &data.test)),
@@ -386,4 +452,173 @@ fn paper_selected_retrains_the_paper_sweeps_own_jobs_on_its_data() {
     ] {
         assert_eq!(json(&x.unwrap()), json(&y.unwrap()));
     }
+}
+
+#[test]
+fn stopping_the_evidence_gradient_leaves_the_encoder_to_the_decoders() {
+    // d/dx of (log q + log scales): the encoder's only path to them. With the gradient
+    // stopped it is absent (or zero); without, it is not.
+    let cfg = pietra::model::NetConfig {
+        n_features: 6,
+        encoder_hidden: vec![8],
+        latent_dim: 4,
+        decoder_hidden: 8,
+        n_bins: 5,
+        flow_layers: 2,
+        scaler_hidden: 4,
+        log_budget_offset: 0.0,
+    };
+    let dev = model::device(true);
+    let net = pietra::model::EvidentialNet::new(
+        &cfg,
+        &mut pietra::rng::stream(3, pietra::rng::Stage::Train, 0),
+        &dev,
+    );
+    let grad_norm = |detach: bool, heads: bool| -> f32 {
+        let x = model::tensor2((0..12).map(|i| i as f32 * 0.1 - 0.5).collect(), 2, 6, &dev)
+            .require_grad();
+        let out = net.forward_with(x.clone(), true, true, detach);
+        let l = if heads {
+            out.probs.narrow(2, 0, 1).sum()
+        } else {
+            out.log_q.unwrap().sum() + out.log_scale.unwrap().sum()
+        };
+        let g = l.backward();
+        x.grad(&g)
+            .map_or(0.0, |g| model::values(g).iter().map(|v| v * v).sum::<f32>())
+    };
+    assert!(grad_norm(false, false) > 1e-8);
+    assert_eq!(grad_norm(true, false), 0.0);
+    // The decoders' path is untouched.
+    assert!(grad_norm(true, true) > 1e-8);
+    assert_eq!(grad_norm(true, true), grad_norm(false, true));
+}
+
+fn small_net(data: &pietra::train::Prepared) -> pietra::model::NetConfig {
+    pietra::model::NetConfig {
+        n_features: data.n_features,
+        encoder_hidden: vec![32],
+        latent_dim: 8,
+        decoder_hidden: 16,
+        n_bins: data.n_bins,
+        flow_layers: 4,
+        scaler_hidden: 8,
+        log_budget_offset: 0.0,
+    }
+}
+
+fn small_cfg() -> pietra::train::TrainConfig {
+    pietra::train::TrainConfig {
+        lr: 1e-3,
+        kappa: 0.1,
+        w_ent: 1e-4,
+        batch_size: 16,
+        max_epochs: 4,
+        patience: 4,
+        warmup_epochs: 3,
+        finetune_epochs: 3,
+        flow_patience: 2,
+        flow_min_delta: 0.01,
+        init_at_prior: true,
+        stop_evidence_gradient: false,
+        upi_on_network: false,
+    }
+}
+
+#[test]
+fn each_phase_starts_fresh_and_the_phases_compose_to_train() {
+    // `train` is exactly warm-up -> start at prior -> joint -> fine-tune, each called on its
+    // own: the phase functions make their own Adam, so `train` can share no optimiser state.
+    use pietra::train::{
+        Method, errors, fine_tune, joint, log_evidence, start_at_prior, train, warm_up,
+    };
+    let (_, data) = smoke_data();
+    let (net_cfg, cfg) = (small_net(&data), small_cfg());
+    let method = Method::Pietra;
+    let mut r1 = pietra::rng::stream(5, pietra::rng::Stage::Train, 1);
+    let whole = train(method, &cfg, &net_cfg, &data, &mut r1);
+
+    let mut r2 = pietra::rng::stream(5, pietra::rng::Stage::Train, 1);
+    let mut c = net_cfg.clone();
+    let net = pietra::model::EvidentialNet::new(&c, &mut r2, &model::device(true));
+    let (net, warm) = warm_up(method, &cfg, &c, net, &data, &mut r2, None);
+    let mut ln = log_evidence(method, &net, &c, &data, &data.train);
+    ln.sort_by(f32::total_cmp);
+    let median = ln[ln.len() / 2] as f64;
+    c.log_budget_offset = start_at_prior(median, data.n_bins);
+    // The posterior now starts at the prior: median training evidence <= n_prior.
+    let mut after = log_evidence(method, &net, &c, &data, &data.train);
+    after.sort_by(f32::total_cmp);
+    assert!(after[after.len() / 2] as f64 <= (data.n_bins as f64).ln() + 1e-4);
+    let j = joint(method, &cfg, &c, net, &data, &mut r2, None);
+    let (net, fine) = fine_tune(method, &cfg, &c, j.net, &data, &mut r2, None);
+
+    assert_eq!(whole.warmup_epochs, warm.epochs);
+    assert_eq!(whole.warmup_log_n_median, median);
+    assert_eq!(whole.net_config, c);
+    assert_eq!(
+        (whole.epochs, whole.finetune_epochs),
+        (j.epochs, fine.epochs)
+    );
+    let parts = pietra::train::Trained {
+        method,
+        net,
+        net_config: c,
+        epochs: 0,
+        best_val: 0.0,
+        min_train_log_q: 0.0,
+        warmup_epochs: 0,
+        warmup_log_n_median: f64::NAN,
+        finetune_epochs: 0,
+    };
+    let bits = |v: Vec<f32>| v.into_iter().map(f32::to_bits).collect::<Vec<_>>();
+    assert_eq!(
+        bits(errors(&whole, &data, &data.test)),
+        bits(errors(&parts, &data, &data.test))
+    );
+}
+
+#[test]
+fn fine_tuning_keeps_a_better_earlier_epoch() {
+    // At a learning rate of 10 the fine-tuning's validation log-density jumps around, and on
+    // this seed its last epoch is worse than an earlier one: the flow of that better epoch
+    // must come back, not the last.
+    use pietra::train::{Method, fine_tune, joint, log_evidence, warm_up};
+    let (_, data) = smoke_data();
+    let (net_cfg, mut cfg) = (small_net(&data), small_cfg());
+    cfg.init_at_prior = false;
+    let method = Method::Evora;
+    let mut r = pietra::rng::stream(6, pietra::rng::Stage::Train, 2);
+    let net = pietra::model::EvidentialNet::new(&net_cfg, &mut r, &model::device(true));
+    let (net, _) = warm_up(method, &cfg, &net_cfg, net, &data, &mut r, None);
+    let j = joint(method, &cfg, &net_cfg, net, &data, &mut r, None);
+    let mut wild = cfg.clone();
+    wild.lr = 10.0;
+    let mut rows = Vec::new();
+    let mut keep = |t: pietra::train::EpochTrace| rows.push(t.flow_log_q);
+    let (tuned, phase) = fine_tune(
+        method,
+        &wild,
+        &net_cfg,
+        j.net,
+        &data,
+        &mut r,
+        Some(&mut keep),
+    );
+    assert_eq!(rows.len(), phase.epochs + 1);
+    let best = (0..rows.len()).fold(0, |b, i| if rows[i] > rows[b] { i } else { b });
+    let last = rows[rows.len() - 1];
+    assert!(
+        rows[best] > last + 0.01,
+        "the setup has a better earlier epoch: {rows:?}"
+    );
+    assert_eq!(phase.log_q, rows[best]);
+    // The returned flow is that epoch's: EVORA's log evidence is log q + log N.
+    let ln = log_evidence(method, &tuned, &net_cfg, &data, &data.val);
+    let mean_log_q =
+        ln.iter().map(|&v| v as f64).sum::<f64>() / ln.len() as f64 - net_cfg.log_budget();
+    assert!(
+        (mean_log_q - rows[best]).abs() < 1e-3,
+        "{mean_log_q} vs {rows:?}"
+    );
 }

@@ -18,7 +18,7 @@ use crate::model::{NetConfig, save_model};
 use crate::prior::{ParamBins, PhysicsPrior, uniform_pmf};
 use crate::rng::{self, Stage};
 use crate::storage::{Container, CsvFile, Data};
-use crate::train::{Method, Prepared, TrainConfig, predict, train};
+use crate::train::{Method, Prepared, TrainConfig, log_evidence, predict, train};
 
 /// Risk levels of the calibration check.
 pub const ALPHAS: [f32; 10] = [0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 1.0];
@@ -141,6 +141,80 @@ pub struct RunResult {
     pub log_evidence: Vec<f32>,
     /// Tail coverage `[4, ALPHAS.len()]`.
     pub coverage: Vec<f32>,
+    /// The evidence of the trained model (NaN for plain networks).
+    pub evidence: EvidenceStats,
+}
+
+/// How much evidence a training ended with (issue 10's premise: n well above n_prior on ID
+/// samples), and what the flow warm-up started it with. Log evidences are averaged over the
+/// four parameters and unclamped; all NaN for plain networks.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct EvidenceStats {
+    /// Median log n over the training samples.
+    pub train_log_n_median: f64,
+    /// Median log n over the validation samples (all ID).
+    pub val_id_log_n_median: f64,
+    /// Median log n over the ID test samples.
+    pub test_id_log_n_median: f64,
+    /// Median log n over the OOD test samples.
+    pub test_ood_log_n_median: f64,
+    /// Epochs the warm-up ran.
+    pub warmup_epochs: usize,
+    /// Median training log n right after the warm-up (before any `init_at_prior` offset).
+    pub warmup_log_n_median: f64,
+    /// The budget offset `init_at_prior` applied (0 without it).
+    pub log_budget_offset: f64,
+    /// Epochs the fine-tuning ran.
+    pub finetune_epochs: usize,
+}
+
+impl EvidenceStats {
+    /// The column names of the statistics, in [`EvidenceStats::values`] order.
+    pub const KEYS: [&'static str; 8] = [
+        "train_log_n_median",
+        "val_id_log_n_median",
+        "test_id_log_n_median",
+        "test_ood_log_n_median",
+        "warmup_epochs",
+        "warmup_log_n_median",
+        "log_budget_offset",
+        "finetune_epochs",
+    ];
+    /// The statistics as numbers (epochs converted), in [`EvidenceStats::KEYS`] order.
+    pub fn values(&self) -> [f64; 8] {
+        [
+            self.train_log_n_median,
+            self.val_id_log_n_median,
+            self.test_id_log_n_median,
+            self.test_ood_log_n_median,
+            self.warmup_epochs as f64,
+            self.warmup_log_n_median,
+            self.log_budget_offset,
+            self.finetune_epochs as f64,
+        ]
+    }
+    fn from_values(v: [f64; 8]) -> EvidenceStats {
+        EvidenceStats {
+            train_log_n_median: v[0],
+            val_id_log_n_median: v[1],
+            test_id_log_n_median: v[2],
+            test_ood_log_n_median: v[3],
+            warmup_epochs: v[4] as usize,
+            warmup_log_n_median: v[5],
+            log_budget_offset: v[6],
+            finetune_epochs: v[7] as usize,
+        }
+    }
+}
+
+/// The median of the finite values (NaN when there are none).
+fn median_of(v: impl Iterator<Item = f32>) -> f64 {
+    let mut v: Vec<f32> = v.filter(|x| x.is_finite()).collect();
+    if v.is_empty() {
+        return f64::NAN;
+    }
+    v.sort_by(f32::total_cmp);
+    v[v.len() / 2] as f64
 }
 
 /// Per-sample EMD2 of `pmf` (`[n, 4, B]`) against the one-hot targets of `idx`.
@@ -214,8 +288,16 @@ fn model_path(out: &Path, job: &Job) -> PathBuf {
 }
 
 fn save_run(path: &Path, r: &RunResult, fingerprint: u64, n_test: usize) -> Result<()> {
-    let meta =
+    let mut meta =
         serde_json::json!({"key": r.job.key(), "epochs": r.epochs, "val_error": r.val_error});
+    // NaN has no JSON form: a missing value is stored as null.
+    for (k, v) in EvidenceStats::KEYS.iter().zip(r.evidence.values()) {
+        meta[*k] = if v.is_finite() {
+            serde_json::json!(v)
+        } else {
+            serde_json::Value::Null
+        };
+    }
     let mut c = Container::new("learning-run", fingerprint, meta);
     c.push("test_err", n_test, 4, Data::F32(r.test_err.clone()));
     if let Some(p) = &r.test_err_phys_if_ood {
@@ -239,8 +321,24 @@ fn load_run(path: &Path, job: &Job, fingerprint: u64, n_test: usize) -> Result<R
             .as_f64()
             .ok_or_else(|| Error::bad_input(path, format!("metadata lacks {k}")))
     };
+    let mut ev = [f64::NAN; 8];
+    for (slot, k) in ev.iter_mut().zip(EvidenceStats::KEYS) {
+        *slot = match &c.meta[k] {
+            serde_json::Value::Null => f64::NAN,
+            v => v
+                .as_f64()
+                .ok_or_else(|| Error::bad_input(path, format!("metadata lacks {k}")))?,
+        };
+    }
+    if c.meta.get("train_log_n_median").is_none() {
+        return Err(Error::bad_input(
+            path,
+            "made before the evidence was recorded",
+        ));
+    }
     Ok(RunResult {
         job: job.clone(),
+        evidence: EvidenceStats::from_values(ev),
         epochs: num("epochs")? as usize,
         val_error: num("val_error")?,
         test_err: c.f32s("test_err", Some(n_test), 4, path)?.to_vec(),
@@ -263,6 +361,7 @@ pub fn net_config(l: &LearningConfig, data: &Prepared) -> NetConfig {
         n_bins: data.n_bins,
         flow_layers: l.flow_layers,
         scaler_hidden: l.scaler_hidden,
+        log_budget_offset: 0.0,
     }
 }
 
@@ -277,6 +376,11 @@ pub fn train_config(l: &LearningConfig, job: &Job) -> TrainConfig {
         patience: l.patience,
         warmup_epochs: l.warmup_epochs,
         finetune_epochs: l.finetune_epochs,
+        flow_patience: l.flow_patience,
+        flow_min_delta: l.flow_min_delta,
+        init_at_prior: l.init_at_prior,
+        stop_evidence_gradient: l.stop_evidence_gradient,
+        upi_on_network: l.upi_physics_on == "network",
     }
 }
 
@@ -293,6 +397,7 @@ fn run_job(
     sc: &Scenario,
     data: &Prepared,
     net_cfg: &NetConfig,
+    test_is_id: &[bool],
     out: &Path,
     fingerprint: u64,
 ) -> Result<RunResult> {
@@ -300,6 +405,28 @@ fn run_job(
     let mut r = job_rng(sc, job);
     let t = train(job.method, &cfg, net_cfg, data, &mut r);
     let pred = predict(&t, data, &data.test);
+    let evidence = {
+        let ln = |idx: &[usize]| log_evidence(t.method, &t.net, &t.net_config, data, idx);
+        let test = ln(&data.test);
+        let split = |id: bool| {
+            median_of(
+                test.iter()
+                    .zip(test_is_id)
+                    .filter(|(_, i)| **i == id)
+                    .map(|(v, _)| *v),
+            )
+        };
+        EvidenceStats {
+            train_log_n_median: median_of(ln(&data.train).into_iter()),
+            val_id_log_n_median: median_of(ln(&data.val).into_iter()),
+            test_id_log_n_median: split(true),
+            test_ood_log_n_median: split(false),
+            warmup_epochs: t.warmup_epochs,
+            warmup_log_n_median: t.warmup_log_n_median,
+            log_budget_offset: t.net_config.log_budget_offset,
+            finetune_epochs: t.finetune_epochs,
+        }
+    };
     let test_err = pmf_errors(&pred.pmf, data, &data.test);
     let test_err_phys_if_ood = (job.method == Method::Evora).then(|| {
         let b = data.n_bins;
@@ -323,6 +450,7 @@ fn run_job(
         test_err_phys_if_ood,
         log_evidence: pred.log_evidence,
         coverage,
+        evidence,
     };
     save_run(&run_path(out, job), &res, fingerprint, data.test.len())?;
     Ok(res)
@@ -344,6 +472,8 @@ pub struct LearnOutcome {
     pub test_unevenness: Vec<f32>,
     /// The ID threshold.
     pub tau: f64,
+    /// Bins per parameter B (= n_prior).
+    pub n_bins: usize,
 }
 
 /// The fingerprint of the learning stage's files: the dataset, `[learning]` and `[prior]`.
@@ -424,6 +554,7 @@ pub fn learn(
     }
     let fp = fingerprint(sc, d);
     let net_cfg = net_config(&sc.learning, &data);
+    let test_is_id: Vec<bool> = data.test.iter().map(|&i| d.is_id(i)).collect();
     let all = jobs(&sc.learning);
     progress.begin("trainings", all.len() as u64);
     let results: Vec<(RunResult, bool)> = all
@@ -431,7 +562,10 @@ pub fn learn(
         .map(|job| -> Result<(RunResult, bool)> {
             let res = match load_run(&run_path(out, job), job, fp, data.test.len()) {
                 Ok(r) if model_path(out, job).exists() => (r, false),
-                _ => (run_job(job, sc, &data, &net_cfg, out, fp)?, true),
+                _ => (
+                    run_job(job, sc, &data, &net_cfg, &test_is_id, out, fp)?,
+                    true,
+                ),
             };
             progress.advance("trainings", 1);
             Ok(res)
@@ -452,9 +586,10 @@ pub fn learn(
         trained,
         physics_err: pmf_errors(&prior_pmf, &data, &data.test),
         uniform_err: pmf_errors(&uniform_pmf_all, &data, &data.test),
-        test_is_id: data.test.iter().map(|&i| d.is_id(i)).collect(),
+        test_is_id,
         test_unevenness: data.test.iter().map(|&i| d.samples.unevenness[i]).collect(),
         tau: d.index.tau_unevenness_m,
+        n_bins: data.n_bins,
     })
 }
 

@@ -359,6 +359,9 @@ fn load_selected(out: &Path, key: &str, fp: u64) -> Result<SelectedModel> {
             epochs: meta["epochs"].as_u64().unwrap_or(0) as usize,
             best_val: meta["val_error"].as_f64().unwrap_or(f64::NAN),
             min_train_log_q,
+            warmup_epochs: 0,
+            warmup_log_n_median: f64::NAN,
+            finetune_epochs: 0,
         },
         norm,
     })

@@ -24,6 +24,18 @@ pub struct NetConfig {
     pub flow_layers: usize,
     /// Hidden size of the evidence-scale MLP.
     pub scaler_hidden: usize,
+    /// Added to NatPN's `log N` (0 unless `[learning] init_at_prior` lowered the budget after
+    /// the warm-up; fixed from then on and stored with the model).
+    #[serde(default)]
+    pub log_budget_offset: f64,
+}
+
+impl NetConfig {
+    /// The log certainty budget of this network: [`log_budget`] of its latent dimension plus
+    /// its offset.
+    pub fn log_budget(&self) -> f64 {
+        log_budget(self.latent_dim) + self.log_budget_offset
+    }
 }
 
 /// Encoder, four decoders, flow and evidence scaler.
@@ -71,9 +83,32 @@ impl EvidentialNet {
         }
     }
 
+    /// The encoder's latent `[n, D]` of `[n, F]`.
+    pub fn latent(&self, x: Tensor<2>) -> Tensor<2> {
+        self.encoder.forward(x)
+    }
+
     /// Runs the network on `[n, F]`; the flow and the scaler only when asked for.
     pub fn forward(&self, x: Tensor<2>, density: bool, scales: bool) -> NetOutput {
+        self.forward_with(x, density, scales, false)
+    }
+
+    /// [`EvidentialNet::forward`], optionally with the latent's gradient stopped on the way
+    /// into the flow and the evidence scaler (`detach_evidence`), so that only the decoders
+    /// train the encoder.
+    pub fn forward_with(
+        &self,
+        x: Tensor<2>,
+        density: bool,
+        scales: bool,
+        detach_evidence: bool,
+    ) -> NetOutput {
         let z = self.encoder.forward(x);
+        let z_ev = if detach_evidence {
+            z.clone().detach()
+        } else {
+            z.clone()
+        };
         let probs = Tensor::stack::<3>(
             self.decoders
                 .iter()
@@ -81,8 +116,8 @@ impl EvidentialNet {
                 .collect(),
             1,
         );
-        let log_q = density.then(|| self.flow.log_prob(z.clone()));
-        let log_scale = scales.then(|| log_sigmoid(self.scaler.forward(z)));
+        let log_q = density.then(|| self.flow.log_prob(z_ev.clone()));
+        let log_scale = scales.then(|| log_sigmoid(self.scaler.forward(z_ev)));
         NetOutput {
             probs,
             log_q,

@@ -137,6 +137,7 @@ mod tests {
             n_bins: 12,
             flow_layers: 2,
             scaler_hidden: 4,
+            log_budget_offset: 0.0,
         }
     }
 

@@ -187,21 +187,62 @@ pub fn error_vs_unevenness(
             .label_style(("sans-serif", 15))
             .draw()
             .map_err(plot_err)?;
+        // Curves that coincide (a model that fell back to its prior, two plain networks) must
+        // stay visible: each curve has its own colour and hollow marker (circle, triangle,
+        // square, cross in turn, larger for later curves, so coinciding points nest), and every
+        // other curve is dashed.
         for (i, (name, pts)) in curves.iter().enumerate() {
             let col = Palette99::pick(i).to_rgba();
-            chart
-                .draw_series(LineSeries::new(pts.clone(), col.stroke_width(2)))
-                .map_err(plot_err)?
-                .label(name.clone())
-                .legend(move |(x, y)| {
-                    PathElement::new(vec![(x, y), (x + 18, y)], col.stroke_width(2))
-                });
-            chart
-                .draw_series(
-                    pts.iter()
-                        .map(|&(x, y)| Circle::new((x, y), 3, col.filled())),
-                )
-                .map_err(plot_err)?;
+            let style = col.stroke_width(2);
+            let size = 4 + 2 * (i as i32 / 4);
+            let dashed = i % 2 == 1;
+            if dashed {
+                chart
+                    .draw_series(DashedLineSeries::new(pts.clone(), 8, 5, style))
+                    .map_err(plot_err)?;
+            } else {
+                chart
+                    .draw_series(LineSeries::new(pts.clone(), style))
+                    .map_err(plot_err)?;
+            }
+            // Legend parts are relative to the legend's anchor.
+            let line = move |_: (i32, i32)| {
+                let len = if dashed { 7 } else { 18 };
+                PathElement::new(vec![(0, 0), (len, 0)], style)
+            };
+            let series = match i % 4 {
+                0 => chart
+                    .draw_series(pts.iter().map(|&p| Circle::new(p, size, style)))
+                    .map_err(plot_err)?
+                    .legend(move |(x, y)| {
+                        EmptyElement::at((x, y)) + Circle::new((9, 0), size, style) + line((x, y))
+                    }),
+                1 => chart
+                    .draw_series(pts.iter().map(|&p| TriangleMarker::new(p, size + 1, style)))
+                    .map_err(plot_err)?
+                    .legend(move |(x, y)| {
+                        EmptyElement::at((x, y))
+                            + TriangleMarker::new((9, 0), size + 1, style)
+                            + line((x, y))
+                    }),
+                2 => chart
+                    .draw_series(pts.iter().map(|&p| {
+                        EmptyElement::at(p) + Rectangle::new([(-size, -size), (size, size)], style)
+                    }))
+                    .map_err(plot_err)?
+                    .legend(move |(x, y)| {
+                        EmptyElement::at((x, y))
+                            + Rectangle::new([(9 - size, -size), (9 + size, size)], style)
+                            + line((x, y))
+                    }),
+                _ => chart
+                    .draw_series(pts.iter().map(|&p| Cross::new(p, size, style)))
+                    .map_err(plot_err)?
+                    .legend(move |(x, y)| {
+                        EmptyElement::at((x, y)) + Cross::new((9, 0), size, style) + line((x, y))
+                    }),
+            };
+            series.label(name.clone());
         }
         chart
             .draw_series(LineSeries::new(

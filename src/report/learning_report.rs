@@ -1,12 +1,13 @@
 //! Tables and figures of the learning benchmark: `learning/runs.csv`, `table1.csv/.md`,
-//! `table2.csv/.md`, `binned.csv` + `binned.png`, `auroc.csv`, `calibration.csv`.
+//! `table2.csv/.md`, `evidence.csv`, `binned.csv` + `binned.png`, `auroc.csv`,
+//! `calibration.csv`.
 
 use std::collections::BTreeMap;
 use std::path::Path;
 
 use super::figures::error_vs_unevenness;
 use super::table::{Table, f, mean_std};
-use crate::bench::learning::{ALPHAS, LearnOutcome, RunResult, selected_points};
+use crate::bench::learning::{ALPHAS, EvidenceStats, LearnOutcome, RunResult, selected_points};
 use crate::error::Result;
 use crate::storage::{CsvFile, write_atomic};
 use crate::train::Method;
@@ -58,8 +59,44 @@ pub fn auroc(score: &[f32], is_id: &[bool]) -> f64 {
 /// One row of a table: (Overall, ID, OOD), each (mean, std) over seeds.
 pub type Row = [(f64, f64); 3];
 
-/// A table's rows: method name and its row.
-pub type TableRows = Vec<(String, Row)>;
+/// One method's row of Table 1 or 2.
+#[derive(Debug, Clone)]
+pub struct TableRow {
+    /// The method's name in the table.
+    pub name: String,
+    /// Test EMD2 averaged over the four parameters (Overall, ID, OOD), mean and std over seeds.
+    pub mean: Row,
+    /// Test EMD2 summed over the four parameters (Overall, ID, OOD), mean and std over seeds.
+    pub sum: Row,
+    /// Overall test EMD2 of each parameter, mean over seeds.
+    pub psi: [f64; 4],
+    /// For the evidential methods: seeds "learned" (validation ID median log evidence at least
+    /// ln(2 n_prior)) and seeds in all.
+    pub learned: Option<(usize, usize)>,
+}
+
+/// A table's rows.
+pub type TableRows = Vec<TableRow>;
+
+/// The "learned" threshold on a training's median validation log evidence: ln(2 n_prior) with
+/// n_prior = B, i.e. the learned PMF carries at least two thirds of the posterior's weight.
+pub fn learned_threshold(n_bins: usize) -> f64 {
+    (2.0 * n_bins as f64).ln()
+}
+
+/// Sum over the four parameters of the per-parameter mean error over the samples `keep`
+/// selects (`errs` is `[n, 4]`, NaN where masked); NaN when nothing is selected.
+fn sum_error(errs: &[f32], keep: impl Fn(usize) -> bool) -> f64 {
+    let m = masked_error(errs, &keep);
+    let present = (0..4)
+        .filter(|&k| {
+            errs.iter()
+                .enumerate()
+                .any(|(j, e)| j % 4 == k && e.is_finite() && keep(j / 4))
+        })
+        .count();
+    m * present as f64
+}
 
 fn row_of(errs: &[&[f32]], is_id: &[bool]) -> Row {
     let pick = |sel: u8| -> (f64, f64) {
@@ -88,7 +125,7 @@ fn paper_numbers(name: &str) -> Option<[f64; 3]> {
     })
 }
 
-fn write_table(dir: &Path, stem: &str, title: &str, rows: &[(String, Row)]) -> Result<()> {
+fn write_table(dir: &Path, stem: &str, title: &str, rows: &[TableRow]) -> Result<()> {
     let mut t = Table::new(&[
         "method",
         "overall_mean",
@@ -97,27 +134,45 @@ fn write_table(dir: &Path, stem: &str, title: &str, rows: &[(String, Row)]) -> R
         "id_std",
         "ood_mean",
         "ood_std",
+        "overall_sum_mean",
+        "overall_sum_std",
+        "id_sum_mean",
+        "id_sum_std",
+        "ood_sum_mean",
+        "ood_sum_std",
+        "psi1_mean",
+        "psi2_mean",
+        "psi3_mean",
+        "psi4_mean",
+        "seeds_learned",
+        "n_seeds",
     ]);
     let mut md = format!(
-        "# {title}\n\nPrediction error: EMD2 of the expected PMF (lower is better), mean +- std over seeds. Paper values from the PIETRA paper (Chrono simulation); ours from this run.\n\n| method | overall (ours) | ID (ours) | OOD (ours) | overall (paper) | ID (paper) | OOD (paper) |\n|---|---|---|---|---|---|---|\n"
+        "# {title}\n\nPrediction error: test EMD2 of the expected PMF (lower is better), mean +- std over seeds. \"mean of 4\": the per-parameter errors averaged over psi1..psi4 (MATH.md's reported error); \"sum of 4\": the same errors summed over psi1..psi4 (4x the mean where every parameter has targets), a reading of the paper's numbers that its uniform prior's 4.35 allows where a mean of four cannot exceed 3.51 (README, \"The metric on the paper's scale\"). Paper values from the PIETRA paper (Chrono simulation, its own data); ours from this run. Seeds learned: validation ID median log evidence >= ln(2 n_prior).\n\n| method | overall, mean of 4 | ID, mean of 4 | OOD, mean of 4 | overall, sum of 4 | ID, sum of 4 | OOD, sum of 4 | overall (paper) | ID (paper) | OOD (paper) | seeds learned |\n|---|---|---|---|---|---|---|---|---|---|---|\n"
     );
-    for (name, r) in rows {
-        t.row(vec![
-            name.clone(),
-            f(r[0].0, 4),
-            f(r[0].1, 4),
-            f(r[1].0, 4),
-            f(r[1].1, 4),
-            f(r[2].0, 4),
-            f(r[2].1, 4),
-        ]);
+    for row in rows {
+        let (name, r, q) = (&row.name, &row.mean, &row.sum);
+        let (learned, n_seeds) = match row.learned {
+            Some((l, n)) => (l.to_string(), n.to_string()),
+            None => ("nan".to_string(), "nan".to_string()),
+        };
+        let mut cells = vec![name.clone()];
+        for x in r.iter().chain(q.iter()) {
+            cells.extend([f(x.0, 4), f(x.1, 4)]);
+        }
+        cells.extend(row.psi.iter().map(|&v| f(v, 4)));
+        cells.extend([learned, n_seeds]);
+        t.row(cells);
         let p = paper_numbers(name)
             .map_or(["-".to_string(), "-".to_string(), "-".to_string()], |p| {
                 p.map(|x| format!("{x:.2}"))
             });
+        let seeds = row
+            .learned
+            .map_or("-".to_string(), |(l, n)| format!("{l} / {n}"));
         md.push_str(&format!(
-            "| {name} | {:.3} +- {:.3} | {:.3} +- {:.3} | {:.3} +- {:.3} | {} | {} | {} |\n",
-            r[0].0, r[0].1, r[1].0, r[1].1, r[2].0, r[2].1, p[0], p[1], p[2]
+            "| {name} | {:.3} +- {:.3} | {:.3} +- {:.3} | {:.3} +- {:.3} | {:.2} +- {:.2} | {:.2} +- {:.2} | {:.2} +- {:.2} | {} | {} | {} | {seeds} |\n",
+            r[0].0, r[0].1, r[1].0, r[1].1, r[2].0, r[2].1, q[0].0, q[0].1, q[1].0, q[1].1, q[2].0, q[2].1, p[0], p[1], p[2]
         ));
     }
     t.write(&dir.join(format!("{stem}.csv")))?;
@@ -126,54 +181,105 @@ fn write_table(dir: &Path, stem: &str, title: &str, rows: &[(String, Row)]) -> R
 
 /// Tables 1 and 2 from `runs.csv` and `priors.csv` alone (used by `learn` and by `report`):
 /// each method's sweep point is the one with the lowest mean validation error over its seeds.
-pub fn tables_from_csv(dir: &Path) -> Result<(TableRows, TableRows)> {
+/// `n_bins` is B (= n_prior) for the "seeds learned" column.
+pub fn tables_from_csv(dir: &Path, n_bins: usize) -> Result<(TableRows, TableRows)> {
     let rp = dir.join("runs.csv");
     let runs = CsvFile::read(&rp)?;
     let c = |n: &str| runs.col(n);
     let test_cols = [c("test_overall")?, c("test_id")?, c("test_ood")?];
+    let sum_cols = [
+        c("test_sum_overall")?,
+        c("test_sum_id")?,
+        c("test_sum_ood")?,
+    ];
     let pio_cols = [
         c("test_overall_phys_if_ood")?,
         c("test_id_phys_if_ood")?,
         c("test_ood_phys_if_ood")?,
     ];
+    let psi_cols = [
+        c("test_psi1")?,
+        c("test_psi2")?,
+        c("test_psi3")?,
+        c("test_psi4")?,
+    ];
+    let val_id_col = c("val_id_log_n_median")?;
     let selected = selected_points(&runs)?;
-    let row = |m: &str, cols: &[usize; 3]| -> Result<Option<Row>> {
-        let Some(rows) = selected.get(m) else {
-            return Ok(None);
-        };
-        let mut out = [(0.0, 0.0); 3];
-        for (j, &col) in cols.iter().enumerate() {
-            let v = rows
-                .iter()
-                .map(|&i| runs.num(&runs.rows[i][col]))
-                .collect::<Result<Vec<f64>>>()?;
-            out[j] = mean_std(&v);
-        }
-        Ok(Some(out))
+    let stats = |rows: &[usize], col: usize| -> Result<(f64, f64)> {
+        let v = rows
+            .iter()
+            .map(|&i| runs.num(&runs.rows[i][col]))
+            .collect::<Result<Vec<f64>>>()?;
+        Ok(mean_std(&v))
     };
+    let threshold = learned_threshold(n_bins);
+    // `cols` gives the (mean of 4) columns; `phys_if_ood` has no sum or per-parameter columns
+    // of its own, so its row leaves them NaN.
+    let row =
+        |m: Method, name: &str, cols: &[usize; 3], phys_if_ood: bool| -> Result<Option<TableRow>> {
+            let Some(rows) = selected.get(m.name()) else {
+                return Ok(None);
+            };
+            let mut out = TableRow {
+                name: name.to_string(),
+                mean: [(0.0, 0.0); 3],
+                sum: [(f64::NAN, f64::NAN); 3],
+                psi: [f64::NAN; 4],
+                learned: None,
+            };
+            for j in 0..3 {
+                out.mean[j] = stats(rows, cols[j])?;
+                if !phys_if_ood {
+                    out.sum[j] = stats(rows, sum_cols[j])?;
+                }
+            }
+            if !phys_if_ood {
+                for (slot, &col) in out.psi.iter_mut().zip(&psi_cols) {
+                    *slot = stats(rows, col)?.0;
+                }
+            }
+            if m.evidential() {
+                let mut learned = 0;
+                for &i in rows {
+                    if runs.num(&runs.rows[i][val_id_col])? >= threshold {
+                        learned += 1;
+                    }
+                }
+                out.learned = Some((learned, rows.len()));
+            }
+            Ok(Some(out))
+        };
     let mut t1 = Vec::new();
     for m in [Method::Pietra, Method::Pi, Method::Vanilla, Method::Evora] {
-        if let Some(r) = row(m.name(), &test_cols)? {
-            t1.push((m.name().to_string(), r));
+        if let Some(r) = row(m, m.name(), &test_cols, false)? {
+            t1.push(r);
         }
     }
     let pp = dir.join("priors.csv");
     let priors = CsvFile::read(&pp)?;
-    let (pm, po, pi, pd) = (
-        priors.col("method")?,
-        priors.col("overall")?,
-        priors.col("id")?,
-        priors.col("ood")?,
+    let pc = |n: &str| priors.col(n);
+    let (pm, mean_c, sum_c, psi_c) = (
+        pc("method")?,
+        [pc("overall")?, pc("id")?, pc("ood")?],
+        [pc("overall_sum")?, pc("id_sum")?, pc("ood_sum")?],
+        [pc("psi1")?, pc("psi2")?, pc("psi3")?, pc("psi4")?],
     );
     for r in &priors.rows {
-        t1.push((
-            r[pm].clone(),
-            [
-                (priors.num(&r[po])?, 0.0),
-                (priors.num(&r[pi])?, 0.0),
-                (priors.num(&r[pd])?, 0.0),
-            ],
-        ));
+        let mut row = TableRow {
+            name: r[pm].clone(),
+            mean: [(0.0, 0.0); 3],
+            sum: [(0.0, 0.0); 3],
+            psi: [0.0; 4],
+            learned: None,
+        };
+        for j in 0..3 {
+            row.mean[j] = (priors.num(&r[mean_c[j]])?, 0.0);
+            row.sum[j] = (priors.num(&r[sum_c[j]])?, 0.0);
+        }
+        for k in 0..4 {
+            row.psi[k] = priors.num(&r[psi_c[k]])?;
+        }
+        t1.push(row);
     }
     let mut t2 = Vec::new();
     for (name, m) in [
@@ -181,20 +287,52 @@ pub fn tables_from_csv(dir: &Path) -> Result<(TableRows, TableRows)> {
         ("UPI", Method::AblationUpi),
         ("PP", Method::AblationPp),
     ] {
-        if let Some(r) = row(m.name(), &test_cols)? {
-            t2.push((name.to_string(), r));
+        if let Some(r) = row(m, name, &test_cols, false)? {
+            t2.push(r);
         }
     }
     if let (Some(pio), Some(ev)) = (
-        row(Method::Evora.name(), &pio_cols)?,
-        row(Method::Evora.name(), &test_cols)?,
+        row(Method::Evora, "Phys-if-OOD", &pio_cols, true)?,
+        row(Method::Evora, "EVORA", &test_cols, false)?,
     ) {
-        t2.push(("Phys-if-OOD".to_string(), pio));
-        t2.push(("EVORA".to_string(), ev));
+        t2.push(pio);
+        t2.push(ev);
     }
     write_table(dir, "table1", "Table 1: learning benchmark", &t1)?;
     write_table(dir, "table2", "Table 2: ablation w.r.t. EVORA", &t2)?;
     Ok((t1, t2))
+}
+
+/// `evidence.csv` from `runs.csv` alone (used by `learn` and by `report`): one row per
+/// training with its median log evidences, validation error and whether it "learned"
+/// (median validation ID log evidence >= ln(2 n_prior), n_prior = `n_bins`; NaN for the plain
+/// networks, which have no evidence).
+pub fn evidence_from_csv(dir: &Path, n_bins: usize) -> Result<()> {
+    let runs = CsvFile::read(&dir.join("runs.csv"))?;
+    let mut names = vec!["method", "lr", "kappa", "w_ent", "seed"];
+    names.extend(&EvidenceStats::KEYS[..4]);
+    names.extend(["val_error", "learned", "epochs"]);
+    names.extend(&EvidenceStats::KEYS[4..]);
+    let cols = names
+        .iter()
+        .filter(|&&n| n != "learned")
+        .map(|n| runs.col(n))
+        .collect::<Result<Vec<usize>>>()?;
+    let val_id = runs.col("val_id_log_n_median")?;
+    let threshold = learned_threshold(n_bins);
+    let mut t = Table::new(&names);
+    for r in &runs.rows {
+        let v = runs.num(&r[val_id])?;
+        let learned = if v.is_nan() {
+            "nan".to_string()
+        } else {
+            u8::from(v >= threshold).to_string()
+        };
+        let mut cells: Vec<String> = cols.iter().map(|&c| r[c].clone()).collect();
+        cells.insert(10, learned);
+        t.row(cells);
+    }
+    t.write(&dir.join("evidence.csv"))
 }
 
 /// Redraws `binned.png` from `binned.csv` alone.
@@ -253,6 +391,17 @@ pub fn write_learning_report(out: &Path, o: &LearnOutcome) -> Result<String> {
         "test_overall_phys_if_ood",
         "test_id_phys_if_ood",
         "test_ood_phys_if_ood",
+        "test_sum_overall",
+        "test_sum_id",
+        "test_sum_ood",
+        EvidenceStats::KEYS[0],
+        EvidenceStats::KEYS[1],
+        EvidenceStats::KEYS[2],
+        EvidenceStats::KEYS[3],
+        EvidenceStats::KEYS[4],
+        EvidenceStats::KEYS[5],
+        EvidenceStats::KEYS[6],
+        EvidenceStats::KEYS[7],
     ]);
     for r in &o.runs {
         let row = row_of(&[&r.test_err], is_id);
@@ -275,24 +424,59 @@ pub fn write_learning_report(out: &Path, o: &LearnOutcome) -> Result<String> {
             }
             None => v.extend(["nan".to_string(), "nan".to_string(), "nan".to_string()]),
         }
+        let e = &r.test_err;
+        v.extend([
+            f(sum_error(e, |_| true), 5),
+            f(sum_error(e, |i| is_id[i]), 5),
+            f(sum_error(e, |i| !is_id[i]), 5),
+        ]);
+        // Epoch counts as integers, log evidences to 4 decimals.
+        v.extend(
+            r.evidence
+                .values()
+                .iter()
+                .zip(EvidenceStats::KEYS)
+                .map(|(&x, k)| {
+                    if k.ends_with("epochs") {
+                        format!("{x:.0}")
+                    } else {
+                        f(x, 4)
+                    }
+                }),
+        );
         runs_t.row(v);
     }
     runs_t.write(&dir.join("runs.csv"))?;
-    let mut priors = Table::new(&["method", "overall", "id", "ood"]);
+    let mut priors = Table::new(&[
+        "method",
+        "overall",
+        "id",
+        "ood",
+        "overall_sum",
+        "id_sum",
+        "ood_sum",
+        "psi1",
+        "psi2",
+        "psi3",
+        "psi4",
+    ]);
     for (name, e) in [
         ("Physics prior", &o.physics_err),
         ("Uniform prior", &o.uniform_err),
     ] {
         let r = row_of(&[e], is_id);
-        priors.row(vec![
-            name.to_string(),
-            f(r[0].0, 5),
-            f(r[1].0, 5),
-            f(r[2].0, 5),
+        let mut cells = vec![name.to_string(), f(r[0].0, 5), f(r[1].0, 5), f(r[2].0, 5)];
+        cells.extend([
+            f(sum_error(e, |_| true), 5),
+            f(sum_error(e, |i| is_id[i]), 5),
+            f(sum_error(e, |i| !is_id[i]), 5),
         ]);
+        cells.extend((0..4).map(|k| f(per_param(e, k), 5)));
+        priors.row(cells);
     }
     priors.write(&dir.join("priors.csv"))?;
-    let (t1, t2) = tables_from_csv(&dir)?;
+    let (t1, t2) = tables_from_csv(&dir, o.n_bins)?;
+    evidence_from_csv(&dir, o.n_bins)?;
 
     // Selection: the sweep point with the lowest mean validation error over seeds.
     let mut points: BTreeMap<(Method, u64, u64, u64), Vec<&RunResult>> = BTreeMap::new();
@@ -395,9 +579,13 @@ pub fn write_learning_report(out: &Path, o: &LearnOutcome) -> Result<String> {
     cal.write(&dir.join("calibration.csv"))?;
 
     let mut summary = String::new();
-    for (name, r) in t1.iter().chain(t2.iter()) {
+    for row in t1.iter().chain(t2.iter()) {
+        let (name, r) = (&row.name, &row.mean);
+        let learned = row
+            .learned
+            .map_or(String::new(), |(l, n)| format!("   learned {l}/{n}"));
         summary.push_str(&format!(
-            "    {name:<14} overall {:.3} +- {:.3}   ID {:.3} +- {:.3}   OOD {:.3} +- {:.3}\n",
+            "    {name:<14} overall {:.3} +- {:.3}   ID {:.3} +- {:.3}   OOD {:.3} +- {:.3}{learned}\n",
             r[0].0, r[0].1, r[1].0, r[1].1, r[2].0, r[2].1
         ));
     }

@@ -1,17 +1,23 @@
 //! Training of the methods of the learning benchmark: data preparation (normalisation on the
 //! training split only, one-hot targets, masks, physics priors), the per-method losses, Adam,
-//! early stopping on validation EMD2, and NatPN's phases for the evidential methods.
+//! early stopping on validation EMD2, and NatPN's phases for the evidential methods
+//! (`phases`).
+
+mod phases;
+
+pub use phases::{
+    EpochTrace, FlowPhase, Joint, fine_tune, joint, log_evidence, start_at_prior, train,
+    train_traced, warm_up,
+};
 
 use burn::module::Module;
-use burn::optim::{AdamConfig, GradientsParams};
+use burn::optim::GradientsParams;
 use burn::tensor::{Device, Tensor};
-use rand::seq::SliceRandom;
 
 use crate::dataset::Dataset;
 use crate::loss::tensor as lt;
 use crate::model::{self, EvidentialNet, NetConfig, NetOutput, log_budget, posterior};
 use crate::prior::{ParamBins, PhysicsPrior};
-use crate::rng::Rng;
 
 /// The trained methods (paper Learning Benchmark and Ablation Study).
 #[derive(
@@ -94,10 +100,26 @@ pub struct TrainConfig {
     pub max_epochs: usize,
     /// Stop after this many epochs without a better validation error.
     pub patience: usize,
-    /// NatPN's flow-only warm-up epochs.
+    /// NatPN's flow-only warm-up epochs at most (maximum likelihood of the frozen latents,
+    /// stopped on the plateau rule of `flow_patience`).
     pub warmup_epochs: usize,
-    /// NatPN's flow-only fine-tuning epochs.
+    /// NatPN's flow-only fine-tuning epochs at most (maximum likelihood of the training
+    /// latents, keeping the epoch of best validation log-density).
     pub finetune_epochs: usize,
+    /// A flow phase stops after this many epochs without an improvement of its monitored
+    /// mean log-density by at least `flow_min_delta` nats.
+    pub flow_patience: usize,
+    /// The smallest improvement that counts, in nats.
+    pub flow_min_delta: f64,
+    /// Lower the budget after the warm-up so that the median training evidence is at most
+    /// n_prior (study variant; `[learning] init_at_prior`).
+    pub init_at_prior: bool,
+    /// Stop the latent's gradient into the flow and the evidence scales in joint training
+    /// (study variant; `[learning] stop_evidence_gradient`).
+    pub stop_evidence_gradient: bool,
+    /// Take the UPI physics term on the network's own PMF instead of the posterior (study
+    /// variant; `[learning] upi_physics_on = "network"`).
+    pub upi_on_network: bool,
 }
 
 /// Tensors-to-be of the whole dataset, prepared once and shared by every training.
@@ -237,6 +259,14 @@ pub struct Trained {
     pub best_val: f64,
     /// Lowest latent log-density seen on the training samples (for Phys-if-OOD).
     pub min_train_log_q: f64,
+    /// Epochs the flow warm-up ran (0 for plain networks).
+    pub warmup_epochs: usize,
+    /// Median over the training samples of the log evidence (mean over the four parameters,
+    /// unclamped) right after the warm-up, before any `init_at_prior` offset (NaN for plain
+    /// networks).
+    pub warmup_log_n_median: f64,
+    /// Epochs the flow fine-tuning ran.
+    pub finetune_epochs: usize,
 }
 
 fn flat(t: Tensor<3>) -> Tensor<2> {
@@ -255,7 +285,7 @@ enum Head {
 /// The Dirichlet concentrations of an evidential method's output (eq. dirichlet_posterior with
 /// the method's prior and n_prior = B, one pseudo-count per bin as in MATH.md), or the softmax
 /// PMFs of a plain network.
-fn method_posterior(method: Method, out: NetOutput, batch: &Batch, latent_dim: usize) -> Head {
+fn method_posterior(method: Method, out: NetOutput, batch: &Batch, log_budget: f64) -> Head {
     let kind = method.prior();
     if kind == PriorKind::None {
         return Head::Softmax(out.probs);
@@ -272,7 +302,7 @@ fn method_posterior(method: Method, out: NetOutput, batch: &Batch, latent_dim: u
         out.log_scale,
         prior,
         b,
-        log_budget(latent_dim),
+        log_budget,
     ))
 }
 
@@ -288,18 +318,13 @@ fn mean_of(head: Head) -> Tensor<3> {
 }
 
 /// The expected PMF `[n, 4, B]` of a method for a batch (posterior mean, or the softmax).
-fn expected_pmf(
-    method: Method,
-    net: &EvidentialNet,
-    batch: &Batch,
-    latent_dim: usize,
-) -> Tensor<3> {
+fn expected_pmf(method: Method, net: &EvidentialNet, batch: &Batch, log_budget: f64) -> Tensor<3> {
     let out = net.forward(
         batch.x.clone(),
         method.evidential(),
         method.evidence_scales(),
     );
-    mean_of(method_posterior(method, out, batch, latent_dim))
+    mean_of(method_posterior(method, out, batch, log_budget))
 }
 
 /// The training loss of `method` on a batch (masked mean over samples and parameters).
@@ -308,16 +333,18 @@ fn loss(
     cfg: &TrainConfig,
     net: &EvidentialNet,
     batch: &Batch,
-    latent_dim: usize,
+    log_budget: f64,
 ) -> Tensor<1> {
-    let out = net.forward(
+    let out = net.forward_with(
         batch.x.clone(),
         method.evidential(),
         method.evidence_scales(),
+        cfg.stop_evidence_gradient,
     );
     let [n, k, _] = out.probs.dims();
     let y = flat(batch.y.clone());
-    let per = match method_posterior(method, out, batch, latent_dim) {
+    let own_pmf = flat(out.probs.clone());
+    let per = match method_posterior(method, out, batch, log_budget) {
         Head::Softmax(probs) => {
             let p = flat(probs);
             let mut l = lt::emd2(p.clone(), y);
@@ -330,7 +357,12 @@ fn loss(
             let beta = flat(beta);
             let mut l = lt::uemd2(beta.clone(), y);
             if method.physics_loss() {
-                l = l + lt::uemd2(beta.clone(), flat(batch.prior.clone())) * cfg.kappa;
+                let phys = flat(batch.prior.clone());
+                l = l + if cfg.upi_on_network {
+                    lt::emd2(own_pmf, phys)
+                } else {
+                    lt::uemd2(beta.clone(), phys)
+                } * cfg.kappa;
             }
             l - lt::dirichlet_entropy(beta) * cfg.w_ent
         }
@@ -347,7 +379,7 @@ pub fn errors(t: &Trained, data: &Prepared, idx: &[usize]) -> Vec<f32> {
     let mut out = Vec::with_capacity(idx.len() * 4);
     for chunk in idx.chunks(4096) {
         let batch = data.gather(chunk, &device);
-        let p = expected_pmf(t.method, &net, &batch, t.net_config.latent_dim);
+        let p = expected_pmf(t.method, &net, &batch, t.net_config.log_budget());
         let e = model::values(lt::emd2(flat(p), flat(batch.y.clone())));
         let m = model::values(batch.mask.clone());
         out.extend(
@@ -387,220 +419,6 @@ pub fn masked_error(errs: &[f32], keep: impl Fn(usize) -> bool) -> f64 {
     }
 }
 
-/// What one epoch of [`train_traced`] left behind (for studying the training dynamics).
-#[derive(Debug, Clone)]
-pub struct EpochTrace {
-    /// "init" (before any training), "warmup", "joint" or "finetune".
-    pub phase: &'static str,
-    /// Epoch number within the phase, from 1.
-    pub epoch: usize,
-    /// Validation EMD2 of the method's expected PMF (the early-stopping criterion).
-    pub val: f64,
-    /// Validation EMD2 of the softmax heads alone (what the posterior would be with unlimited
-    /// evidence).
-    pub val_heads: f64,
-    /// Median, minimum and maximum over the training samples of the log evidence averaged over
-    /// the four parameters, before the clamp (NaN for plain networks).
-    pub log_n_train: [f64; 3],
-}
-
-/// Trains `method` on `data`; all randomness (initialisation, shuffling) comes from `rng`.
-pub fn train(
-    method: Method,
-    cfg: &TrainConfig,
-    net_cfg: &NetConfig,
-    data: &Prepared,
-    rng: &mut Rng,
-) -> Trained {
-    train_traced(method, cfg, net_cfg, data, rng, None)
-}
-
-/// The log evidence (mean over the four parameters, unclamped; empty for plain networks) and
-/// the per-sample EMD2 of the heads' softmax PMFs (NaN where masked) for samples `idx`.
-fn evidence_and_heads(
-    method: Method,
-    net: &EvidentialNet,
-    data: &Prepared,
-    idx: &[usize],
-) -> (Vec<f32>, Vec<f32>) {
-    let device = model::device(false);
-    let net = net.clone().valid();
-    let d = net.flow.dim();
-    let (mut log_n, mut head_err) = (Vec::new(), Vec::new());
-    for chunk in idx.chunks(4096) {
-        let batch = data.gather(chunk, &device);
-        let out = net.forward(batch.x, method.evidential(), method.evidence_scales());
-        let e = model::values(lt::emd2(flat(out.probs), flat(batch.y)));
-        let m = model::values(batch.mask);
-        head_err.extend(
-            e.iter()
-                .zip(&m)
-                .map(|(&e, &m)| if m > 0.0 { e } else { f32::NAN }),
-        );
-        if let Some(lq) = out.log_q {
-            let lq = model::values(lq);
-            let ls = out.log_scale.map(model::values);
-            for (i, q) in lq.iter().enumerate() {
-                let s = ls
-                    .as_ref()
-                    .map_or(0.0, |ls| ls[i * 4..i * 4 + 4].iter().sum::<f32>() / 4.0);
-                log_n.push(q + s + log_budget(d) as f32);
-            }
-        }
-    }
-    (log_n, head_err)
-}
-
-/// [`train`], calling `trace` after every epoch of every phase (and once, as "init", before
-/// the first) with the quantities that show whether the evidence or the heads win the race at
-/// the start of joint training. Tracing does not change the trained weights.
-pub fn train_traced(
-    method: Method,
-    cfg: &TrainConfig,
-    net_cfg: &NetConfig,
-    data: &Prepared,
-    rng: &mut Rng,
-    mut trace: Option<&mut dyn FnMut(EpochTrace)>,
-) -> Trained {
-    let device = model::device(true);
-    let mut net = EvidentialNet::new(net_cfg, rng, &device);
-    let mut optim = AdamConfig::new().init();
-    let d = net_cfg.latent_dim;
-    let mut order = data.train.clone();
-    // Phases: `Warmup` fits the flow alone to the latents by maximum likelihood; `Joint` trains
-    // everything on the method's loss; `Finetune` trains the flow alone on the method's loss.
-    #[derive(Clone, Copy, PartialEq)]
-    enum Phase {
-        Warmup,
-        Joint,
-        Finetune,
-    }
-    let mut run_epoch = |net: EvidentialNet,
-                         optim: &mut burn::optim::ModuleOptimizer,
-                         phase: Phase,
-                         rng: &mut Rng|
-     -> EvidentialNet {
-        order.shuffle(rng);
-        let mut net = net;
-        let flow_only = phase != Phase::Joint;
-        for chunk in order.chunks(cfg.batch_size) {
-            let batch = data.gather(chunk, &device);
-            let l = if phase == Phase::Warmup {
-                // Maximum likelihood of the (frozen) encoder's latents. Measured reason for not
-                // warming up on the evidential loss as NatPN does: its gradient towards more
-                // evidence is proportional to the evidence, which starts near e^-30 here, and
-                // 4 of 5 PIETRA seeds stayed at the physics prior's error (README, Learning).
-                net.forward(batch.x.clone(), true, false)
-                    .log_q
-                    .expect("density")
-                    .mean()
-                    .neg()
-            } else {
-                loss(method, cfg, &net, &batch, d)
-            };
-            let grads = l.backward();
-            let grads = if flow_only {
-                GradientsParams::from_grads(grads, &net.flow)
-            } else {
-                GradientsParams::from_grads(grads, &net)
-            };
-            net = optim.step(cfg.lr, net, grads);
-        }
-        net
-    };
-    let eval = |net: &EvidentialNet| -> f64 {
-        let t = Trained {
-            method,
-            net: net.clone(),
-            net_config: net_cfg.clone(),
-            epochs: 0,
-            best_val: 0.0,
-            min_train_log_q: 0.0,
-        };
-        mean_error(&errors(&t, data, &data.val))
-    };
-    let traced = trace.is_some();
-    let mut emit = |net: &EvidentialNet, phase: &'static str, epoch: usize, val: f64| {
-        if let Some(f) = trace.as_mut() {
-            let (mut log_n, _) = evidence_and_heads(method, net, data, &data.train);
-            let (_, heads) = evidence_and_heads(method, net, data, &data.val);
-            let val_heads = mean_error(&heads);
-            log_n.sort_by(f32::total_cmp);
-            let log_n_train = if log_n.is_empty() {
-                [f64::NAN; 3]
-            } else {
-                [
-                    log_n[log_n.len() / 2] as f64,
-                    log_n[0] as f64,
-                    log_n[log_n.len() - 1] as f64,
-                ]
-            };
-            f(EpochTrace {
-                phase,
-                epoch,
-                val,
-                val_heads,
-                log_n_train,
-            });
-        }
-    };
-    let val_if = |net: &EvidentialNet| if traced { eval(net) } else { f64::NAN };
-    emit(&net, "init", 0, val_if(&net));
-    if method.evidential() {
-        for e in 1..=cfg.warmup_epochs {
-            net = run_epoch(net, &mut optim, Phase::Warmup, rng);
-            emit(&net, "warmup", e, val_if(&net));
-        }
-    }
-    let mut best = (eval(&net), net.clone(), 0usize);
-    let mut epochs = 0;
-    for epoch in 1..=cfg.max_epochs {
-        net = run_epoch(net, &mut optim, Phase::Joint, rng);
-        epochs = epoch;
-        let v = eval(&net);
-        emit(&net, "joint", epoch, v);
-        if v < best.0 {
-            best = (v, net.clone(), epoch);
-        } else if epoch - best.2 >= cfg.patience {
-            break;
-        }
-    }
-    let (mut best_val, mut net, _) = best;
-    if method.evidential() && cfg.finetune_epochs > 0 {
-        let mut fine = AdamConfig::new().init();
-        for e in 1..=cfg.finetune_epochs {
-            let candidate = run_epoch(net.clone(), &mut fine, Phase::Finetune, rng);
-            let v = eval(&candidate);
-            emit(&candidate, "finetune", e, v);
-            if v < best_val {
-                best_val = v;
-                net = candidate;
-            }
-        }
-    }
-    let min_train_log_q = if method.evidential() {
-        let dev = model::device(false);
-        let valid = net.clone().valid();
-        data.train
-            .chunks(4096)
-            .flat_map(|c| {
-                let b = data.gather(c, &dev);
-                model::values(valid.forward(b.x, true, false).log_q.expect("density"))
-            })
-            .fold(f64::INFINITY, |a, v| a.min(v as f64))
-    } else {
-        f64::NAN
-    };
-    Trained {
-        method,
-        net,
-        net_config: net_cfg.clone(),
-        epochs,
-        best_val,
-        min_train_log_q,
-    }
-}
-
 /// Predictions of a trained model for samples `idx`.
 pub struct Prediction {
     /// Expected PMFs `[n, 4, B]`.
@@ -616,7 +434,7 @@ pub struct Prediction {
 pub fn predict(t: &Trained, data: &Prepared, idx: &[usize]) -> Prediction {
     use rayon::prelude::*;
     let net = t.net.clone().valid();
-    let budget = log_budget(t.net_config.latent_dim);
+    let budget = t.net_config.log_budget();
     let parts: Vec<Prediction> = idx
         .par_chunks(4096)
         .map(|chunk| {
@@ -647,7 +465,7 @@ pub fn predict(t: &Trained, data: &Prepared, idx: &[usize]) -> Prediction {
                 t.method,
                 out,
                 &batch,
-                t.net_config.latent_dim,
+                t.net_config.log_budget(),
             )));
             Prediction {
                 pmf,
@@ -680,12 +498,7 @@ pub fn train_step(
 ) -> EvidentialNet {
     let device = model::device(true);
     let batch = data.gather(idx, &device);
-    let d = net_latent_dim(&net);
-    let l = loss(method, cfg, &net, &batch, d);
+    let l = loss(method, cfg, &net, &batch, log_budget(net.flow.dim()));
     let grads = GradientsParams::from_grads(l.backward(), &net);
     optim.step(cfg.lr, net, grads)
-}
-
-fn net_latent_dim(net: &EvidentialNet) -> usize {
-    net.flow.dim()
 }

@@ -1,0 +1,485 @@
+//! NatPN's training phases (MATH.md, "Radial normalising flow"), each a function of its own
+//! that starts a fresh Adam, as NatPN's code does:
+//!
+//! 1. [`warm_up`]: the flow alone fits the frozen encoder's training latents by maximum
+//!    likelihood, until the mean training log-density stops improving (the plateau rule of
+//!    `flow_patience` / `flow_min_delta`, with `warmup_epochs` as the cap);
+//!    [`start_at_prior`] then optionally lowers the budget (a study variant);
+//! 2. [`joint`]: everything trains on the method's loss, with early stopping on validation
+//!    EMD2 and the best epoch kept;
+//! 3. [`fine_tune`]: the flow alone again fits the training latents by maximum likelihood,
+//!    keeping the epoch of best mean *validation* log-density (NatPN's early stopping on
+//!    `val/log_prob`).
+//!
+//! The encoder is frozen in phases 1 and 3, so their latents are computed once per phase and
+//! the flow trains on them directly.
+
+use burn::module::Module;
+use burn::optim::{AdamConfig, GradientsParams};
+use rand::seq::SliceRandom;
+
+use super::{Method, Prepared, TrainConfig, Trained, errors, loss, mean_error};
+use crate::model::{self, EvidentialNet, NetConfig, RadialFlow};
+use crate::rng::Rng;
+
+/// What one epoch of [`train_traced`] left behind (for studying the training dynamics).
+#[derive(Debug, Clone)]
+pub struct EpochTrace {
+    /// "init" (before any training), "warmup", "joint" or "finetune".
+    pub phase: &'static str,
+    /// Epoch number within the phase, from 1; the flow phases also report their starting
+    /// point as epoch 0.
+    pub epoch: usize,
+    /// Validation EMD2 of the method's expected PMF (the early-stopping criterion).
+    pub val: f64,
+    /// Validation EMD2 of the softmax heads alone (what the posterior would be with unlimited
+    /// evidence).
+    pub val_heads: f64,
+    /// Median, minimum and maximum over the training samples of the log evidence averaged over
+    /// the four parameters, before the clamp (NaN for plain networks).
+    pub log_n_train: [f64; 3],
+    /// The quantity a flow phase monitors: mean log-density of the training latents
+    /// ("warmup") or of the validation latents ("finetune"); NaN in the other phases.
+    pub flow_log_q: f64,
+}
+
+/// An optional per-epoch observer.
+type Trace<'a> = Option<&'a mut dyn FnMut(EpochTrace)>;
+
+/// Lends the observer to one phase.
+fn again<'b>(trace: &'b mut Trace<'_>) -> Trace<'b> {
+    match trace {
+        Some(f) => Some(&mut **f),
+        None => None,
+    }
+}
+
+/// Trains `method` on `data`; all randomness (initialisation, shuffling) comes from `rng`.
+pub fn train(
+    method: Method,
+    cfg: &TrainConfig,
+    net_cfg: &NetConfig,
+    data: &Prepared,
+    rng: &mut Rng,
+) -> Trained {
+    train_traced(method, cfg, net_cfg, data, rng, None)
+}
+
+/// [`train`], calling `trace` after every epoch of every phase (and once, as "init", before
+/// the first) with the quantities that show whether the evidence or the heads win the race at
+/// the start of joint training. Tracing does not change the trained weights.
+pub fn train_traced(
+    method: Method,
+    cfg: &TrainConfig,
+    net_cfg: &NetConfig,
+    data: &Prepared,
+    rng: &mut Rng,
+    mut trace: Trace<'_>,
+) -> Trained {
+    let device = model::device(true);
+    let mut net_cfg = net_cfg.clone();
+    let net = EvidentialNet::new(&net_cfg, rng, &device);
+    if trace.is_some() {
+        let v = val_error(method, &net, &net_cfg, data);
+        emit(
+            &mut trace,
+            method,
+            &net,
+            &net_cfg,
+            data,
+            "init",
+            0,
+            v,
+            f64::NAN,
+        );
+    }
+    let (mut net, mut warm, mut warmup_log_n_median) = (net, FlowPhase::default(), f64::NAN);
+    if method.evidential() {
+        (net, warm) = warm_up(method, cfg, &net_cfg, net, data, rng, again(&mut trace));
+        warmup_log_n_median = median(log_evidence(method, &net, &net_cfg, data, &data.train));
+        if cfg.init_at_prior {
+            net_cfg.log_budget_offset = start_at_prior(warmup_log_n_median, data.n_bins);
+        }
+    }
+    let j = joint(method, cfg, &net_cfg, net, data, rng, again(&mut trace));
+    let (mut net, mut best_val, mut fine) = (j.net, j.best_val, FlowPhase::default());
+    if method.evidential() && cfg.finetune_epochs > 0 {
+        (net, fine) = fine_tune(method, cfg, &net_cfg, net, data, rng, again(&mut trace));
+        // The flow moved: the posterior's validation error is the kept epoch's.
+        best_val = val_error(method, &net, &net_cfg, data);
+    }
+    let min_train_log_q = if method.evidential() {
+        let z = latents(&net, data, &data.train);
+        log_q_values(&net.flow, &z, net_cfg.latent_dim)
+            .into_iter()
+            .fold(f64::INFINITY, |a, v| a.min(v as f64))
+    } else {
+        f64::NAN
+    };
+    Trained {
+        method,
+        net,
+        net_config: net_cfg,
+        epochs: j.epochs,
+        best_val,
+        min_train_log_q,
+        warmup_epochs: warm.epochs,
+        warmup_log_n_median,
+        finetune_epochs: fine.epochs,
+    }
+}
+
+/// What a flow phase did.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct FlowPhase {
+    /// Epochs run.
+    pub epochs: usize,
+    /// The monitored mean log-density of the weights the phase returns.
+    pub log_q: f64,
+}
+
+/// Phase 1: the flow alone fits the (frozen) encoder's training latents by maximum
+/// likelihood, with a fresh Adam at the method's learning rate, until the mean training
+/// log-density has not improved by `flow_min_delta` for `flow_patience` epochs, or for
+/// `warmup_epochs` epochs at most. Returns the last epoch's weights.
+pub fn warm_up(
+    method: Method,
+    cfg: &TrainConfig,
+    net_cfg: &NetConfig,
+    net: EvidentialNet,
+    data: &Prepared,
+    rng: &mut Rng,
+    trace: Trace<'_>,
+) -> (EvidentialNet, FlowPhase) {
+    let z = latents(&net, data, &data.train);
+    fit_flow(
+        method,
+        cfg,
+        net_cfg,
+        net,
+        data,
+        (&z, &z),
+        (cfg.warmup_epochs, false),
+        rng,
+        trace,
+        "warmup",
+    )
+}
+
+/// The budget offset (added to `log N`) that puts the median training sample's evidence at
+/// n_prior = `n_bins` when it starts above it: `min(0, ln(n_prior) - median)`.
+pub fn start_at_prior(median_log_n: f64, n_bins: usize) -> f64 {
+    if median_log_n.is_finite() {
+        ((n_bins as f64).ln() - median_log_n).min(0.0)
+    } else {
+        0.0
+    }
+}
+
+/// What joint training returns.
+pub struct Joint {
+    /// The weights of the best validation epoch (or the start, if no epoch beat it).
+    pub net: EvidentialNet,
+    /// Their validation EMD2.
+    pub best_val: f64,
+    /// Epochs run.
+    pub epochs: usize,
+}
+
+/// Phase 2: everything trains on the method's loss with a fresh Adam, at most `max_epochs`,
+/// stopping after `patience` epochs without a better validation EMD2; the best epoch is kept.
+pub fn joint(
+    method: Method,
+    cfg: &TrainConfig,
+    net_cfg: &NetConfig,
+    mut net: EvidentialNet,
+    data: &Prepared,
+    rng: &mut Rng,
+    mut trace: Trace<'_>,
+) -> Joint {
+    let device = model::device(true);
+    let mut optim = AdamConfig::new().init();
+    let budget = net_cfg.log_budget();
+    let mut order = data.train.clone();
+    let mut best = (val_error(method, &net, net_cfg, data), net.clone(), 0usize);
+    let mut epochs = 0;
+    for epoch in 1..=cfg.max_epochs {
+        order.shuffle(rng);
+        for chunk in order.chunks(cfg.batch_size) {
+            let batch = data.gather(chunk, &device);
+            let l = loss(method, cfg, &net, &batch, budget);
+            let grads = GradientsParams::from_grads(l.backward(), &net);
+            net = optim.step(cfg.lr, net, grads);
+        }
+        epochs = epoch;
+        let v = val_error(method, &net, net_cfg, data);
+        emit(
+            &mut trace,
+            method,
+            &net,
+            net_cfg,
+            data,
+            "joint",
+            epoch,
+            v,
+            f64::NAN,
+        );
+        if v < best.0 {
+            best = (v, net.clone(), epoch);
+        } else if epoch - best.2 >= cfg.patience {
+            break;
+        }
+    }
+    Joint {
+        net: best.1,
+        best_val: best.0,
+        epochs,
+    }
+}
+
+/// Phase 3: the flow alone fits the training latents by maximum likelihood with a fresh Adam,
+/// keeping the epoch (the start included) of best mean validation log-density; it stops after
+/// `flow_patience` epochs without an improvement of `flow_min_delta`, or at `finetune_epochs`.
+pub fn fine_tune(
+    method: Method,
+    cfg: &TrainConfig,
+    net_cfg: &NetConfig,
+    net: EvidentialNet,
+    data: &Prepared,
+    rng: &mut Rng,
+    trace: Trace<'_>,
+) -> (EvidentialNet, FlowPhase) {
+    let z_train = latents(&net, data, &data.train);
+    let z_val = latents(&net, data, &data.val);
+    fit_flow(
+        method,
+        cfg,
+        net_cfg,
+        net,
+        data,
+        (&z_train, &z_val),
+        (cfg.finetune_epochs, true),
+        rng,
+        trace,
+        "finetune",
+    )
+}
+
+/// Maximum likelihood of the flow on the latents `z.0`, monitoring the mean log-density of
+/// `z.1`; `limits` is (epoch cap, keep the best epoch instead of the last).
+#[allow(clippy::too_many_arguments)]
+fn fit_flow(
+    method: Method,
+    cfg: &TrainConfig,
+    net_cfg: &NetConfig,
+    mut net: EvidentialNet,
+    data: &Prepared,
+    z: (&[f32], &[f32]),
+    limits: (usize, bool),
+    rng: &mut Rng,
+    mut trace: Trace<'_>,
+    phase: &'static str,
+) -> (EvidentialNet, FlowPhase) {
+    let (z_fit, z_mon) = z;
+    let (cap, keep_best) = limits;
+    let d = net_cfg.latent_dim;
+    let device = model::device(true);
+    let mut optim = AdamConfig::new().init();
+    let mut flow = net.flow.clone();
+    let mut order: Vec<usize> = (0..z_fit.len() / d).collect();
+    let monitor = |f: &RadialFlow| mean(&log_q_values(f, z_mon, d));
+    let start = monitor(&flow);
+    let traced = |net: &EvidentialNet, f: &RadialFlow| {
+        let mut n = net.clone();
+        n.flow = f.clone();
+        n
+    };
+    if trace.is_some() {
+        let n = traced(&net, &flow);
+        let v = val_error(method, &n, net_cfg, data);
+        emit(&mut trace, method, &n, net_cfg, data, phase, 0, v, start);
+    }
+    // `best` is the plateau rule's reference; `kept` the weights returned.
+    let mut best = start;
+    let mut since = 0usize;
+    let mut kept = (flow.clone(), start);
+    let mut epochs = 0;
+    while epochs < cap && since < cfg.flow_patience {
+        order.shuffle(rng);
+        for chunk in order.chunks(cfg.batch_size) {
+            let zb: Vec<f32> = chunk
+                .iter()
+                .flat_map(|&i| z_fit[i * d..(i + 1) * d].iter().copied())
+                .collect();
+            let l = flow
+                .log_prob(model::tensor2(zb, chunk.len(), d, &device))
+                .mean()
+                .neg();
+            let grads = GradientsParams::from_grads(l.backward(), &flow);
+            flow = optim.step(cfg.lr, flow, grads);
+        }
+        epochs += 1;
+        let v = monitor(&flow);
+        if trace.is_some() {
+            let n = traced(&net, &flow);
+            let e = val_error(method, &n, net_cfg, data);
+            emit(&mut trace, method, &n, net_cfg, data, phase, epochs, e, v);
+        }
+        if v >= best + cfg.flow_min_delta {
+            since = 0;
+        } else {
+            since += 1;
+        }
+        best = best.max(v);
+        if !keep_best || v > kept.1 {
+            kept = (flow.clone(), v);
+        }
+    }
+    net.flow = kept.0;
+    (
+        net,
+        FlowPhase {
+            epochs,
+            log_q: kept.1,
+        },
+    )
+}
+
+/// The encoder's latents of samples `idx`, `[idx.len() * D]` row-major (no gradients).
+fn latents(net: &EvidentialNet, data: &Prepared, idx: &[usize]) -> Vec<f32> {
+    let device = model::device(false);
+    let valid = net.clone().valid();
+    let mut z = Vec::new();
+    for chunk in idx.chunks(4096) {
+        z.extend(model::values(valid.latent(data.gather(chunk, &device).x)));
+    }
+    z
+}
+
+/// `log q` of each latent row of `z` (`[n * d]`).
+fn log_q_values(flow: &RadialFlow, z: &[f32], d: usize) -> Vec<f32> {
+    let device = model::device(false);
+    let flow = flow.clone().valid();
+    let mut out = Vec::with_capacity(z.len() / d);
+    for chunk in z.chunks(4096 * d) {
+        let t = model::tensor2(chunk.to_vec(), chunk.len() / d, d, &device);
+        out.extend(model::values(flow.log_prob(t)));
+    }
+    out
+}
+
+fn mean(v: &[f32]) -> f64 {
+    v.iter().map(|&x| x as f64).sum::<f64>() / v.len().max(1) as f64
+}
+
+fn median(mut v: Vec<f32>) -> f64 {
+    if v.is_empty() {
+        return f64::NAN;
+    }
+    v.sort_by(f32::total_cmp);
+    v[v.len() / 2] as f64
+}
+
+fn val_error(method: Method, net: &EvidentialNet, net_cfg: &NetConfig, data: &Prepared) -> f64 {
+    let t = Trained {
+        method,
+        net: net.clone(),
+        net_config: net_cfg.clone(),
+        epochs: 0,
+        best_val: 0.0,
+        min_train_log_q: 0.0,
+        warmup_epochs: 0,
+        warmup_log_n_median: f64::NAN,
+        finetune_epochs: 0,
+    };
+    mean_error(&errors(&t, data, &data.val))
+}
+
+/// The log evidence of samples `idx`, averaged over the four parameters and unclamped:
+/// `log q(z) + log N (+ offset) + mean_k log s_k` (empty for plain networks).
+pub fn log_evidence(
+    method: Method,
+    net: &EvidentialNet,
+    net_cfg: &NetConfig,
+    data: &Prepared,
+    idx: &[usize],
+) -> Vec<f32> {
+    evidence_and_heads(method, net, net_cfg, data, idx).0
+}
+
+/// [`log_evidence`] and the per-sample EMD2 of the heads' softmax PMFs (NaN where masked).
+fn evidence_and_heads(
+    method: Method,
+    net: &EvidentialNet,
+    net_cfg: &NetConfig,
+    data: &Prepared,
+    idx: &[usize],
+) -> (Vec<f32>, Vec<f32>) {
+    let device = model::device(false);
+    let net = net.clone().valid();
+    let budget = net_cfg.log_budget() as f32;
+    let (mut log_n, mut head_err) = (Vec::new(), Vec::new());
+    for chunk in idx.chunks(4096) {
+        let batch = data.gather(chunk, &device);
+        let out = net.forward(batch.x, method.evidential(), method.evidence_scales());
+        let e = model::values(crate::loss::tensor::emd2(
+            super::flat(out.probs),
+            super::flat(batch.y),
+        ));
+        let m = model::values(batch.mask);
+        head_err.extend(
+            e.iter()
+                .zip(&m)
+                .map(|(&e, &m)| if m > 0.0 { e } else { f32::NAN }),
+        );
+        if let Some(lq) = out.log_q {
+            let lq = model::values(lq);
+            let ls = out.log_scale.map(model::values);
+            for (i, q) in lq.iter().enumerate() {
+                let s = ls
+                    .as_ref()
+                    .map_or(0.0, |ls| ls[i * 4..i * 4 + 4].iter().sum::<f32>() / 4.0);
+                log_n.push(q + s + budget);
+            }
+        }
+    }
+    (log_n, head_err)
+}
+
+/// Reports one epoch to `trace` (nothing is computed when there is no observer).
+#[allow(clippy::too_many_arguments)]
+fn emit(
+    trace: &mut Trace<'_>,
+    method: Method,
+    net: &EvidentialNet,
+    net_cfg: &NetConfig,
+    data: &Prepared,
+    phase: &'static str,
+    epoch: usize,
+    val: f64,
+    flow_log_q: f64,
+) {
+    let Some(f) = trace.as_mut() else {
+        return;
+    };
+    let (mut log_n, _) = evidence_and_heads(method, net, net_cfg, data, &data.train);
+    let (_, heads) = evidence_and_heads(method, net, net_cfg, data, &data.val);
+    log_n.sort_by(f32::total_cmp);
+    let log_n_train = if log_n.is_empty() {
+        [f64::NAN; 3]
+    } else {
+        [
+            log_n[log_n.len() / 2] as f64,
+            log_n[0] as f64,
+            log_n[log_n.len() - 1] as f64,
+        ]
+    };
+    f(EpochTrace {
+        phase,
+        epoch,
+        val,
+        val_heads: mean_error(&heads),
+        log_n_train,
+        flow_log_q,
+    });
+}
