@@ -1219,6 +1219,15 @@ mod tests {
                 "trials.steer_period_s",
             ),
             ("[sim]\ndt_s = 0.05\n", "sim.dt_s"),
+            ("[learning]\nflow_patience = 0\n", "learning.flow_patience"),
+            (
+                "[learning]\nflow_min_delta = -1.0\n",
+                "learning.flow_min_delta",
+            ),
+            (
+                "[learning]\nupi_physics_on = \"heads\"\n",
+                "learning.upi_physics_on",
+            ),
         ] {
             let e = Scenario::parse(&format!("{MIN}{body}"), "x.toml").unwrap_err();
             assert!(e.to_string().contains(key), "{e} should name {key}");
@@ -1260,6 +1269,11 @@ mod tests {
             assert!(s.contains(key) && s.contains(says), "{s} should name {key}");
             assert_eq!(e.exit_code(), 2);
         }
+        let variants = format!(
+            "{MIN}[learning]\ninit_at_prior = true\nstop_evidence_gradient = true\nupi_physics_on = \"network\"\n"
+        );
+        let l = Scenario::parse(&variants, "x.toml").unwrap().learning;
+        assert!(l.init_at_prior && l.stop_evidence_gradient && l.upi_physics_on == "network");
         let ok = pt("method = \"PI\"\nlr = 1e-3\nkappa = 0.5\n");
         assert_eq!(
             Scenario::parse(&ok, "x.toml")

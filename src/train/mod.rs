@@ -502,3 +502,97 @@ pub fn train_step(
     let grads = GradientsParams::from_grads(l.backward(), &net);
     optim.step(cfg.lr, net, grads)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{RngExt, SeedableRng};
+
+    #[test]
+    fn upi_on_the_network_swaps_only_the_physics_term() {
+        // loss(network) - loss(posterior) = kappa * mean(EMD2(p_phi, p_phys) - UEMD2(q, p_phys)),
+        // computed from the scalar references on the same forward pass.
+        let (n, f, b) = (6, 5, 4);
+        let mut r = rand_chacha::ChaCha8Rng::seed_from_u64(9);
+        let mut y = vec![0.0f32; n * 4 * b];
+        let mut prior = vec![0.0f32; n * 4 * b];
+        for i in 0..n * 4 {
+            y[i * b + r.random_range(0..b)] = 1.0;
+            let p: Vec<f32> = (0..b).map(|_| r.random_range(0.1f32..1.0)).collect();
+            let s: f32 = p.iter().sum();
+            for (j, v) in p.iter().enumerate() {
+                prior[i * b + j] = v / s;
+            }
+        }
+        let data = Prepared {
+            x: (0..n * f).map(|_| r.random_range(-1.0f32..1.0)).collect(),
+            n_features: f,
+            y,
+            mask: vec![1.0; n * 4],
+            prior,
+            n_bins: b,
+            train: (0..n).collect(),
+            val: Vec::new(),
+            test: Vec::new(),
+            norm: (vec![0.0; f], vec![1.0; f]),
+        };
+        let net_cfg = NetConfig {
+            n_features: f,
+            encoder_hidden: vec![8],
+            latent_dim: 3,
+            decoder_hidden: 6,
+            n_bins: b,
+            flow_layers: 2,
+            scaler_hidden: 4,
+            log_budget_offset: -4.0,
+        };
+        let device = model::device(false);
+        let net = EvidentialNet::new(
+            &net_cfg,
+            &mut crate::rng::stream(1, crate::rng::Stage::Train, 0),
+            &device,
+        );
+        let mut cfg = TrainConfig {
+            lr: 1e-3,
+            kappa: 0.7,
+            w_ent: 0.0,
+            batch_size: n,
+            max_epochs: 1,
+            patience: 1,
+            warmup_epochs: 0,
+            finetune_epochs: 0,
+            flow_patience: 1,
+            flow_min_delta: 0.0,
+            init_at_prior: false,
+            stop_evidence_gradient: false,
+            upi_on_network: false,
+        };
+        let batch = data.gather(&data.train, &device);
+        let budget = net_cfg.log_budget();
+        let method = Method::Pietra;
+        let on_posterior = model::values(loss(method, &cfg, &net, &batch, budget))[0] as f64;
+        cfg.upi_on_network = true;
+        let on_network = model::values(loss(method, &cfg, &net, &batch, budget))[0] as f64;
+        let out = net.forward(batch.x.clone(), true, true);
+        let probs = model::values(out.probs.clone());
+        let Head::Dirichlet(beta) = method_posterior(method, out, &batch, budget) else {
+            panic!("PIETRA is evidential");
+        };
+        let beta = model::values(beta);
+        let mut want = 0.0;
+        for i in 0..n * 4 {
+            let (p, q, ph) = (
+                &probs[i * b..(i + 1) * b],
+                &beta[i * b..(i + 1) * b],
+                &data.prior[i * b..(i + 1) * b],
+            );
+            want += crate::loss::emd2(p, ph) as f64 - crate::loss::uemd2(q, ph) as f64;
+        }
+        want *= cfg.kappa / (n * 4) as f64;
+        assert!(
+            ((on_network - on_posterior) - want).abs() < 1e-4,
+            "{on_network} - {on_posterior} vs {want}"
+        );
+        assert!(want.abs() > 1e-3, "the two terms differ on this batch");
+    }
+}
