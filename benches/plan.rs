@@ -59,17 +59,7 @@ fn cvar_map(c: &mut Criterion) {
         &mut pietra::rng::stream(1, pietra::rng::Stage::Train, 0),
         &pietra::model::device(false),
     );
-    let trained = Trained {
-        method: Method::Pietra,
-        net,
-        net_config,
-        epochs: 0,
-        best_val: 0.0,
-        min_train_log_q: 0.0,
-        warmup_epochs: 0,
-        warmup_log_n_median: f64::NAN,
-        finetune_epochs: 0,
-    };
+    let trained = Trained::from_net(Method::Pietra, net, net_config);
     let norm = (vec![0.0; layout.len()], vec![1.0; layout.len()]);
     let mm = MapModel {
         trained: Some(&trained),

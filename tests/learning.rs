@@ -560,17 +560,7 @@ fn each_phase_starts_fresh_and_the_phases_compose_to_train() {
         (whole.epochs, whole.finetune_epochs),
         (j.epochs, fine.epochs)
     );
-    let parts = pietra::train::Trained {
-        method,
-        net,
-        net_config: c,
-        epochs: 0,
-        best_val: 0.0,
-        min_train_log_q: 0.0,
-        warmup_epochs: 0,
-        warmup_log_n_median: f64::NAN,
-        finetune_epochs: 0,
-    };
+    let parts = pietra::train::Trained::from_net(method, net, c);
     let bits = |v: Vec<f32>| v.into_iter().map(f32::to_bits).collect::<Vec<_>>();
     assert_eq!(
         bits(errors(&whole, &data, &data.test)),

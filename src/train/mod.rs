@@ -269,6 +269,24 @@ pub struct Trained {
     pub finetune_epochs: usize,
 }
 
+impl Trained {
+    /// A model with nothing recorded about its training (epochs 0, NaN statistics): enough to
+    /// predict and evaluate.
+    pub fn from_net(method: Method, net: EvidentialNet, net_config: NetConfig) -> Trained {
+        Trained {
+            method,
+            net,
+            net_config,
+            epochs: 0,
+            best_val: f64::NAN,
+            min_train_log_q: f64::NAN,
+            warmup_epochs: 0,
+            warmup_log_n_median: f64::NAN,
+            finetune_epochs: 0,
+        }
+    }
+}
+
 fn flat(t: Tensor<3>) -> Tensor<2> {
     let [n, k, b] = t.dims();
     t.reshape([n * k, b])

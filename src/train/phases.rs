@@ -381,17 +381,7 @@ fn median(mut v: Vec<f32>) -> f64 {
 }
 
 fn val_error(method: Method, net: &EvidentialNet, net_cfg: &NetConfig, data: &Prepared) -> f64 {
-    let t = Trained {
-        method,
-        net: net.clone(),
-        net_config: net_cfg.clone(),
-        epochs: 0,
-        best_val: 0.0,
-        min_train_log_q: 0.0,
-        warmup_epochs: 0,
-        warmup_log_n_median: f64::NAN,
-        finetune_epochs: 0,
-    };
+    let t = Trained::from_net(method, net.clone(), net_cfg.clone());
     mean_error(&errors(&t, data, &data.val))
 }
 
