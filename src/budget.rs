@@ -30,6 +30,19 @@ pub enum Stage {
     Report,
 }
 
+impl Stage {
+    /// The subcommand's name.
+    pub fn name(self) -> &'static str {
+        match self {
+            Stage::Generate => "generate",
+            Stage::Learn => "learn",
+            Stage::Navigate => "navigate",
+            Stage::Run => "run",
+            Stage::Report => "report",
+        }
+    }
+}
+
 /// Estimated peak memory and disk of one stage, in bytes.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct Need {

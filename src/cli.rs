@@ -15,6 +15,7 @@ use crate::dataset::{self, GenerateSummary, Progress};
 use crate::error::{Error, Result};
 use crate::prior::ParamBins;
 use crate::report::{self, Table};
+use crate::shard::Shard;
 use crate::sim::EndReason;
 use crate::storage::CsvFile;
 
@@ -31,20 +32,34 @@ enum Command {
     /// Stage 1: rock maps, driving trials in the simulator, and the traversability dataset.
     Generate(GenerateArgs),
     /// Stage 2: the learning benchmark (runs `generate` first if the dataset is missing).
-    Learn(LearnArgs),
+    Learn(StageArgs),
     /// Stage 3: closed-loop navigation on the test maps with MPPI (runs the earlier stages first
     /// where their outputs are missing).
-    Navigate(LearnArgs),
+    Navigate(StageArgs),
     /// The whole suite: generate -> learn -> navigate -> report, reusing finished work.
     Run(LearnArgs),
     /// Redraws every figure and table from the CSVs in the run folder alone.
     Report(LearnArgs),
+    /// Writes <out>/export/: the dataset as .npz per split, the selected models as
+    /// .safetensors with JSON sidecars, their test PMFs, a PyTorch module and a README.
+    Export(LearnArgs),
 }
 
 #[derive(Debug, Args, Clone)]
 struct LearnArgs {
     #[command(flatten)]
     common: Common,
+}
+
+#[derive(Debug, Args, Clone)]
+struct StageArgs {
+    #[command(flatten)]
+    common: Common,
+    /// Do only shard K of N of this stage's units (K/N, 1-based; or `slurm`: from
+    /// SLURM_ARRAY_TASK_ID and SLURM_ARRAY_TASK_COUNT), writing no aggregate; a run without
+    /// --shard then writes the tables.
+    #[arg(long, value_name = "K/N|slurm")]
+    shard: Option<String>,
 }
 
 #[derive(Debug, Args, Clone)]
@@ -67,6 +82,10 @@ struct GenerateArgs {
     /// Also write a Rerun recording (.rrd) of terrain and trajectories to this file.
     #[arg(long)]
     rerun: Option<PathBuf>,
+    /// Do only shard K of N of the maps (K/N, 1-based; or `slurm`), writing no index or
+    /// report; a run without --shard then writes them.
+    #[arg(long, value_name = "K/N|slurm")]
+    shard: Option<String>,
 }
 
 /// Parses the arguments, runs the command, prints errors; returns the process exit code.
@@ -96,7 +115,7 @@ fn run(cli: Cli) -> Result<()> {
             out: None,
             threads: None,
         };
-        let (sc, out, _lock) = setup(&common, Stage::Run)?;
+        let (sc, out, _lock) = setup(&common, Stage::Run, None)?;
         return run_suite(&sc, &out);
     };
     match cmd {
@@ -107,24 +126,63 @@ fn run(cli: Cli) -> Result<()> {
                     "--rerun names a folder; give the .rrd file to write",
                 ));
             }
-            let (sc, out, _lock) = setup(&a.common, Stage::Generate)?;
-            run_generate(&sc, &out, a.rerun.as_deref())
+            let shard = parse_shard(a.shard.as_deref())?;
+            if shard.is_some() && a.rerun.is_some() {
+                return Err(Error::config(
+                    "<arguments>",
+                    "--rerun",
+                    "a recording draws every map: give it to the run without --shard",
+                ));
+            }
+            let (sc, out, _lock) = setup(&a.common, Stage::Generate, shard)?;
+            match shard {
+                Some(s) => run_generate_shard(&sc, &out, s),
+                None => run_generate(&sc, &out, a.rerun.as_deref()),
+            }
         }
         Command::Learn(a) => {
-            let (sc, out, _lock) = setup(&a.common, Stage::Learn)?;
-            run_learn(&sc, &out)
+            let shard = parse_shard(a.shard.as_deref())?;
+            let (sc, out, _lock) = setup(&a.common, Stage::Learn, shard)?;
+            match shard {
+                Some(s) => run_learn_shard(&sc, &out, s),
+                None => run_learn(&sc, &out),
+            }
         }
         Command::Navigate(a) => {
-            let (sc, out, _lock) = setup(&a.common, Stage::Navigate)?;
-            run_navigate(&sc, &out)
+            let shard = parse_shard(a.shard.as_deref())?;
+            let (sc, out, _lock) = setup(&a.common, Stage::Navigate, shard)?;
+            match shard {
+                Some(s) => run_navigate_shard(&sc, &out, s),
+                None => run_navigate(&sc, &out),
+            }
         }
         Command::Run(a) => {
-            let (sc, out, _lock) = setup(&a.common, Stage::Run)?;
+            let (sc, out, _lock) = setup(&a.common, Stage::Run, None)?;
             run_suite(&sc, &out)
         }
         Command::Report(a) => {
-            let (sc, out, _lock) = setup(&a.common, Stage::Report)?;
+            let (sc, out, _lock) = setup(&a.common, Stage::Report, None)?;
             run_report(&sc, &out)
+        }
+        Command::Export(a) => {
+            let (sc, out, _lock) = setup(&a.common, Stage::Report, None)?;
+            let s = crate::export::export(&sc, &out)?;
+            println!(
+                "pietra export: scenario '{}' -> {}: dataset ({} / {} / {} samples in train / val / test .npz), models {}; see {}/README.md",
+                sc.scenario.name,
+                s.dir.display(),
+                s.samples[0],
+                s.samples[1],
+                s.samples[2],
+                if s.models.is_empty() {
+                    "none (no learning/runs.csv: run `pietra learn` first to export them)"
+                        .to_string()
+                } else {
+                    s.models.join(", ")
+                },
+                s.dir.display()
+            );
+            Ok(())
         }
     }
 }
@@ -132,9 +190,19 @@ fn run(cli: Cli) -> Result<()> {
 /// The most worker threads `--threads` accepts (documented in the README).
 pub const MAX_THREADS: usize = 256;
 
+/// `--shard`, checked (exit 2 naming the flag on a bad value).
+fn parse_shard(v: Option<&str>) -> Result<Option<Shard>> {
+    v.map(Shard::parse).transpose()
+}
+
 /// Validates the arguments and the scenario, checks that the stage fits the machine, and locks
-/// the run folder; nothing is written before all of that has passed.
-fn setup(c: &Common, stage: Stage) -> Result<(Scenario, PathBuf, crate::storage::RunLock)> {
+/// the run folder (a shard shares it with the stage's other shards); nothing is written before
+/// all of that has passed.
+fn setup(
+    c: &Common,
+    stage: Stage,
+    shard: Option<Shard>,
+) -> Result<(Scenario, PathBuf, crate::storage::RunLock)> {
     if let Some(n) = c.threads {
         if n == 0 || n > MAX_THREADS {
             return Err(Error::config(
@@ -149,6 +217,16 @@ fn setup(c: &Common, stage: Stage) -> Result<(Scenario, PathBuf, crate::storage:
             .build_global();
     }
     let sc = Scenario::load(&c.scenario)?;
+    if sc.import.is_some() && matches!(stage, Stage::Generate | Stage::Navigate | Stage::Run) {
+        return Err(Error::config(
+            sc.source.display().to_string(),
+            "import",
+            format!(
+                "this scenario trains on an imported dataset: `pietra {}` needs the simulator; use `pietra learn`, `report` or `export`",
+                stage.name()
+            ),
+        ));
+    }
     let out = c
         .out
         .clone()
@@ -160,7 +238,10 @@ fn setup(c: &Common, stage: Stage) -> Result<(Scenario, PathBuf, crate::storage:
         sc.check_navigation_models()?;
     }
     crate::budget::check(&sc, stage, &out)?;
-    let lock = crate::storage::RunLock::acquire(&out)?;
+    let lock = match shard {
+        Some(s) => crate::storage::RunLock::acquire_shard(&out, stage.name(), s)?,
+        None => crate::storage::RunLock::acquire(&out)?,
+    };
     Ok((sc, out, lock))
 }
 
@@ -312,7 +393,11 @@ fn tau_from_summary(out: &Path) -> Result<f64> {
 
 fn run_report(sc: &Scenario, out: &Path) -> Result<()> {
     // Every CSV is checked before anything is redrawn.
-    if out.join("dataset/unevenness_hist.csv").exists() || out.join("learning/runs.csv").exists() {
+    let imported = sc.import.is_some();
+    if !imported
+        && (out.join("dataset/unevenness_hist.csv").exists()
+            || out.join("learning/runs.csv").exists())
+    {
         report::validate::dataset_csvs(&out.join("dataset"))?;
     }
     if out.join("learning/runs.csv").exists() {
@@ -334,7 +419,11 @@ fn run_report(sc: &Scenario, out: &Path) -> Result<()> {
         done.push("dataset/unevenness.png");
     }
     if out.join("learning/runs.csv").exists() {
-        let tau = tau_from_summary(out)?;
+        let tau = if imported {
+            dataset::load_imported(sc)?.index.tau_unevenness_m
+        } else {
+            tau_from_summary(out)?
+        };
         report::tables_from_csv(&out.join("learning"), sc.dataset.n_bins)?;
         report::evidence_from_csv(&out.join("learning"), sc.dataset.n_bins)?;
         report::binned_figure_from_csv(&out.join("learning"), tau)?;
@@ -438,12 +527,17 @@ fn ensure_dataset(sc: &Scenario, out: &Path) -> Result<dataset::Dataset> {
 }
 
 fn run_learn(sc: &Scenario, out: &Path) -> Result<()> {
-    let d = ensure_dataset(sc, out)?;
+    let d = if sc.import.is_some() {
+        dataset::load_imported(sc)?
+    } else {
+        ensure_dataset(sc, out)?
+    };
     let t0 = Instant::now();
     let bars = Bars::new();
-    let o = crate::bench::learning::learn(sc, out, &d, &bars)?;
+    let o = crate::bench::learning::learn(sc, out, &d, &bars, None)?;
     let t_train = t0.elapsed().as_secs_f64();
     let summary = report::write_learning_report(out, &o)?;
+    crate::shard::finish(out, crate::bench::learning::STAGE)?;
     let wall = t0.elapsed().as_secs_f64();
     write_timings(
         out,
@@ -506,7 +600,7 @@ fn run_navigate(sc: &Scenario, out: &Path) -> Result<()> {
     }
     let t0 = Instant::now();
     let bars = Bars::new();
-    let o = crate::bench::navigation::navigate(sc, out, &d, &bars)?;
+    let o = crate::bench::navigation::navigate(sc, out, &d, &bars, None)?;
     let t_trials = t0.elapsed().as_secs_f64();
     let summary = report::write_navigation_report(out, &o)?;
     let wall = t0.elapsed().as_secs_f64();
@@ -552,11 +646,150 @@ fn run_navigate(sc: &Scenario, out: &Path) -> Result<()> {
         );
         print!("{arena}");
     }
+    crate::shard::finish(out, crate::bench::navigation::STAGE)?;
     for r in &o.recordings {
         println!("  Rerun recording: {}", r.display());
     }
     println!(
         "  wrote trials.csv, summary.csv, navigation.png, cvar_maps.csv, logs/, trials/, cvar_maps/"
+    );
+    Ok(())
+}
+
+/// Shard `shard` of `generate`: its maps' units, no index and no report.
+fn run_generate_shard(sc: &Scenario, out: &Path, shard: Shard) -> Result<()> {
+    let t0 = Instant::now();
+    let bars = Bars::new();
+    let s = dataset::generate_shard(sc, out, &bars, shard)?;
+    println!(
+        "pietra generate --shard {shard}: scenario '{}' -> {}: maps {:?}; {} made, {} trials run, {} physics steps; wall {:.1} s",
+        sc.scenario.name,
+        out.display(),
+        s.maps,
+        s.maps_made,
+        s.trials_run,
+        s.physics_steps,
+        t0.elapsed().as_secs_f64()
+    );
+    println!(
+        "  no index or report written: run `pietra generate` without --shard once every shard is done"
+    );
+    Ok(())
+}
+
+/// The dataset a shard of a later stage works from: complete, or an error naming what is
+/// missing (the generate shards' maps, or the unsharded run that writes the index); never made
+/// here.
+fn shard_dataset(sc: &Scenario, out: &Path, shard: Shard, stage: &str) -> Result<dataset::Dataset> {
+    if sc.import.is_some() {
+        return dataset::load_imported(sc);
+    }
+    let fp = sc.data_fingerprint();
+    match dataset::Dataset::load(out, Some(fp)) {
+        Ok(d) => Ok(d),
+        Err(e) => {
+            let missing = dataset::missing_maps(sc, out);
+            let n = crate::shard::record(out, dataset::GENERATE_STAGE).and_then(|r| r.shards);
+            Err(match (missing.is_empty(), n) {
+                (false, Some(n)) => crate::shard::missing_error(
+                    out,
+                    &format!("{stage} --shard {shard} needs generate's maps"),
+                    "maps",
+                    sc.n_maps(),
+                    &missing,
+                    n,
+                    "run those generate shards, then `pietra generate` without --shard",
+                ),
+                (false, None) => Error::bad_input(
+                    out,
+                    format!(
+                        "{stage} --shard {shard}: the dataset is not made ({} of {} maps missing): run `pietra generate` (or its shards, then without --shard) first",
+                        missing.len(),
+                        sc.n_maps()
+                    ),
+                ),
+                (true, _) => Error::bad_input(
+                    out,
+                    format!(
+                        "{stage} --shard {shard}: every map is done but the dataset index is not ({e}): run `pietra generate` without --shard to write it"
+                    ),
+                ),
+            })
+        }
+    }
+}
+
+/// Shard `shard` of `learn`: its trainings, no tables.
+fn run_learn_shard(sc: &Scenario, out: &Path, shard: Shard) -> Result<()> {
+    let d = shard_dataset(sc, out, shard, "learn")?;
+    let t0 = Instant::now();
+    let bars = Bars::new();
+    let o = crate::bench::learning::learn(sc, out, &d, &bars, Some(shard))?;
+    println!(
+        "pietra learn --shard {shard}: scenario '{}' -> {}/learning: {} trainings ({} run now, {} reused); wall {:.1} s",
+        sc.scenario.name,
+        out.display(),
+        o.runs.len(),
+        o.trained,
+        o.runs.len() - o.trained,
+        t0.elapsed().as_secs_f64()
+    );
+    println!("  no tables written: run `pietra learn` without --shard once every shard is done");
+    Ok(())
+}
+
+/// Shard `shard` of `navigate`: its CVaR-map sets and their trials, no tables or recordings.
+fn run_navigate_shard(sc: &Scenario, out: &Path, shard: Shard) -> Result<()> {
+    let d = shard_dataset(sc, out, shard, "navigate")?;
+    crate::bench::navigation::maps_and_pairs(sc, out, &d)?;
+    let needs_models = sc.navigation.methods.iter().any(|m| {
+        crate::bench::navigation::nav_method(m)
+            .is_some_and(|(s, _)| matches!(s, crate::bench::navigation::Source::Model(_)))
+    });
+    if needs_models && !learning_done(sc, out, &d) {
+        let missing = crate::bench::learning::missing_trainings(sc, out, &d);
+        let stage = format!("navigate --shard {shard} needs learn's trainings");
+        let n = crate::shard::record(out, crate::bench::learning::STAGE).and_then(|r| r.shards);
+        return Err(match (missing.is_empty(), n) {
+            (false, Some(n)) => crate::shard::missing_error(
+                out,
+                &stage,
+                "trainings",
+                crate::bench::learning::jobs(&sc.learning).len(),
+                &missing,
+                n,
+                "run those learn shards, then `pietra learn` without --shard",
+            ),
+            (false, None) => Error::bad_input(
+                out,
+                format!(
+                    "{stage}: {} are not done: run `pietra learn` (or its shards, then without --shard) first",
+                    missing.len()
+                ),
+            ),
+            (true, _) => Error::bad_input(
+                out,
+                format!(
+                    "{stage}: every training is done but learning/runs.csv is not: run `pietra learn` without --shard to write it"
+                ),
+            ),
+        });
+    }
+    let t0 = Instant::now();
+    let bars = Bars::new();
+    let o = crate::bench::navigation::navigate(sc, out, &d, &bars, Some(shard))?;
+    println!(
+        "pietra navigate --shard {shard}: scenario '{}' -> {}/navigation: {} trials ({} run now, {} reused), {} CVaR map sets built; wall {:.1} s",
+        sc.scenario.name,
+        out.display(),
+        o.results.len(),
+        o.ran,
+        o.results.len() - o.ran,
+        o.maps_built,
+        t0.elapsed().as_secs_f64()
+    );
+    println!(
+        "  no tables or recordings written: run `pietra navigate` without --shard once every shard is done"
     );
     Ok(())
 }

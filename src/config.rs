@@ -50,9 +50,22 @@ pub struct Scenario {
     /// Maps a user brings (elevation as CSV or 16-bit PNG), added after the generated ones.
     #[serde(default, rename = "user_map")]
     pub user_maps: Vec<UserMapConfig>,
+    /// A dataset a user brings (`train.npz`, `val.npz`, `test.npz` in `pietra export`'s
+    /// layout): when present, `learn` trains on it instead of the simulator's dataset, and the
+    /// stages that need the simulator refuse to run.
+    #[serde(default)]
+    pub import: Option<ImportConfig>,
     /// Where the file was read from (not part of the file).
     #[serde(skip)]
     pub source: PathBuf,
+}
+
+/// `[import]`: a user's own dataset.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct ImportConfig {
+    /// The folder with `train.npz`, `val.npz` and `test.npz` (relative to the scenario file).
+    pub dataset: String,
 }
 
 /// `[arena]`: the paper's indoor arena (section "Hardware Experiments"; README, "Arena"). A
@@ -1360,6 +1373,17 @@ impl Scenario {
         }
         if let Some(a) = &self.arena {
             self.validate_arena(&c, a)?;
+        }
+        if let Some(i) = &self.import {
+            if i.dataset.trim().is_empty() {
+                return Err(c.err("import.dataset", "must name a folder"));
+            }
+            if self.arena.is_some() {
+                return Err(c.err(
+                    "import",
+                    "an imported dataset and [arena] exclude each other (the arena is simulated)",
+                ));
+            }
         }
         self.validate_navigation(&c)
     }

@@ -415,7 +415,8 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
         .map(|n| n.to_string_lossy().to_string())
         .unwrap_or_default();
     let n = COUNTER.fetch_add(1, Ordering::Relaxed);
-    let tmp = dir.join(format!(".{name}.{}.{n}.tmp", std::process::id()));
+    // Host and process in the name: shards on machines sharing the folder never collide.
+    let tmp = dir.join(format!(".{name}.{}.{}.{n}.tmp", host(), std::process::id()));
     let result = (|| {
         let mut f = std::fs::File::create(&tmp).map_err(|e| Error::write(&tmp, e))?;
         if injected_failure(path) {
@@ -435,6 +436,29 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
     result
 }
 
+/// This machine's host name as a file-name-safe word (`/proc/sys/kernel/hostname`, else
+/// `$HOSTNAME`, else `host`), read once.
+fn host() -> &'static str {
+    static HOST: std::sync::OnceLock<String> = std::sync::OnceLock::new();
+    HOST.get_or_init(|| {
+        let raw = std::fs::read_to_string("/proc/sys/kernel/hostname")
+            .ok()
+            .or_else(|| std::env::var("HOSTNAME").ok())
+            .unwrap_or_default();
+        let clean: String = raw
+            .trim()
+            .chars()
+            .filter(|c| c.is_ascii_alphanumeric() || *c == '-' || *c == '_')
+            .take(64)
+            .collect();
+        if clean.is_empty() {
+            "host".into()
+        } else {
+            clean
+        }
+    })
+}
+
 /// Whether the `PIETRA_FAIL_WRITE` test hook asks this write to fail.
 pub(crate) fn injected_failure(path: &Path) -> bool {
     std::env::var_os("PIETRA_FAIL_WRITE")
@@ -452,7 +476,7 @@ pub fn file_checksum(path: &Path, kind: &str) -> Result<u64> {
     ))
 }
 
-/// Removes the temporaries (`.<name>.<pid>.<n>.tmp`) that killed writers left under `dir`;
+/// Removes the temporaries (`.<name>.<host>.<pid>.<n>.tmp`) that killed writers left under `dir`;
 /// called with the run folder's lock held, when no other process can be writing there.
 fn remove_stale_temporaries(dir: &Path) {
     let Ok(rd) = std::fs::read_dir(dir) else {
@@ -523,6 +547,8 @@ pub fn verify_sidecar(path: &Path, tie: u64) -> Result<()> {
 #[derive(Debug)]
 pub struct RunLock {
     _file: std::fs::File,
+    /// A shard's own lock (`.lock-<stage>-<k>-of-<n>`), beside its shared hold on `.lock`.
+    _shard: Option<std::fs::File>,
     dir: std::path::PathBuf,
     /// The outermost folder `acquire` created (None: the run folder existed).
     created: Option<std::path::PathBuf>,
@@ -535,10 +561,16 @@ impl Drop for RunLock {
         };
         let only_lock = std::fs::read_dir(&self.dir).is_ok_and(|rd| {
             let names: Vec<_> = rd.flatten().map(|e| e.file_name()).collect();
-            names.len() == 1 && names[0] == ".lock"
+            names
+                .iter()
+                .all(|n| n.to_string_lossy().starts_with(".lock"))
         });
         if only_lock {
-            let _ = std::fs::remove_file(self.dir.join(".lock"));
+            if let Ok(rd) = std::fs::read_dir(&self.dir) {
+                for e in rd.flatten() {
+                    let _ = std::fs::remove_file(e.path());
+                }
+            }
             // Folders that were empty before; `remove_dir` leaves a non-empty one alone.
             for d in self.dir.ancestors() {
                 if std::fs::remove_dir(d).is_err() || d == root.as_path() {
@@ -553,24 +585,8 @@ impl RunLock {
     /// Takes the lock on `out` (creating the folder), or refuses with bad input naming the
     /// process that holds it.
     pub fn acquire(out: &Path) -> Result<RunLock> {
-        let created = out
-            .ancestors()
-            .take_while(|a| !a.as_os_str().is_empty() && !a.exists())
-            .last()
-            .map(Path::to_path_buf);
-        std::fs::create_dir_all(out).map_err(|e| {
-            Error::bad_input(out, format!("cannot create the run folder (--out): {e}"))
-        })?;
+        let (mut file, created) = Self::open(out)?;
         let path = out.join(".lock");
-        let mut file = std::fs::OpenOptions::new()
-            .read(true)
-            .write(true)
-            .create(true)
-            .truncate(false)
-            .open(&path)
-            .map_err(|e| {
-                Error::bad_input(out, format!("cannot write in the run folder (--out): {e}"))
-            })?;
         match file.try_lock() {
             Ok(()) => {}
             Err(std::fs::TryLockError::WouldBlock) => {
@@ -579,7 +595,7 @@ impl RunLock {
                 return Err(Error::bad_input(
                     out,
                     format!(
-                        "run folder in use by process {}; wait for it to finish or use another --out",
+                        "run folder in use by process {} (or by the shards of a sharded run); wait for it to finish or use another --out",
                         if holder.is_empty() { "?" } else { holder }
                     ),
                 ));
@@ -592,6 +608,14 @@ impl RunLock {
             }
         }
         remove_stale_temporaries(out);
+        // No shard can be running (each holds `.lock` shared): their own locks go too.
+        if let Ok(rd) = std::fs::read_dir(out) {
+            for e in rd.flatten() {
+                if e.file_name().to_string_lossy().starts_with(".lock-") {
+                    let _ = std::fs::remove_file(e.path());
+                }
+            }
+        }
         use std::io::Seek;
         let _ = file.set_len(0);
         let _ = file.seek(std::io::SeekFrom::Start(0));
@@ -599,9 +623,100 @@ impl RunLock {
         let _ = file.flush();
         Ok(RunLock {
             _file: file,
+            _shard: None,
             dir: out.to_path_buf(),
             created,
         })
+    }
+
+    /// The lock of one shard of a stage: a shared hold on `.lock` (shards of a stage run side
+    /// by side; an unsharded run waits for them, and they for it) and the shard's own
+    /// `.lock-<stage>-<k>-of-<n>` (the same shard twice is refused). Stale temporaries are left
+    /// alone: another shard may be writing.
+    pub fn acquire_shard(out: &Path, stage: &str, shard: crate::shard::Shard) -> Result<RunLock> {
+        let (file, created) = Self::open(out)?;
+        match file.try_lock_shared() {
+            Ok(()) => {}
+            Err(std::fs::TryLockError::WouldBlock) => {
+                let holder = std::fs::read_to_string(out.join(".lock")).unwrap_or_default();
+                return Err(Error::bad_input(
+                    out,
+                    format!(
+                        "run folder in use by an unsharded run (process {}); wait for it to finish or use another --out",
+                        holder.trim()
+                    ),
+                ));
+            }
+            Err(std::fs::TryLockError::Error(e)) => {
+                return Err(Error::bad_input(
+                    out,
+                    format!("cannot lock the run folder: {e}"),
+                ));
+            }
+        }
+        let path = out.join(format!(".lock-{stage}-{}-of-{}", shard.k, shard.n));
+        let mut own = std::fs::OpenOptions::new()
+            .read(true)
+            .write(true)
+            .create(true)
+            .truncate(false)
+            .open(&path)
+            .map_err(|e| {
+                Error::bad_input(out, format!("cannot write in the run folder (--out): {e}"))
+            })?;
+        match own.try_lock() {
+            Ok(()) => {}
+            Err(std::fs::TryLockError::WouldBlock) => {
+                let holder = std::fs::read_to_string(&path).unwrap_or_default();
+                return Err(Error::bad_input(
+                    out,
+                    format!(
+                        "shard {shard} of {stage} is already running in this folder (process {})",
+                        holder.trim()
+                    ),
+                ));
+            }
+            Err(std::fs::TryLockError::Error(e)) => {
+                return Err(Error::bad_input(
+                    out,
+                    format!("cannot lock the run folder: {e}"),
+                ));
+            }
+        }
+        use std::io::Seek;
+        let _ = own.set_len(0);
+        let _ = own.seek(std::io::SeekFrom::Start(0));
+        let _ = write!(own, "{}:{}", host(), std::process::id());
+        let _ = own.flush();
+        Ok(RunLock {
+            _file: file,
+            _shard: Some(own),
+            dir: out.to_path_buf(),
+            created,
+        })
+    }
+
+    /// Creates the run folder if needed and opens its `.lock`; returns the outermost folder it
+    /// created.
+    fn open(out: &Path) -> Result<(std::fs::File, Option<std::path::PathBuf>)> {
+        let created = out
+            .ancestors()
+            .take_while(|a| !a.as_os_str().is_empty() && !a.exists())
+            .last()
+            .map(Path::to_path_buf);
+        std::fs::create_dir_all(out).map_err(|e| {
+            Error::bad_input(out, format!("cannot create the run folder (--out): {e}"))
+        })?;
+        let file = std::fs::OpenOptions::new()
+            .read(true)
+            .write(true)
+            .create(true)
+            .truncate(false)
+            .open(out.join(".lock"))
+            .map_err(|e| {
+                Error::bad_input(out, format!("cannot write in the run folder (--out): {e}"))
+            })?;
+        Ok((file, created))
     }
 }
 

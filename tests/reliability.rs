@@ -5,86 +5,12 @@
 //! `A` is a finished `pietra run --scenario scenarios/smoke.toml`, made once and copied for each
 //! test that damages something.
 
-use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::Command;
 use std::sync::OnceLock;
 
-fn bin() -> &'static str {
-    env!("CARGO_BIN_EXE_pietra")
-}
-
-fn root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-}
-
-fn run_env(args: &[&str], env: &[(&str, &str)]) -> Output {
-    let mut c = Command::new(bin());
-    c.args(args).current_dir(root());
-    for (k, v) in env {
-        c.env(k, v);
-    }
-    c.output().expect("binary runs")
-}
-
-fn run(args: &[&str]) -> Output {
-    run_env(args, &[])
-}
-
-fn stage(stage: &str, out: &Path) -> Output {
-    run(&[
-        stage,
-        "--scenario",
-        "scenarios/smoke.toml",
-        "--out",
-        out.to_str().unwrap(),
-    ])
-}
-
-fn ok(o: &Output) -> String {
-    assert!(
-        o.status.success(),
-        "failed: {}",
-        String::from_utf8_lossy(&o.stderr)
-    );
-    format!(
-        "{}{}",
-        String::from_utf8_lossy(&o.stdout),
-        String::from_utf8_lossy(&o.stderr)
-    )
-}
-
-/// Every deterministic output file by relative path: all of them except wall-clock timings,
-/// the lock, and the Rerun recordings (whose store ids and timestamps differ between runs).
-fn outputs(dir: &Path) -> BTreeMap<String, Vec<u8>> {
-    fn walk(base: &Path, d: &Path, m: &mut BTreeMap<String, Vec<u8>>) {
-        for e in std::fs::read_dir(d).unwrap() {
-            let p = e.unwrap().path();
-            let rel = p.strip_prefix(base).unwrap().to_string_lossy().to_string();
-            if p.is_dir() {
-                walk(base, &p, m);
-            } else if !(rel == "timings.csv"
-                || rel == ".lock"
-                || rel.ends_with(".rrd")
-                || rel.ends_with(".rrd.sum"))
-            {
-                m.insert(rel, std::fs::read(&p).unwrap());
-            }
-        }
-    }
-    let mut m = BTreeMap::new();
-    walk(dir, dir, &mut m);
-    m
-}
-
-fn assert_same(a: &BTreeMap<String, Vec<u8>>, b: &BTreeMap<String, Vec<u8>>, what: &str) {
-    let ka: Vec<_> = a.keys().collect();
-    let kb: Vec<_> = b.keys().collect();
-    assert_eq!(ka, kb, "{what}: different files");
-    for (k, v) in a {
-        assert!(b[k] == *v, "{what}: {k} differs");
-    }
-}
+mod common;
+use common::*;
 
 /// The finished smoke suite `A` (made once per test binary).
 fn reference() -> &'static Path {
@@ -109,15 +35,6 @@ fn copy_of_reference() -> (tempfile::TempDir, PathBuf) {
         .unwrap();
     assert!(st.success());
     (t, b)
-}
-
-/// Exit 2, one line naming `needle`.
-fn expect_exit_2(o: &Output, needle: &str) -> String {
-    let err = String::from_utf8_lossy(&o.stderr).to_string();
-    assert_eq!(o.status.code(), Some(2), "stderr: {err}");
-    assert!(err.contains(needle), "stderr should name '{needle}': {err}");
-    assert_eq!(err.trim_end().lines().count(), 1, "one line: {err}");
-    err
 }
 
 // ---------------------------------------------------------------- files a stage reuses (1-4)

@@ -10,7 +10,7 @@ use rayon::prelude::*;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-use crate::config::{LearningConfig, Scenario};
+use crate::config::{LearningConfig, Scenario, Split};
 use crate::dataset::{Dataset, Progress};
 use crate::error::{Error, Result};
 use crate::loss::emd2;
@@ -548,12 +548,39 @@ pub fn model_file(out: &Path, key: &str) -> PathBuf {
         .join(format!("{key}.bin"))
 }
 
-/// Runs the learning benchmark of `sc` on the dataset in `out`.
+/// The stage's name in `<out>/stages/`.
+pub const STAGE: &str = "learn";
+
+/// A finished training, reused only when its run file and its model both verify.
+fn finished(out: &Path, job: &Job, fp: u64, n_test: usize) -> Result<RunResult> {
+    load_run(&run_path(out, job), job, fp, n_test).and_then(|r| {
+        verify_model(&model_path(out, job), job, fp)?;
+        Ok(r)
+    })
+}
+
+/// The trainings of `sc` not done in `out` (run or model file missing or not verifying), as
+/// (job index, key) for [`crate::shard::missing_error`].
+pub fn missing_trainings(sc: &Scenario, out: &Path, d: &Dataset) -> Vec<(usize, String)> {
+    let fp = fingerprint(sc, d);
+    let n_test = d.split.iter().filter(|s| **s == Split::Test).count();
+    jobs(&sc.learning)
+        .par_iter()
+        .enumerate()
+        .filter(|(_, j)| finished(out, j, fp, n_test).is_err())
+        .map(|(i, j)| (i, j.key()))
+        .collect()
+}
+
+/// Runs the learning benchmark of `sc` on the dataset in `out`: every training, or with
+/// `shard` only the shard's (job `i` of [`jobs`] when `shard.owns(i)`), whose outcome then holds
+/// only those runs.
 pub fn learn(
     sc: &Scenario,
     out: &Path,
     d: &Dataset,
     progress: &dyn Progress,
+    shard: Option<crate::shard::Shard>,
 ) -> Result<LearnOutcome> {
     let bins = ParamBins::from_config(&sc.dataset);
     let phys = PhysicsPrior::new(&sc.prior, bins);
@@ -569,17 +596,39 @@ pub fn learn(
     let fp = fingerprint(sc, d);
     let net_cfg = net_config(&sc.learning, &data);
     let test_is_id: Vec<bool> = data.test.iter().map(|&i| d.is_id(i)).collect();
-    let all = jobs(&sc.learning);
+    crate::shard::begin(out, STAGE, &sc.scenario.name, fp, shard)?;
+    if shard.is_none()
+        && let Some(n) = crate::shard::sharded(out, STAGE, fp)
+    {
+        let missing = missing_trainings(sc, out, d);
+        if !missing.is_empty() {
+            return Err(crate::shard::missing_error(
+                out,
+                STAGE,
+                "trainings",
+                jobs(&sc.learning).len(),
+                &missing,
+                n,
+                &format!(
+                    "run those `learn --shard K/{n}` again, or remove {} to train them here",
+                    crate::shard::record_path(out, STAGE).display()
+                ),
+            ));
+        }
+    }
+    let all: Vec<Job> = jobs(&sc.learning)
+        .into_iter()
+        .enumerate()
+        .filter(|(i, _)| shard.is_none_or(|s| s.owns(*i)))
+        .map(|(_, j)| j)
+        .collect();
     progress.begin("trainings", all.len() as u64);
     let results: Vec<(RunResult, bool)> = all
         .par_iter()
         .map(|job| -> Result<(RunResult, bool)> {
             // A training is reused only when its run file and its model both verify; otherwise
             // it is trained again (to the same bytes: its random stream depends on its key).
-            let reused = load_run(&run_path(out, job), job, fp, data.test.len()).and_then(|r| {
-                verify_model(&model_path(out, job), job, fp)?;
-                Ok(r)
-            });
+            let reused = finished(out, job, fp, data.test.len());
             let res = match reused {
                 Ok(r) => (r, false),
                 Err(e) => {

@@ -163,7 +163,9 @@ pub fn selected_runs(out: &Path) -> Result<BTreeMap<Method, String>> {
     Ok(out)
 }
 
-fn load_selected(out: &Path, key: &str, fp: u64) -> Result<SelectedModel> {
+/// The model file of run `key` with its method and normalisation, checked against the learning
+/// stage's fingerprint `fp`.
+pub fn load_selected(out: &Path, key: &str, fp: u64) -> Result<SelectedModel> {
     let path = model_file(out, key);
     let (net, net_config, meta) = load_model(&path, Some(fp))?;
     let bad = |what: &str| Error::bad_input(&path, format!("model metadata lacks {what}"));
@@ -590,6 +592,7 @@ fn cvar_map_sets(
     terrains: &BTreeMap<usize, Map>,
     learn_fp: u64,
     progress: &dyn Progress,
+    shard: Option<crate::shard::Shard>,
 ) -> Result<(Vec<(Source, usize)>, Vec<MapSet>, usize)> {
     let n = &sc.navigation;
     // CVaR maps: cached, else computed from the selected model (all of them, for the stats).
@@ -597,9 +600,11 @@ fn cvar_map_sets(
     let phys = PhysicsPrior::new(&sc.prior, bins);
     let layout: &FeatureLayout = &d.index.layout;
     let alphas32: Vec<f32> = n.alphas.iter().map(|&a| a as f32).collect();
-    let combos: Vec<(Source, usize)> = sources
-        .iter()
-        .flat_map(|&s| maps.iter().map(move |&m| (s, m)))
+    let combos: Vec<(Source, usize)> = set_units(sources, maps)
+        .into_iter()
+        .enumerate()
+        .filter(|(i, _)| shard.is_none_or(|s| s.owns(*i)))
+        .map(|(_, c)| c)
         .collect();
     let cached: Vec<Option<MapSet>> = combos
         .par_iter()
@@ -672,12 +677,28 @@ fn cvar_map_sets(
     Ok((combos, sets, missing))
 }
 
-/// Runs the navigation benchmark of `sc` on the dataset and models in `out`.
+/// The stage's name in `<out>/stages/`.
+pub const STAGE: &str = "navigate";
+
+/// The stage's units in their order (what `--shard` partitions): every (CVaR-map source, test
+/// map), sources in order and maps in order; each unit is the source's CVaR-map set on the map
+/// and every trial that plans on it.
+pub fn set_units(sources: &BTreeSet<Source>, maps: &[usize]) -> Vec<(Source, usize)> {
+    sources
+        .iter()
+        .flat_map(|&s| maps.iter().map(move |&m| (s, m)))
+        .collect()
+}
+
+/// Runs the navigation benchmark of `sc` on the dataset and models in `out`: every unit, or
+/// with `shard` only the shard's (unit `i` of [`set_units`] when `shard.owns(i)`: its CVaR maps
+/// and trials; no recordings), whose outcome then holds only those.
 pub fn navigate(
     sc: &Scenario,
     out: &Path,
     d: &Dataset,
     progress: &dyn Progress,
+    shard: Option<crate::shard::Shard>,
 ) -> Result<NavOutcome> {
     let n = &sc.navigation;
     let maps = nav_maps(sc, d)?;
@@ -699,6 +720,18 @@ pub fn navigate(
     let source_of = |t: &Trial| nav_method(&t.method).map_or(Source::Physics, |x| x.0);
     let key_of = |t: &Trial| -> &str { &keys[&source_of(t)] };
     let fp_of = |t: &Trial| fps[&source_of(t)];
+    let units = set_units(&sources, &maps);
+    let unit_of = |t: &Trial| {
+        units
+            .iter()
+            .position(|u| *u == (source_of(t), t.map_id))
+            .expect("every trial's source and map are a unit")
+    };
+    let all: Vec<Trial> = all
+        .into_iter()
+        .filter(|t| shard.is_none_or(|s| s.owns(unit_of(t))))
+        .collect();
+    crate::shard::begin(out, STAGE, &sc.scenario.name, fp, shard)?;
 
     // Finished trials.
     let loaded: Vec<Option<TrialResult>> = all
@@ -717,6 +750,27 @@ pub fn navigate(
         })
         .collect();
     let todo: Vec<usize> = (0..all.len()).filter(|&i| loaded[i].is_none()).collect();
+    if shard.is_none()
+        && !todo.is_empty()
+        && let Some(n) = crate::shard::sharded(out, STAGE, fp)
+    {
+        let missing: Vec<(usize, String)> = todo
+            .iter()
+            .map(|&i| (unit_of(&all[i]), all[i].key()))
+            .collect();
+        return Err(crate::shard::missing_error(
+            out,
+            STAGE,
+            "trials",
+            all.len(),
+            &missing,
+            n,
+            &format!(
+                "run those `navigate --shard K/{n}` again, or remove {} to run them here",
+                crate::shard::record_path(out, STAGE).display()
+            ),
+        ));
+    }
     let to_record: Vec<Trial> = specs
         .iter()
         .map(|r| Trial {
@@ -728,7 +782,7 @@ pub fn navigate(
         // Without the `rerun` feature there is nothing to write them with. A recording is
         // kept only when it matches its checksum sidecar and was made from this trial.
         .filter(|t| {
-            cfg!(feature = "rerun") && {
+            cfg!(feature = "rerun") && shard.is_none() && {
                 let path = recording_path(out, t);
                 match crate::storage::verify_sidecar(
                     &path,
@@ -758,6 +812,7 @@ pub fn navigate(
         &terrains,
         learn_fp,
         progress,
+        shard,
     )?;
     let limit = n.attitude_limit_deg.to_radians() as f32;
     let mut stats = Vec::new();

@@ -49,11 +49,76 @@ pub struct GenerateSummary {
     pub physics_steps: u64,
 }
 
-/// Runs the generate stage of `sc` into `out`.
-pub fn generate(sc: &Scenario, out: &Path, progress: &dyn Progress) -> Result<GenerateSummary> {
+/// One map's unit of the generate stage: the map, whether it was made now, its samples and
+/// episodes, the physics steps simulated now, and whether its trials ran now.
+type MapUnit = (Map, bool, Samples, Vec<EpisodeRecord>, u64, bool);
+
+/// The stage's name in `<out>/stages/`.
+pub const STAGE: &str = "generate";
+
+/// Whether map `id`'s unit is done in `out`: its map, samples and step-log files all verify
+/// against the scenario's fingerprint.
+pub fn map_done(sc: &Scenario, out: &Path, id: usize) -> bool {
     let fp = sc.data_fingerprint();
     let layout = FeatureLayout::new(&sc.dataset, &sc.vehicle);
-    let n_maps = sc.n_maps();
+    load_map(out, id, Some(fp)).is_ok()
+        && load_samples(out, id, Some(fp), Some(&layout)).is_ok_and(|r| {
+            let steps = r.1.iter().map(|e| e.steps).sum();
+            verify_trajectories(out, id, fp, steps).is_ok()
+        })
+}
+
+/// The maps whose units are not done in `out`, as (map id, name) for
+/// [`crate::shard::missing_error`].
+pub fn missing_maps(sc: &Scenario, out: &Path) -> Vec<(usize, String)> {
+    (0..sc.n_maps())
+        .into_par_iter()
+        .filter(|&id| !map_done(sc, out, id))
+        .map(|id| (id, format!("map {id}")))
+        .collect()
+}
+
+/// What one shard of `generate` did.
+#[derive(Debug, Clone)]
+pub struct ShardSummary {
+    /// The shard's maps.
+    pub maps: Vec<usize>,
+    /// Maps generated or imported now.
+    pub maps_made: usize,
+    /// Trials run now.
+    pub trials_run: usize,
+    /// Physics steps simulated now.
+    pub physics_steps: u64,
+}
+
+/// Runs shard `shard` of the generate stage: the maps `id` with `shard.owns(id)`, their trials
+/// and samples, written as an unsharded run writes them; no index and no report.
+pub fn generate_shard(
+    sc: &Scenario,
+    out: &Path,
+    progress: &dyn Progress,
+    shard: crate::shard::Shard,
+) -> Result<ShardSummary> {
+    let ids: Vec<usize> = (0..sc.n_maps()).filter(|&id| shard.owns(id)).collect();
+    let units = map_units(sc, out, progress, &ids, Some(shard))?;
+    Ok(ShardSummary {
+        maps: ids,
+        maps_made: units.iter().filter(|u| u.1).count(),
+        trials_run: units.iter().filter(|u| u.5).map(|u| u.3.len()).sum(),
+        physics_steps: units.iter().map(|u| u.4).sum(),
+    })
+}
+
+/// Maps `ids`: each reused when its files verify, else made (or imported) and its trials run.
+fn map_units(
+    sc: &Scenario,
+    out: &Path,
+    progress: &dyn Progress,
+    ids: &[usize],
+    shard: Option<crate::shard::Shard>,
+) -> Result<Vec<MapUnit>> {
+    let fp = sc.data_fingerprint();
+    let layout = FeatureLayout::new(&sc.dataset, &sc.vehicle);
     let n_gen = sc.terrain.n_train + sc.terrain.n_val + sc.terrain.n_test;
 
     // User maps are read (and refused if bad) before anything is written.
@@ -61,11 +126,41 @@ pub fn generate(sc: &Scenario, out: &Path, progress: &dyn Progress) -> Result<Ge
     for i in 0..sc.user_maps.len() {
         user.push(load_user_map(sc, i, n_gen + i)?);
     }
+    if shard.is_some()
+        && let Some(other) = Dataset::index_fingerprint(out).filter(|&f| f != fp)
+    {
+        return Err(Error::bad_input(
+            out,
+            format!(
+                "--shard: the folder holds the dataset of other settings (fingerprint {other:016x}, this scenario's is {fp:016x}); use another --out"
+            ),
+        ));
+    }
+    crate::shard::begin(out, STAGE, &sc.scenario.name, fp, shard)?;
+    if shard.is_none()
+        && let Some(n) = crate::shard::sharded(out, STAGE, fp)
+    {
+        let missing = missing_maps(sc, out);
+        if !missing.is_empty() {
+            return Err(crate::shard::missing_error(
+                out,
+                STAGE,
+                "maps",
+                sc.n_maps(),
+                &missing,
+                n,
+                &format!(
+                    "run those `generate --shard K/{n}` again, or remove {} to make them here",
+                    crate::shard::record_path(out, STAGE).display()
+                ),
+            ));
+        }
+    }
 
-    progress.begin("maps", n_maps as u64);
-    let maps: Vec<(Map, bool)> = (0..n_maps)
-        .into_par_iter()
-        .map(|id| -> Result<(Map, bool)> {
+    progress.begin("maps", ids.len() as u64);
+    let maps: Vec<(Map, bool)> = ids
+        .par_iter()
+        .map(|&id| -> Result<(Map, bool)> {
             let res = match load_map(out, id, Some(fp)) {
                 Ok(m) => (m, false),
                 Err(e) => {
@@ -101,9 +196,8 @@ pub fn generate(sc: &Scenario, out: &Path, progress: &dyn Progress) -> Result<Ge
         })
         .collect::<Result<_>>()?;
     progress.end("maps");
-    let maps_made = maps.iter().filter(|(_, made)| *made).count();
 
-    progress.begin("trials", (n_maps * sc.trials.per_map) as u64);
+    progress.begin("trials", (ids.len() * sc.trials.per_map) as u64);
     let per_map: Vec<(Samples, Vec<EpisodeRecord>, u64, bool)> = maps
         .par_iter()
         .map(|(map, _)| -> Result<_> {
@@ -199,9 +293,24 @@ pub fn generate(sc: &Scenario, out: &Path, progress: &dyn Progress) -> Result<Ge
         })
         .collect::<Result<_>>()?;
     progress.end("trials");
+    Ok(maps
+        .into_iter()
+        .zip(per_map)
+        .map(|((m, made), (s, e, steps, ran))| (m, made, s, e, steps, ran))
+        .collect())
+}
+
+/// Runs the generate stage of `sc` into `out`: every map's unit (reusing those that verify),
+/// then the ID threshold and the index.
+pub fn generate(sc: &Scenario, out: &Path, progress: &dyn Progress) -> Result<GenerateSummary> {
+    let fp = sc.data_fingerprint();
+    let layout = FeatureLayout::new(&sc.dataset, &sc.vehicle);
+    let ids: Vec<usize> = (0..sc.n_maps()).collect();
+    let units = map_units(sc, out, progress, &ids, None)?;
+    let maps_made = units.iter().filter(|u| u.1).count();
 
     let mut train_u: Vec<f64> = Vec::new();
-    for ((map, _), (s, _, _, _)) in maps.iter().zip(&per_map) {
+    for (map, _, s, _, _, _) in &units {
         if map.split == Split::Train {
             train_u.extend(s.unevenness.iter().map(|&u| u as f64));
         }
@@ -214,24 +323,25 @@ pub fn generate(sc: &Scenario, out: &Path, progress: &dyn Progress) -> Result<Ge
         version: DATASET_VERSION,
         fingerprint: fp,
         scenario: sc.scenario.name.clone(),
-        splits: maps.iter().map(|(m, _)| m.split).collect(),
+        splits: units.iter().map(|u| u.0.split).collect(),
         layout,
         tau_unevenness_m: tau,
         id_percentile: sc.dataset.id_percentile,
-        samples_checksums: maps
+        samples_checksums: units
             .iter()
-            .map(|(m, _)| samples_checksum(out, m.id, fp))
+            .map(|u| samples_checksum(out, u.0.id, fp))
             .collect::<Result<_>>()?,
         checksum: 0,
     }
     .seal();
     Dataset::write_index(out, &index)?;
+    crate::shard::finish(out, STAGE)?;
 
     let mut samples = Samples::default();
     let mut split = Vec::new();
     let mut episodes = Vec::new();
     let (mut maps_simulated, mut trials_run, mut physics_steps) = (0, 0, 0);
-    for ((map, _), (s, e, steps, ran)) in maps.iter().zip(per_map) {
+    for (map, _, s, e, steps, ran) in units {
         split.extend(std::iter::repeat_n(map.split, s.len()));
         samples.extend(&s);
         if ran {

@@ -138,6 +138,28 @@ pub struct PriorInputs {
 }
 
 impl PriorInputs {
+    /// The names of [`PriorInputs::to_array`]'s entries (wheels 1..4 as in MATH.md).
+    pub const NAMES: [&'static str; N_PRIOR_INPUTS] = [
+        "slope_rad_w1",
+        "slope_rad_w2",
+        "slope_rad_w3",
+        "slope_rad_w4",
+        "height_m_w1",
+        "height_m_w2",
+        "height_m_w3",
+        "height_m_w4",
+        "veg_height_m_w1",
+        "veg_height_m_w2",
+        "veg_height_m_w3",
+        "veg_height_m_w4",
+        "pair_dist_m_d14",
+        "pair_dist_m_d23",
+        "pair_dist_m_d12",
+        "pair_dist_m_d43",
+        "dirt_ratio",
+        "vegetation_ratio",
+    ];
+
     /// Flattened: slope, height, vegetation height, pair distances, ratios.
     pub fn to_array(&self) -> [f32; N_PRIOR_INPUTS] {
         let mut a = [0.0; N_PRIOR_INPUTS];

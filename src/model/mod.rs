@@ -15,7 +15,7 @@ mod store;
 pub use evidential::{EvidentialNet, NetConfig, NetOutput, log_budget, posterior};
 pub use flow::RadialFlow;
 pub use mlp::Mlp;
-pub use store::{load_model, save_model};
+pub use store::{from_parameters, load_model, parameters, save_model};
 
 use burn::tensor::{Device, Tensor, TensorData};
 

@@ -50,6 +50,40 @@ impl ModuleMapper for Replace {
     }
 }
 
+/// A network's parameters in visit order, each with its shape (what a model file stores).
+pub fn parameters(net: &EvidentialNet) -> Vec<(Vec<usize>, Vec<f32>)> {
+    let mut c = Collect(Vec::new());
+    net.visit(&mut c);
+    c.0
+}
+
+/// The network of sizes `cfg` with parameters `values` (visit order, each with its shape);
+/// an error says what does not fit.
+pub fn from_parameters(
+    cfg: &NetConfig,
+    values: Vec<(Vec<usize>, Vec<f32>)>,
+) -> std::result::Result<EvidentialNet, String> {
+    let n_stored = values.len();
+    // The skeleton's random values are all replaced; its seed is irrelevant.
+    let skeleton = EvidentialNet::new(
+        cfg,
+        &mut rng::stream(0, rng::Stage::Train, 0),
+        &device(false),
+    );
+    let mut rep = Replace {
+        values: values.into_iter(),
+        error: None,
+    };
+    let net = skeleton.map(&mut rep);
+    if let Some(e) = rep.error {
+        return Err(e);
+    }
+    if rep.values.next().is_some() {
+        return Err(format!("{n_stored} parameters, more than the network has"));
+    }
+    Ok(net)
+}
+
 /// Writes a model file.
 pub fn save_model(
     path: &Path,
@@ -58,11 +92,10 @@ pub fn save_model(
     meta: serde_json::Value,
     fingerprint: u64,
 ) -> Result<()> {
-    let mut c = Collect(Vec::new());
-    net.visit(&mut c);
-    let meta = serde_json::json!({"net": cfg, "meta": meta, "shapes": c.0.iter().map(|(d, _)| d.clone()).collect::<Vec<_>>()});
+    let params = parameters(net);
+    let meta = serde_json::json!({"net": cfg, "meta": meta, "shapes": params.iter().map(|(d, _)| d.clone()).collect::<Vec<_>>()});
     let mut cont = Container::new("model", fingerprint, meta);
-    for (i, (_, v)) in c.0.into_iter().enumerate() {
+    for (i, (_, v)) in params.into_iter().enumerate() {
         let n = v.len();
         cont.push(&format!("p{i:03}"), 1, n, Data::F32(v));
     }
@@ -97,30 +130,9 @@ pub fn load_model(
         }
         values.push((dims, v.to_vec()));
     }
-    let n_stored = values.len();
-    // The skeleton's random values are all replaced; its seed is irrelevant.
-    let skeleton = EvidentialNet::new(
-        &cfg,
-        &mut rng::stream(0, rng::Stage::Train, 0),
-        &device(false),
-    );
-    let mut rep = Replace {
-        values: values.into_iter(),
-        error: None,
-    };
-    let net = skeleton.map(&mut rep);
-    if let Some(e) = rep.error {
-        return Err(Error::bad_input(
-            path,
-            format!("does not fit the network it describes: {e}"),
-        ));
-    }
-    if rep.values.next().is_some() {
-        return Err(Error::bad_input(
-            path,
-            format!("{n_stored} parameters, more than the network has"),
-        ));
-    }
+    let net = from_parameters(&cfg, values).map_err(|e| {
+        Error::bad_input(path, format!("does not fit the network it describes: {e}"))
+    })?;
     Ok((net, cfg, c.meta["meta"].clone()))
 }
 

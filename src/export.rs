@@ -1,0 +1,523 @@
+//! Interchange with Python: `pietra export` writes the dataset as one `.npz` per split (numpy's
+//! own format: a zip of `.npy` arrays, through `npyz` and `zip`), every selected model as
+//! `.safetensors` (through `safetensors`) with a JSON sidecar, the selected models' test-split
+//! PMFs, a PyTorch module that loads the weights with `load_state_dict`, and a README.
+//!
+//! The npz layout is also what a user's own dataset must follow to be trained on
+//! (`[import] dataset`, read by [`read_npz`] and checked by `dataset::import`).
+
+use std::collections::BTreeMap;
+use std::io::{Cursor, Read, Write};
+use std::path::{Path, PathBuf};
+
+use crate::error::{Error, Result};
+
+/// One array of an `.npz`: shape and typed values (row-major).
+#[derive(Debug, Clone, PartialEq)]
+pub struct NpyArray {
+    /// The shape.
+    pub shape: Vec<u64>,
+    /// The values.
+    pub data: NpyData,
+}
+
+/// The element types the interchange uses.
+#[derive(Debug, Clone, PartialEq)]
+pub enum NpyData {
+    /// `<f4`.
+    F32(Vec<f32>),
+    /// `<f8` (accepted on import, converted to f32 where the harness computes in f32).
+    F64(Vec<f64>),
+    /// `<u4`.
+    U32(Vec<u32>),
+    /// `<i8` (numpy's default integer; accepted on import).
+    I64(Vec<i64>),
+    /// `|u1`.
+    U8(Vec<u8>),
+    /// `|b1`.
+    Bool(Vec<bool>),
+}
+
+impl NpyData {
+    /// numpy's name of the element type.
+    pub fn dtype_name(&self) -> &'static str {
+        match self {
+            NpyData::F32(_) => "float32",
+            NpyData::F64(_) => "float64",
+            NpyData::U32(_) => "uint32",
+            NpyData::I64(_) => "int64",
+            NpyData::U8(_) => "uint8",
+            NpyData::Bool(_) => "bool",
+        }
+    }
+}
+
+impl NpyArray {
+    /// An f32 array.
+    pub fn f32(shape: &[usize], v: Vec<f32>) -> NpyArray {
+        NpyArray::new(shape, NpyData::F32(v))
+    }
+
+    fn new(shape: &[usize], data: NpyData) -> NpyArray {
+        NpyArray {
+            shape: shape.iter().map(|&s| s as u64).collect(),
+            data,
+        }
+    }
+
+    /// Number of elements the shape holds.
+    pub fn len(&self) -> usize {
+        self.shape.iter().product::<u64>() as usize
+    }
+
+    /// Whether the shape holds no element.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+}
+
+fn npy_bytes<T: npyz::AutoSerialize + Copy>(shape: &[u64], v: &[T]) -> std::io::Result<Vec<u8>> {
+    use npyz::WriterBuilder;
+    let mut buf = Vec::new();
+    let mut w = npyz::WriteOptions::new()
+        .default_dtype()
+        .shape(shape)
+        .writer(&mut buf)
+        .begin_nd()?;
+    w.extend(v.iter().copied())?;
+    w.finish()?;
+    Ok(buf)
+}
+
+/// Writes `arrays` as an `.npz` (stored, not compressed; fixed entry dates, so the bytes depend
+/// only on the arrays), atomically.
+pub fn write_npz(path: &Path, arrays: &[(&str, NpyArray)]) -> Result<()> {
+    let io = |e: std::io::Error| Error::write(path, e);
+    let mut zw = zip::ZipWriter::new(Cursor::new(Vec::new()));
+    let opts = zip::write::SimpleFileOptions::default()
+        .compression_method(zip::CompressionMethod::Stored)
+        .last_modified_time(zip::DateTime::default())
+        .large_file(true);
+    for (name, a) in arrays {
+        zw.start_file(format!("{name}.npy"), opts)
+            .map_err(|e| io(std::io::Error::other(e)))?;
+        let bytes = match &a.data {
+            NpyData::F32(v) => npy_bytes(&a.shape, v),
+            NpyData::F64(v) => npy_bytes(&a.shape, v),
+            NpyData::U32(v) => npy_bytes(&a.shape, v),
+            NpyData::I64(v) => npy_bytes(&a.shape, v),
+            NpyData::U8(v) => npy_bytes(&a.shape, v),
+            NpyData::Bool(v) => npy_bytes(&a.shape, v),
+        }
+        .map_err(io)?;
+        zw.write_all(&bytes).map_err(io)?;
+    }
+    let buf = zw
+        .finish()
+        .map_err(|e| io(std::io::Error::other(e)))?
+        .into_inner();
+    crate::storage::write_atomic(path, &buf)
+}
+
+/// Reads every array of an `.npz` (stored or deflated, as `np.savez` and
+/// `np.savez_compressed` write them). Element types other than [`NpyData`]'s, Fortran order and
+/// damaged archives are refused naming the file and the array.
+pub fn read_npz(path: &Path) -> Result<BTreeMap<String, NpyArray>> {
+    let bad = |what: String| Error::bad_input(path, what);
+    let file = std::fs::File::open(path).map_err(|e| bad(format!("cannot read: {e}")))?;
+    let mut za = zip::ZipArchive::new(std::io::BufReader::new(file))
+        .map_err(|e| bad(format!("not an .npz (zip) archive: {e}")))?;
+    let mut out = BTreeMap::new();
+    for i in 0..za.len() {
+        let mut f = za
+            .by_index(i)
+            .map_err(|e| bad(format!("damaged archive entry {i}: {e}")))?;
+        let entry = f
+            .name()
+            .map_err(|e| bad(format!("archive entry {i} has an unreadable name: {e}")))?
+            .to_string();
+        let Some(name) = entry.strip_suffix(".npy") else {
+            continue;
+        };
+        let name = name.to_string();
+        let mut bytes = Vec::new();
+        f.read_to_end(&mut bytes)
+            .map_err(|e| bad(format!("array '{name}': cannot read: {e}")))?;
+        let npy = npyz::NpyFile::new(&bytes[..])
+            .map_err(|e| bad(format!("array '{name}': not a valid .npy: {e}")))?;
+        if npy.order() == npyz::Order::Fortran {
+            return Err(bad(format!(
+                "array '{name}': Fortran order is not supported (save it with np.ascontiguousarray)"
+            )));
+        }
+        let shape = npy.shape().to_vec();
+        let type_str = match npy.dtype() {
+            npyz::DType::Plain(t) => t.to_string(),
+            other => {
+                return Err(bad(format!(
+                    "array '{name}': structured dtype {other:?} is not supported"
+                )));
+            }
+        };
+        let err = |e: std::io::Error| bad(format!("array '{name}': {e}"));
+        let data = match type_str.as_str() {
+            "<f4" => NpyData::F32(npy.into_vec().map_err(err)?),
+            "<f8" => NpyData::F64(npy.into_vec().map_err(err)?),
+            "<u4" => NpyData::U32(npy.into_vec().map_err(err)?),
+            "<i8" => NpyData::I64(npy.into_vec().map_err(err)?),
+            "|u1" => NpyData::U8(npy.into_vec().map_err(err)?),
+            "|b1" => NpyData::Bool(npy.into_vec().map_err(err)?),
+            t => {
+                return Err(bad(format!(
+                    "array '{name}': element type {t} is not one of float32, float64, uint32, int64, uint8, bool"
+                )));
+            }
+        };
+        out.insert(name, NpyArray { shape, data });
+    }
+    Ok(out)
+}
+
+/// The PyTorch module the export ships (`pietra_model.py`).
+pub const PYTORCH_MODULE: &str = include_str!("../python/pietra_model.py");
+
+/// What `pietra export` wrote.
+#[derive(Debug, Clone)]
+pub struct ExportSummary {
+    /// The export folder.
+    pub dir: PathBuf,
+    /// Samples per split (train, val, test).
+    pub samples: [usize; 3],
+    /// The methods whose selected model was exported.
+    pub models: Vec<String>,
+}
+
+/// The safetensors names of a network's parameters, in the model file's visit order, and
+/// whether each is a linear layer's weight (stored transposed: PyTorch's `nn.Linear` keeps
+/// `[out, in]`, burn `[in, out]`).
+pub fn parameter_names(cfg: &crate::model::NetConfig) -> Vec<(String, bool)> {
+    let mut names = Vec::new();
+    let mut mlp = |prefix: &str, layers: usize| {
+        for i in 0..layers {
+            names.push((format!("{prefix}.layers.{i}.weight"), true));
+            names.push((format!("{prefix}.layers.{i}.bias"), false));
+        }
+    };
+    mlp("encoder", cfg.encoder_hidden.len() + 1);
+    for k in 0..4 {
+        mlp(&format!("decoders.{k}"), 2);
+    }
+    names.push(("flow.z0".into(), false));
+    names.push(("flow.a".into(), false));
+    names.push(("flow.b".into(), false));
+    for i in 0..2 {
+        names.push((format!("scaler.layers.{i}.weight"), true));
+        names.push((format!("scaler.layers.{i}.bias"), false));
+    }
+    names
+}
+
+fn transpose(v: &[f32], rows: usize, cols: usize) -> Vec<f32> {
+    let mut t = vec![0.0f32; v.len()];
+    for r in 0..rows {
+        for c in 0..cols {
+            t[c * rows + r] = v[r * cols + c];
+        }
+    }
+    t
+}
+
+/// A network's parameters (burn's visit order, as in the model file) and the training-split
+/// normalisation as safetensors bytes, named for [`PYTORCH_MODULE`]'s `PietraNet`.
+pub fn model_safetensors(
+    net: &crate::model::EvidentialNet,
+    cfg: &crate::model::NetConfig,
+    norm: &(Vec<f32>, Vec<f32>),
+    path: &Path,
+) -> Result<Vec<u8>> {
+    use safetensors::tensor::{Dtype, TensorView};
+    let params = crate::model::parameters(net);
+    let names = parameter_names(cfg);
+    if names.len() != params.len() {
+        return Err(Error::Internal(format!(
+            "the network has {} parameters, the export names {}",
+            params.len(),
+            names.len()
+        )));
+    }
+    let mut owned: Vec<(String, Vec<usize>, Vec<u8>)> = Vec::new();
+    for ((name, linear_weight), (dims, v)) in names.into_iter().zip(params) {
+        let (dims, v) = if linear_weight {
+            (vec![dims[1], dims[0]], transpose(&v, dims[0], dims[1]))
+        } else {
+            (dims, v)
+        };
+        owned.push((name, dims, bytes_of(&v)));
+    }
+    owned.push(("norm_mean".into(), vec![norm.0.len()], bytes_of(&norm.0)));
+    owned.push(("norm_std".into(), vec![norm.1.len()], bytes_of(&norm.1)));
+    let views: Vec<(String, TensorView<'_>)> = owned
+        .iter()
+        .map(|(n, d, b)| {
+            TensorView::new(Dtype::F32, d.clone(), b)
+                .map(|t| (n.clone(), t))
+                .map_err(|e| Error::Internal(format!("safetensors view {n}: {e}")))
+        })
+        .collect::<Result<_>>()?;
+    let meta = std::collections::HashMap::from([("format".to_string(), "pt".to_string())]);
+    safetensors::tensor::serialize(views, Some(meta))
+        .map_err(|e| Error::write(path, std::io::Error::other(e.to_string())))
+}
+
+fn bytes_of(v: &[f32]) -> Vec<u8> {
+    v.iter().flat_map(|x| x.to_le_bytes()).collect()
+}
+
+/// A network and its training-split normalisation (mean, std per feature).
+pub type NetWithNorm = (crate::model::EvidentialNet, (Vec<f32>, Vec<f32>));
+
+/// Reads a network exported by [`model_safetensors`] back (the inverse: names, shapes and the
+/// transposition checked), with its normalisation.
+pub fn read_model_safetensors(
+    bytes: &[u8],
+    cfg: &crate::model::NetConfig,
+    path: &Path,
+) -> Result<NetWithNorm> {
+    use safetensors::tensor::{Dtype, SafeTensors};
+    let st = SafeTensors::deserialize(bytes)
+        .map_err(|e| Error::bad_input(path, format!("not a safetensors file: {e}")))?;
+    let get = |name: &str| -> Result<(Vec<usize>, Vec<f32>)> {
+        let t = st
+            .tensor(name)
+            .map_err(|_| Error::bad_input(path, format!("lacks tensor '{name}'")))?;
+        if t.dtype() != Dtype::F32 {
+            return Err(Error::bad_input(
+                path,
+                format!("tensor '{name}' is {:?}, not F32", t.dtype()),
+            ));
+        }
+        let v = t
+            .data()
+            .chunks_exact(4)
+            .map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]]))
+            .collect();
+        Ok((t.shape().to_vec(), v))
+    };
+    let mut values = Vec::new();
+    for (name, linear_weight) in parameter_names(cfg) {
+        let (dims, v) = get(&name)?;
+        values.push(if linear_weight && dims.len() == 2 {
+            (vec![dims[1], dims[0]], transpose(&v, dims[0], dims[1]))
+        } else {
+            (dims, v)
+        });
+    }
+    let net = crate::model::from_parameters(cfg, values)
+        .map_err(|e| Error::bad_input(path, format!("does not fit the network: {e}")))?;
+    let norm = (get("norm_mean")?.1, get("norm_std")?.1);
+    Ok((net, norm))
+}
+
+/// The README written into the export folder.
+fn readme(sc: &crate::Scenario, samples: [usize; 3], models: &[String]) -> String {
+    let example_model = models
+        .iter()
+        .find(|m| m.as_str() == "PIETRA")
+        .or(models.first())
+        .cloned()
+        .unwrap_or_else(|| "PIETRA".into());
+    format!(
+        r#"# pietra export of scenario '{name}'
+
+Made by `pietra export`; every array is what the harness trains and evaluates on.
+
+- `dataset/train.npz`, `val.npz`, `test.npz` ({tr}, {va}, {te} samples): `features` float32
+  `[n, C, H, W]` (C = elevation m, vegetation flag, vegetation height m; H rows along the heading
+  from the rear, W columns across it from the left), `prior_inputs` float32 `[n, 18]`,
+  `prior_pmf` float32 `[n, 4, B]` (the physics prior), `targets` float32 `[n, 4]` (psi1 linear
+  traction, psi2 angular traction, psi3 |roll| rad, psi4 |pitch| rad), `mask` bool `[n, 4]`
+  (target present), `unevenness` float32 `[n]` (m), `is_id` bool `[n]` (unevenness <= tau),
+  `map_id` uint32, `trial` uint32, `t_s` float32 `[n]`, `pose` float32 `[n, 6]` (x, y, z m,
+  roll, pitch, yaw rad). `dataset.json`: the layout, the prior inputs' names, the bins, tau.
+- `models/<METHOD>.safetensors` (the model navigation uses: the selected sweep point's
+  best-validated seed) with `models/<METHOD>.json` (sizes, prior, log budget, run key);
+  `pietra_model.py`'s `PietraNet` loads it with `load_state_dict` (linear weights `[out, in]`).
+- `predictions/<METHOD>.npz`: the harness's own test-split PMFs `pmf` `[n, 4, B]`, to check a
+  port against.
+
+From inside this folder (needs numpy, torch and safetensors):
+
+```python
+import json, numpy as np, torch
+from safetensors.torch import load_file
+from pietra_model import PietraNet
+
+test = np.load("dataset/test.npz")
+net = PietraNet(json.load(open("models/{m}.json")))
+net.load_state_dict(load_file("models/{m}.safetensors"))
+pmf = net(torch.from_numpy(test["features"][:5]), torch.from_numpy(test["prior_pmf"][:5]))
+print(pmf[:, 0])  # linear-traction PMFs over 12 bins of [0, 1]
+print(np.abs(pmf.detach().numpy() - np.load("predictions/{m}.npz")["pmf"][:5]).max())
+```
+"#,
+        name = sc.scenario.name,
+        tr = samples[0],
+        va = samples[1],
+        te = samples[2],
+        m = example_model,
+    )
+}
+
+/// Runs `pietra export` on the finished stages in `out`: the dataset always; the selected
+/// models and their predictions when `learning/runs.csv` is there.
+pub fn export(sc: &crate::Scenario, out: &Path) -> Result<ExportSummary> {
+    use crate::config::Split;
+    use crate::dataset::{Dataset, N_CHANNELS, N_PRIOR_INPUTS};
+    use crate::prior::{ParamBins, PhysicsPrior};
+    let d = if sc.import.is_some() {
+        crate::dataset::load_imported(sc)?
+    } else {
+        Dataset::load(out, Some(sc.data_fingerprint()))?
+    };
+    let bins = ParamBins::from_config(&sc.dataset);
+    let phys = PhysicsPrior::new(&sc.prior, bins);
+    let data = crate::train::Prepared::new(&d, &bins, &phys);
+    let dir = out.join("export");
+    let layout = &d.index.layout;
+    let (c, h, w) = (N_CHANNELS, layout.n_long, layout.n_lat);
+    let f = layout.len();
+    let b = sc.dataset.n_bins;
+    let s = &d.samples;
+    let mut samples = [0usize; 3];
+    for (k, split) in Split::ALL.iter().enumerate() {
+        let idx: Vec<usize> = (0..s.len()).filter(|&i| d.split[i] == *split).collect();
+        let n = idx.len();
+        samples[k] = n;
+        let rows = |v: &[f32], width: usize| -> Vec<f32> {
+            idx.iter()
+                .flat_map(|&i| v[i * width..(i + 1) * width].iter().copied())
+                .collect()
+        };
+        let arrays = [
+            (
+                "features",
+                NpyArray::f32(&[n, c, h, w], rows(&s.features, f)),
+            ),
+            (
+                "prior_inputs",
+                NpyArray::f32(&[n, N_PRIOR_INPUTS], rows(&s.prior, N_PRIOR_INPUTS)),
+            ),
+            (
+                "prior_pmf",
+                NpyArray::f32(&[n, 4, b], rows(&data.prior, 4 * b)),
+            ),
+            ("targets", NpyArray::f32(&[n, 4], rows(&s.targets, 4))),
+            (
+                "mask",
+                NpyArray::new(
+                    &[n, 4],
+                    NpyData::Bool(
+                        idx.iter()
+                            .flat_map(|&i| (0..4).map(move |k| s.mask[i] & (1 << k) != 0))
+                            .collect(),
+                    ),
+                ),
+            ),
+            ("unevenness", NpyArray::f32(&[n], rows(&s.unevenness, 1))),
+            (
+                "is_id",
+                NpyArray::new(
+                    &[n],
+                    NpyData::Bool(idx.iter().map(|&i| d.is_id(i)).collect()),
+                ),
+            ),
+            (
+                "map_id",
+                NpyArray::new(&[n], NpyData::U32(idx.iter().map(|&i| s.map[i]).collect())),
+            ),
+            (
+                "trial",
+                NpyArray::new(
+                    &[n],
+                    NpyData::U32(idx.iter().map(|&i| s.trial[i]).collect()),
+                ),
+            ),
+            ("t_s", NpyArray::f32(&[n], rows(&s.t_s, 1))),
+            ("pose", NpyArray::f32(&[n, 6], rows(&s.pose, 6))),
+        ];
+        write_npz(
+            &dir.join("dataset").join(format!("{}.npz", split.name())),
+            &arrays,
+        )?;
+    }
+    let desc = serde_json::json!({
+        "scenario": sc.scenario.name,
+        "data_fingerprint": format!("{:016x}", d.index.fingerprint),
+        "features": {
+            "shape": [c, h, w],
+            "channels": ["elevation_m", "vegetation_flag", "vegetation_height_m"],
+            "rows": "along the heading, from the rear",
+            "columns": "across the heading, from the left",
+            "layout": layout,
+        },
+        "prior_inputs": crate::dataset::PriorInputs::NAMES,
+        "targets": ["psi1_linear_traction", "psi2_angular_traction", "psi3_abs_roll_rad", "psi4_abs_pitch_rad"],
+        "bins": bins.0.iter().map(|x| serde_json::json!({"lo": x.lo, "hi": x.hi, "n": x.n})).collect::<Vec<_>>(),
+        "tau_unevenness_m": d.index.tau_unevenness_m,
+        "id_percentile": d.index.id_percentile,
+        "samples": {"train": samples[0], "val": samples[1], "test": samples[2]},
+    });
+    write_json(&dir.join("dataset").join("dataset.json"), &desc)?;
+
+    let mut models = Vec::new();
+    if out.join("learning/runs.csv").exists() {
+        let learn_fp = crate::bench::learning::fingerprint(sc, &d);
+        for (method, key) in crate::bench::navigation::selected_runs(out)? {
+            let sel = crate::bench::navigation::load_selected(out, &key, learn_fp)?;
+            let t = &sel.trained;
+            let name = method.name();
+            let st_path = dir.join("models").join(format!("{name}.safetensors"));
+            let bytes = model_safetensors(&t.net, &t.net_config, &sel.norm, &st_path)?;
+            crate::storage::write_atomic(&st_path, &bytes)?;
+            let prior = match method.prior() {
+                crate::train::PriorKind::Physics => "physics",
+                crate::train::PriorKind::Uniform => "uniform",
+                crate::train::PriorKind::None => "none",
+            };
+            let side = serde_json::json!({
+                "method": name,
+                "key": key,
+                "prior": prior,
+                "evidence_scales": method.evidential() && method.evidence_scales(),
+                "n_prior": b,
+                "log_budget": t.net_config.log_budget(),
+                "min_train_log_q": if t.min_train_log_q.is_finite() { serde_json::json!(t.min_train_log_q) } else { serde_json::Value::Null },
+                "net": t.net_config,
+                "tensors": parameter_names(&t.net_config).into_iter().map(|(n, _)| n).chain(["norm_mean".into(), "norm_std".into()]).collect::<Vec<_>>(),
+            });
+            write_json(&dir.join("models").join(format!("{name}.json")), &side)?;
+            let p = crate::train::predict(t, &data, &data.test);
+            write_npz(
+                &dir.join("predictions").join(format!("{name}.npz")),
+                &[("pmf", NpyArray::f32(&[data.test.len(), 4, b], p.pmf))],
+            )?;
+            models.push(name.to_string());
+        }
+    }
+    crate::storage::write_atomic(&dir.join("pietra_model.py"), PYTORCH_MODULE.as_bytes())?;
+    crate::storage::write_atomic(
+        &dir.join("README.md"),
+        readme(sc, samples, &models).as_bytes(),
+    )?;
+    Ok(ExportSummary {
+        dir,
+        samples,
+        models,
+    })
+}
+
+fn write_json(path: &Path, v: &serde_json::Value) -> Result<()> {
+    let mut text = serde_json::to_string_pretty(v).expect("JSON serialises");
+    text.push('\n');
+    crate::storage::write_atomic(path, text.as_bytes())
+}
