@@ -493,6 +493,8 @@ pub fn export(sc: &crate::Scenario, out: &Path) -> Result<ExportSummary> {
                 "log_budget": t.net_config.log_budget(),
                 "min_train_log_q": if t.min_train_log_q.is_finite() { serde_json::json!(t.min_train_log_q) } else { serde_json::Value::Null },
                 "net": t.net_config,
+                "norm_mean": sel.norm.0,
+                "norm_std": sel.norm.1,
                 "tensors": parameter_names(&t.net_config).into_iter().map(|(n, _)| n).chain(["norm_mean".into(), "norm_std".into()]).collect::<Vec<_>>(),
             });
             write_json(&dir.join("models").join(format!("{name}.json")), &side)?;

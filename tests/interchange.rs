@@ -133,6 +133,10 @@ fn an_exported_model_read_back_predicts_the_exported_pmfs_bit_for_bit() {
         let (net, norm) =
             read_model_safetensors(&std::fs::read(&path).unwrap(), &cfg, &path).unwrap();
         assert_eq!(norm.0.len(), cfg.n_features);
+        // The sidecar carries the same normalisation as the tensors.
+        let side_mean: Vec<f32> = serde_json::from_value(side["norm_mean"].clone()).unwrap();
+        let side_std: Vec<f32> = serde_json::from_value(side["norm_std"].clone()).unwrap();
+        assert_eq!((side_mean, side_std), norm);
         let method = pietra::bench::learning::method_by_name(m).unwrap();
         let t = pietra::train::Trained::from_net(method, net, cfg);
         let p = pietra::train::predict(&t, &data, &data.test);
