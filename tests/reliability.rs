@@ -7,22 +7,9 @@
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
-use std::sync::OnceLock;
 
 mod common;
 use common::*;
-
-/// The finished smoke suite `A` (made once per test binary).
-fn reference() -> &'static Path {
-    static A: OnceLock<(tempfile::TempDir, PathBuf)> = OnceLock::new();
-    &A.get_or_init(|| {
-        let t = tempfile::tempdir().unwrap();
-        let a = t.path().join("A");
-        ok(&stage("run", &a));
-        (t, a)
-    })
-    .1
-}
 
 /// A copy of `A` in a fresh folder.
 fn copy_of_reference() -> (tempfile::TempDir, PathBuf) {

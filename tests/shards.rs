@@ -2,24 +2,11 @@
 //! and two at a time, gives the unsharded run's files byte for byte; missing shards are named;
 //! bad `--shard` values and folders of other settings are refused with exit 2.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::{Command, Output, Stdio};
-use std::sync::OnceLock;
 
 mod common;
 use common::*;
-
-/// The unsharded smoke suite (made once per test binary).
-fn reference() -> &'static Path {
-    static A: OnceLock<(tempfile::TempDir, PathBuf)> = OnceLock::new();
-    &A.get_or_init(|| {
-        let t = tempfile::tempdir().unwrap();
-        let a = t.path().join("A");
-        ok(&stage("run", &a));
-        (t, a)
-    })
-    .1
-}
 
 fn shard_cmd(stage: &str, out: &Path, shard: &str) -> Command {
     let mut c = Command::new(bin());

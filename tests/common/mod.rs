@@ -4,6 +4,7 @@
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
+use std::sync::OnceLock;
 
 pub fn bin() -> &'static str {
     env!("CARGO_BIN_EXE_pietra")
@@ -90,4 +91,16 @@ pub fn expect_exit_2(o: &Output, needle: &str) -> String {
     assert!(err.contains(needle), "stderr should name '{needle}': {err}");
     assert_eq!(err.trim_end().lines().count(), 1, "one line: {err}");
     err
+}
+
+/// The finished smoke suite `pietra run` (made once per test binary).
+pub fn reference() -> &'static Path {
+    static A: OnceLock<(tempfile::TempDir, PathBuf)> = OnceLock::new();
+    &A.get_or_init(|| {
+        let t = tempfile::tempdir().unwrap();
+        let a = t.path().join("A");
+        ok(&stage("run", &a));
+        (t, a)
+    })
+    .1
 }
