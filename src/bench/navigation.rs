@@ -833,42 +833,77 @@ pub fn navigate(
         &sets[i].maps[a]
     };
 
-    // The trials.
-    progress.begin("trials", todo.len() as u64);
-    let fresh: Vec<(usize, TrialResult, u64)> = todo
-        .par_iter()
-        .map(|&i| -> Result<(usize, TrialResult, u64)> {
-            let t = &all[i];
-            let pair = pair_sets[&t.map_id][t.pair];
-            let (r, _) = run_trial(sc, &terrains[&t.map_id], set_of(t), t, pair, key_of(t), 0);
-            save_trial(&trial_path(out, t), &r, fp_of(t))?;
-            progress.advance("trials", 1);
-            let steps = (r.duration_s as f64 / sc.sim.dt_s).round() as u64;
-            Ok((i, r, steps))
-        })
-        .collect::<Result<_>>()?;
-    progress.end("trials");
-    let ran = fresh.len();
-    let physics_steps = fresh.iter().map(|f| f.2).sum();
-    let mut results = loaded;
-    for (i, r, _) in fresh {
-        results[i] = Some(r);
-    }
-    let results: Vec<TrialResult> = results.into_iter().flatten().collect();
-
-    // Recordings: the trial again with tracing (deterministic: it must match its stored result).
-    let jobs: Vec<RecordJob<'_>> = to_record
-        .iter()
-        .map(|t| RecordJob {
+    let job_of = |i: usize| {
+        let t = &to_record[i];
+        RecordJob {
             trial: t,
             terrain: &terrains[&t.map_id],
             cmap: set_of(t),
             pair: pair_sets[&t.map_id][t.pair],
             model_key: key_of(t),
             tie: recording_tie(t, fp_of(t), n.record_rollouts),
+        }
+    };
+
+    // The trials. A trial to record is traced and recorded as it runs (tracing only observes).
+    progress.begin("trials", todo.len() as u64);
+    let fresh: Vec<(usize, TrialResult, u64, Option<PathBuf>)> = todo
+        .par_iter()
+        .map(|&i| -> Result<(usize, TrialResult, u64, Option<PathBuf>)> {
+            let t = &all[i];
+            let pair = pair_sets[&t.map_id][t.pair];
+            let record = to_record.iter().position(|r| r == t);
+            let trace = if record.is_some() {
+                n.record_rollouts
+            } else {
+                0
+            };
+            let (r, traces) = run_trial(
+                sc,
+                &terrains[&t.map_id],
+                set_of(t),
+                t,
+                pair,
+                key_of(t),
+                trace,
+            );
+            save_trial(&trial_path(out, t), &r, fp_of(t))?;
+            let recording = match record {
+                Some(k) => Some(write_job(sc, out, &job_of(k), &r, &traces)?),
+                None => None,
+            };
+            progress.advance("trials", 1);
+            let steps = (r.duration_s as f64 / sc.sim.dt_s).round() as u64;
+            Ok((i, r, steps, recording))
+        })
+        .collect::<Result<_>>()?;
+    progress.end("trials");
+    let ran = fresh.len();
+    let physics_steps = fresh.iter().map(|f| f.2).sum();
+    let mut recorded: BTreeMap<String, PathBuf> = BTreeMap::new();
+    let mut results = loaded;
+    for (i, r, _, recording) in fresh {
+        if let Some(p) = recording {
+            recorded.insert(all[i].key(), p);
+        }
+        results[i] = Some(r);
+    }
+    let results: Vec<TrialResult> = results.into_iter().flatten().collect();
+
+    // Recordings of trials that were not run now: the trial again with tracing (deterministic:
+    // it must match its stored result).
+    let jobs: Vec<RecordJob<'_>> = (0..to_record.len())
+        .filter(|&k| !recorded.contains_key(&to_record[k].key()))
+        .map(job_of)
+        .collect();
+    let mut again = record_trials(sc, out, &jobs, &results)?.into_iter();
+    let recordings = to_record
+        .iter()
+        .map(|t| match recorded.remove(&t.key()) {
+            Some(p) => p,
+            None => again.next().expect("one recording per job"),
         })
         .collect();
-    let recordings = record_trials(sc, out, &jobs, &results)?;
 
     Ok(NavOutcome {
         results,
@@ -918,19 +953,30 @@ fn record_trials(
                     t.key()
                 )));
             }
-            let path = recording_path(out, t);
-            write_recording(
-                &path,
-                j.terrain,
-                j.cmap,
-                &r,
-                &traces,
-                n.goal_radius_m,
-                j.tie,
-            )?;
-            Ok(path)
+            write_job(sc, out, j, &r, &traces)
         })
         .collect()
+}
+
+/// Writes job `j`'s recording from its trial's result and traces; returns its path.
+fn write_job(
+    sc: &Scenario,
+    out: &Path,
+    j: &RecordJob<'_>,
+    r: &TrialResult,
+    traces: &[PlanTrace],
+) -> Result<PathBuf> {
+    let path = recording_path(out, j.trial);
+    write_recording(
+        &path,
+        j.terrain,
+        j.cmap,
+        r,
+        traces,
+        sc.navigation.goal_radius_m,
+        j.tie,
+    )?;
+    Ok(path)
 }
 
 /// What a trial's recording is tied to: the trial, its source's fingerprint and the number of
