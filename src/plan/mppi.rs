@@ -115,6 +115,8 @@ pub struct Mppi {
     sampled_nominal: Vec<[f32; 2]>,
     /// Perturbations `[rollout][step][2]` after clipping.
     eps: Vec<[f32; 2]>,
+    /// One rollout's standard normal draws, `[horizon]` (speed, steering).
+    z: Vec<[f32; 2]>,
     costs: Vec<f32>,
     /// Weighted perturbation sum per step (f64).
     update: Vec<[f64; 2]>,
@@ -129,11 +131,13 @@ impl Mppi {
         let eps = vec![[0.0; 2]; cfg.n_rollouts * cfg.horizon];
         let costs = vec![0.0; cfg.n_rollouts];
         let update = vec![[0.0; 2]; cfg.horizon];
+        let z = vec![[0.0; 2]; cfg.horizon];
         Mppi {
             cfg,
             nominal,
             sampled_nominal,
             eps,
+            z,
             costs,
             update,
             rng: Rng::seed_from_u64(seed),
@@ -409,24 +413,28 @@ impl Mppi {
         let [sv, sd] = self.cfg.noise_std;
         let a = self.cfg.noise_correlation;
         let b = (1.0 - a * a).max(0.0).sqrt();
-        for k in 0..k_n {
+        let (rng, z) = (&mut self.rng, &mut self.z);
+        for eps in self.eps.chunks_exact_mut(h.max(1)) {
+            // The rollout's draws first (the same stream order: step by step, speed then
+            // steering), then the filter over them: two tight loops instead of one whose
+            // sampler spills the filter's registers.
+            for zt in z.iter_mut() {
+                *zt = [StandardNormal.sample(rng), StandardNormal.sample(rng)];
+            }
             let (mut n0, mut n1) = (0.0f32, 0.0f32);
-            for t in 0..h {
-                let (z0, z1): (f32, f32) = (
-                    StandardNormal.sample(&mut self.rng),
-                    StandardNormal.sample(&mut self.rng),
-                );
+            for (t, ((e, &[z0, z1]), &[v0, d0])) in
+                eps.iter_mut().zip(z.iter()).zip(&self.nominal).enumerate()
+            {
                 // AR(1): stationary with unit variance.
                 (n0, n1) = if t == 0 {
                     (z0, z1)
                 } else {
                     (a * n0 + b * z0, a * n1 + b * z1)
                 };
-                let [v0, d0] = self.nominal[t];
                 // Store the perturbation that survives clipping, so the update stays in bounds.
                 let v = (v0 + sv * n0).clamp(0.0, vmax);
                 let d = (d0 + sd * n1).clamp(-dmax, dmax);
-                self.eps[k * h + t] = [v - v0, d - d0];
+                *e = [v - v0, d - d0];
             }
         }
         self.sampled_nominal.copy_from_slice(&self.nominal);
@@ -760,6 +768,45 @@ mod tests {
                 (s - s0).abs() < 1e-6 && (c - c0).abs() < 1e-6,
                 "sin_cos {x}"
             );
+        }
+    }
+
+    #[test]
+    fn the_perturbations_are_the_interleaved_draws_of_the_seed() {
+        // The sampler draws a rollout's normals before filtering them; the perturbations must
+        // be exactly those of drawing and filtering step by step (the stream every result was
+        // made with), also on the second solve around a moved nominal.
+        let map = CvarMap::uniform(60, 60, 0.5, 13, [0.8, 0.9, 0.0, 0.0]);
+        let cfg = MppiConfig::default();
+        let mut m = Mppi::new(cfg.clone(), 11);
+        let mut rng = Rng::seed_from_u64(11);
+        let (k_n, h) = (cfg.n_rollouts, cfg.horizon);
+        let [sv, sd] = cfg.noise_std;
+        let a = cfg.noise_correlation;
+        let b = (1.0 - a * a).max(0.0).sqrt();
+        for _ in 0..2 {
+            let nominal = m.nominal.clone();
+            m.solve(&map, [5.0, 5.0, 0.0], [25.0, 20.0]);
+            for k in 0..k_n {
+                let (mut n0, mut n1) = (0.0f32, 0.0f32);
+                for (t, &[v0, d0]) in nominal.iter().enumerate() {
+                    let z0: f32 = StandardNormal.sample(&mut rng);
+                    let z1: f32 = StandardNormal.sample(&mut rng);
+                    (n0, n1) = if t == 0 {
+                        (z0, z1)
+                    } else {
+                        (a * n0 + b * z0, a * n1 + b * z1)
+                    };
+                    let v = (v0 + sv * n0).clamp(0.0, cfg.v_max);
+                    let d = (d0 + sd * n1).clamp(-cfg.delta_max_rad, cfg.delta_max_rad);
+                    let e = m.eps[k * h + t];
+                    assert_eq!(
+                        [e[0].to_bits(), e[1].to_bits()],
+                        [(v - v0).to_bits(), (d - d0).to_bits()],
+                        "rollout {k} step {t}"
+                    );
+                }
+            }
         }
     }
 
