@@ -847,9 +847,9 @@ pub fn navigate(
 
     // The trials. A trial to record is traced and recorded as it runs (tracing only observes).
     progress.begin("trials", todo.len() as u64);
-    let fresh: Vec<(usize, TrialResult, u64, Option<PathBuf>)> = todo
+    let fresh: Vec<(usize, TrialResult, u64)> = todo
         .par_iter()
-        .map(|&i| -> Result<(usize, TrialResult, u64, Option<PathBuf>)> {
+        .map(|&i| -> Result<(usize, TrialResult, u64)> {
             let t = &all[i];
             let pair = pair_sets[&t.map_id][t.pair];
             let record = to_record.iter().position(|r| r == t);
@@ -868,24 +868,19 @@ pub fn navigate(
                 trace,
             );
             save_trial(&trial_path(out, t), &r, fp_of(t))?;
-            let recording = match record {
-                Some(k) => Some(write_job(sc, out, &job_of(k), &r, &traces)?),
-                None => None,
-            };
+            if let Some(k) = record {
+                write_job(sc, out, &job_of(k), &r, &traces)?;
+            }
             progress.advance("trials", 1);
             let steps = (r.duration_s as f64 / sc.sim.dt_s).round() as u64;
-            Ok((i, r, steps, recording))
+            Ok((i, r, steps))
         })
         .collect::<Result<_>>()?;
     progress.end("trials");
     let ran = fresh.len();
     let physics_steps = fresh.iter().map(|f| f.2).sum();
-    let mut recorded: BTreeMap<String, PathBuf> = BTreeMap::new();
     let mut results = loaded;
-    for (i, r, _, recording) in fresh {
-        if let Some(p) = recording {
-            recorded.insert(all[i].key(), p);
-        }
+    for (i, r, _) in fresh {
         results[i] = Some(r);
     }
     let results: Vec<TrialResult> = results.into_iter().flatten().collect();
@@ -893,17 +888,11 @@ pub fn navigate(
     // Recordings of trials that were not run now: the trial again with tracing (deterministic:
     // it must match its stored result).
     let jobs: Vec<RecordJob<'_>> = (0..to_record.len())
-        .filter(|&k| !recorded.contains_key(&to_record[k].key()))
+        .filter(|&k| !todo.iter().any(|&i| all[i] == to_record[k]))
         .map(job_of)
         .collect();
-    let mut again = record_trials(sc, out, &jobs, &results)?.into_iter();
-    let recordings = to_record
-        .iter()
-        .map(|t| match recorded.remove(&t.key()) {
-            Some(p) => p,
-            None => again.next().expect("one recording per job"),
-        })
-        .collect();
+    record_trials(sc, out, &jobs, &results)?;
+    let recordings = to_record.iter().map(|t| recording_path(out, t)).collect();
 
     Ok(NavOutcome {
         results,
@@ -926,16 +915,16 @@ struct RecordJob<'a> {
 }
 
 /// Runs each job's trial again with tracing, checks it against its stored result (a trial is
-/// deterministic), and writes its recording; returns the recordings' paths.
+/// deterministic), and writes its recording.
 fn record_trials(
     sc: &Scenario,
     out: &Path,
     jobs: &[RecordJob<'_>],
     results: &[TrialResult],
-) -> Result<Vec<PathBuf>> {
+) -> Result<()> {
     let n = &sc.navigation;
     jobs.par_iter()
-        .map(|j| -> Result<PathBuf> {
+        .map(|j| -> Result<()> {
             let t = j.trial;
             let (r, traces) = run_trial(
                 sc,
@@ -958,25 +947,23 @@ fn record_trials(
         .collect()
 }
 
-/// Writes job `j`'s recording from its trial's result and traces; returns its path.
+/// Writes job `j`'s recording (at [`recording_path`]) from its trial's result and traces.
 fn write_job(
     sc: &Scenario,
     out: &Path,
     j: &RecordJob<'_>,
     r: &TrialResult,
     traces: &[PlanTrace],
-) -> Result<PathBuf> {
-    let path = recording_path(out, j.trial);
+) -> Result<()> {
     write_recording(
-        &path,
+        &recording_path(out, j.trial),
         j.terrain,
         j.cmap,
         r,
         traces,
         sc.navigation.goal_radius_m,
         j.tie,
-    )?;
-    Ok(path)
+    )
 }
 
 /// What a trial's recording is tied to: the trial, its source's fingerprint and the number of
