@@ -92,6 +92,36 @@ fn map_rotation(q: Quat) -> Mat3 {
 const STEER_STIFFNESS: f32 = 2_000.0;
 const STEER_DAMPING: f32 = 90.0;
 
+/// Inserts the chassis: a dynamic box of the car's size and mass at `pose`, never asleep.
+fn spawn_chassis(
+    pw: &mut PhysicsWorld,
+    cfg: &VehicleConfig,
+    pose: Pose,
+    groups: InteractionGroups,
+) -> RigidBodyHandle {
+    let chassis = pw.bodies.insert(
+        RigidBodyBuilder::dynamic()
+            .pose(pose)
+            .can_sleep(false)
+            .build(),
+    );
+    let half = Vector::new(
+        cfg.chassis_length_m as f32 / 2.0,
+        cfg.chassis_height_m as f32 / 2.0,
+        cfg.chassis_width_m as f32 / 2.0,
+    );
+    pw.colliders.insert_with_parent(
+        ColliderBuilder::cuboid(half.x, half.y, half.z)
+            .mass(cfg.chassis_mass_kg as f32)
+            .friction(cfg.friction as f32)
+            .friction_combine_rule(CoefficientCombineRule::Min)
+            .collision_groups(groups),
+        chassis,
+        &mut pw.bodies,
+    );
+    chassis
+}
+
 impl Car {
     /// Adds a car to `world`, at rest, with its wheels just above the terrain at map pose
     /// `(x, y, yaw)`; `ground_h` gives the terrain height at a map point.
@@ -117,25 +147,11 @@ impl Car {
         let pw = &mut world.pw;
         let groups = InteractionGroups::new(CAR, GROUND, InteractionTestMode::And);
 
-        let chassis = pw.bodies.insert(
-            RigidBodyBuilder::dynamic()
-                .pose(Pose::from_parts(to_rapier(x_m, y_m, z0), rot))
-                .can_sleep(false)
-                .build(),
-        );
-        let half = Vector::new(
-            cfg.chassis_length_m as f32 / 2.0,
-            cfg.chassis_height_m as f32 / 2.0,
-            cfg.chassis_width_m as f32 / 2.0,
-        );
-        pw.colliders.insert_with_parent(
-            ColliderBuilder::cuboid(half.x, half.y, half.z)
-                .mass(cfg.chassis_mass_kg as f32)
-                .friction(cfg.friction as f32)
-                .friction_combine_rule(CoefficientCombineRule::Min)
-                .collision_groups(groups),
-            chassis,
-            &mut pw.bodies,
+        let chassis = spawn_chassis(
+            pw,
+            cfg,
+            Pose::from_parts(to_rapier(x_m, y_m, z0), rot),
+            groups,
         );
 
         // Small links between chassis and wheel need mass and inertia of their own: 2 kg and

@@ -333,18 +333,7 @@ pub fn run_episode(
             end = EndReason::AttitudeLimit;
             break;
         }
-        let (cy, sy) = (state.rpy_rad[2].cos(), state.rpy_rad[2].sin());
-        let m = trials.edge_margin_m;
-        let off_map = [(1.0, 1.0), (1.0, -1.0), (-1.0, 1.0), (-1.0, -1.0)]
-            .iter()
-            .any(|(a, b)| {
-                let (f, l) = (a * half_l, b * half_w);
-                let (x, y) = (
-                    state.pos_m[0] + f * cy - l * sy,
-                    state.pos_m[1] + f * sy + l * cy,
-                );
-                x < m || y < m || x > map.size_x_m() - m || y > map.size_y_m() - m
-            });
+        let off_map = footprint_off_map(&state, (half_l, half_w), trials.edge_margin_m, map);
         if off_map {
             end = EndReason::LeftMap;
             break;
@@ -375,4 +364,22 @@ pub fn run_episode(
             None
         },
     }
+}
+
+/// Whether a corner of the footprint (`half` = half length, half width) lies within `margin` of
+/// the map's edge or beyond it.
+fn footprint_off_map(state: &CarState, half: (f64, f64), margin: f64, map: &Map) -> bool {
+    let (half_l, half_w) = half;
+    let (cy, sy) = (state.rpy_rad[2].cos(), state.rpy_rad[2].sin());
+    let m = margin;
+    [(1.0, 1.0), (1.0, -1.0), (-1.0, 1.0), (-1.0, -1.0)]
+        .iter()
+        .any(|(a, b)| {
+            let (f, l) = (a * half_l, b * half_w);
+            let (x, y) = (
+                state.pos_m[0] + f * cy - l * sy,
+                state.pos_m[1] + f * sy + l * cy,
+            );
+            x < m || y < m || x > map.size_x_m() - m || y > map.size_y_m() - m
+        })
 }
