@@ -446,7 +446,8 @@ fn run_report(sc: &Scenario, out: &Path) -> Result<()> {
         let dir = out.join("learning");
         report::validate::runs_csv(sc, &dir)?;
         report::validate::priors_csv(sc, &dir)?;
-        report::validate::binned_csv(&dir)?;
+        report::validate::external_csv(sc, &dir)?;
+        report::validate::binned_csv(sc, &dir)?;
     }
     let calibrated = sc.arena.is_some() && out.join("arena/vehicle_calibration.csv").exists();
     if calibrated {
@@ -487,7 +488,7 @@ fn run_report(sc: &Scenario, out: &Path) -> Result<()> {
         ]);
     }
     if out.join("navigation/trials.csv").exists() {
-        report::summary_from_csv(&out.join("navigation"))?;
+        report::summary_from_csv(&out.join("navigation"), &sc.known_nav_methods())?;
         done.extend(["navigation/summary.csv", "navigation/navigation.png"]);
     }
     if calibrated {
@@ -495,7 +496,7 @@ fn run_report(sc: &Scenario, out: &Path) -> Result<()> {
         done.push("arena/vehicle_calibration.png");
     }
     if out.join("arena/trials.csv").exists() {
-        report::arena_report::summary_from_csv(&out.join("arena"))?;
+        report::arena_report::summary_from_csv(&out.join("arena"), &sc.known_nav_methods())?;
         done.extend(["arena/summary.csv", "arena/arena.png"]);
     }
     if done.is_empty() {

@@ -19,6 +19,7 @@ pub mod budget;
 pub mod cli;
 pub mod dataset;
 pub mod export;
+pub mod external;
 pub mod loss;
 pub mod model;
 pub mod npz;

@@ -16,6 +16,7 @@ use crate::error::{Error, Result};
 
 mod dataset;
 mod learning;
+mod models;
 mod navigation;
 mod sim;
 mod terrain;
@@ -23,6 +24,7 @@ mod terrain;
 pub use crate::method::NAV_METHODS;
 pub use dataset::{DatasetConfig, ImportConfig, PriorConfig, PriorValues};
 pub use learning::{LearningConfig, LearningPoint};
+pub use models::{AVOID_SUFFIX, ModelConfig, ModelKind};
 pub use navigation::{NavigationConfig, RecordSpec, RerunConfig};
 pub use sim::{SimConfig, TrialConfig, VegetationConfig, VehicleConfig};
 pub use terrain::{ArenaConfig, CalibrationConfig, TerrainConfig, UserMapConfig};
@@ -73,6 +75,10 @@ pub struct Scenario {
     /// stages that need the simulator refuse to run.
     #[serde(default)]
     pub import: Option<ImportConfig>,
+    /// Traversability models a user brings as ONNX files: each gets a row in the learning
+    /// tables and may be named in `navigation.methods`.
+    #[serde(default)]
+    pub models: Vec<ModelConfig>,
     /// Where the file was read from (not part of the file).
     #[serde(skip)]
     pub source: PathBuf,
@@ -304,6 +310,7 @@ impl Scenario {
             self.validate_arena(&c, a)?;
         }
         self.validate_import(&c)?;
+        self.validate_models(&c)?;
         self.validate_navigation(&c)
     }
 

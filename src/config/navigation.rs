@@ -164,11 +164,12 @@ impl super::Scenario {
                 format!("at most {} values", bounds::ALPHAS),
             ));
         }
+        let known = self.known_nav_methods();
         for (i, m) in n.methods.iter().enumerate() {
-            if !NAV_METHODS.contains(&m.as_str()) {
+            if !known.contains(m) {
                 return Err(c.err(
                     &format!("navigation.methods[{i}]"),
-                    format!("unknown method \"{m}\" ({})", NAV_METHODS.join(", ")),
+                    format!("unknown method \"{m}\" ({})", known.join(", ")),
                 ));
             }
         }
@@ -346,7 +347,11 @@ impl super::Scenario {
         let file = self.source.display().to_string();
         for (i, m) in self.navigation.methods.iter().enumerate() {
             let model = m.strip_suffix("+avoid").unwrap_or(m);
-            if !model.ends_with(" prior") && !self.learning.methods.iter().any(|x| x == model) {
+            let user = self.user_nav_method(m).is_some();
+            if !user
+                && !model.ends_with(" prior")
+                && !self.learning.methods.iter().any(|x| x == model)
+            {
                 return Err(Error::config(
                     &file,
                     format!("navigation.methods[{i}]"),

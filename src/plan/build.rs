@@ -51,9 +51,67 @@ pub fn cvar_maps(
             .map(|&a| CvarMap::from_pmfs(nx, ny, cell_m, n_yaw, &pmf, &phys.bins, a))
             .collect();
     }
-    // Features (normalised) and prior inputs, row by row in parallel, each row written in
-    // place into its slice of the matrices.
-    let (mean, std) = model.norm;
+    let inputs = map_inputs(terrain, layout, vehicle, phys, (cell_m, n_yaw), model.norm);
+    let grid = inputs.grid;
+    let (pmf, log_q) = match model.trained {
+        None => (inputs.prior, None),
+        Some(t) => {
+            let data = Prepared::unlabelled(inputs.x, f, inputs.prior, b, model.norm.clone());
+            let idx: Vec<usize> = (0..inputs.n).collect();
+            let p = predict(t, &data, &idx);
+            (p.pmf, Some(p.log_q))
+        }
+    };
+    maps_from_pmfs(
+        grid,
+        &pmf,
+        phys,
+        alphas,
+        model.ood_log_q.zip(log_q.as_deref()),
+    )
+}
+
+/// The cell grid of a map's CVaR maps.
+#[derive(Debug, Clone, Copy)]
+pub struct MapGrid {
+    /// Cells along x.
+    pub nx: usize,
+    /// Cells along y.
+    pub ny: usize,
+    /// Cell size.
+    pub cell_m: f64,
+    /// Heading bins.
+    pub n_yaw: usize,
+}
+
+/// What a model is fed at every (cell, heading) slot of a map, slot `(iy * nx + ix) * n_yaw +
+/// k`: the features (normalised with `norm`; raw with the identity) and the physics prior.
+pub struct MapInputs {
+    /// Slots.
+    pub n: usize,
+    /// The grid.
+    pub grid: MapGrid,
+    /// Features `[n, F]`.
+    pub x: Vec<f32>,
+    /// Physics-prior PMFs `[n, 4, B]`.
+    pub prior: Vec<f32>,
+}
+
+/// The features and physics-prior PMFs of every cell centre of `terrain` at `n_yaw` headings
+/// (`grid` = (cell size, heading bins)), row by row in parallel, each row written in place.
+pub fn map_inputs(
+    terrain: &Map,
+    layout: &FeatureLayout,
+    vehicle: &VehicleConfig,
+    phys: &PhysicsPrior,
+    (cell_m, n_yaw): (f64, usize),
+    norm: &(Vec<f32>, Vec<f32>),
+) -> MapInputs {
+    let nx = (terrain.size_x_m() / cell_m).floor() as usize;
+    let ny = (terrain.size_y_m() / cell_m).floor() as usize;
+    let f = layout.len();
+    let b = phys.n_bins();
+    let (mean, std) = norm;
     let n = nx * ny * n_yaw;
     let mut x = vec![0.0f32; n * f];
     let mut prior_inputs_all = vec![0.0f32; n * N_PRIOR_INPUTS];
@@ -81,21 +139,34 @@ pub fn cvar_maps(
     }
     let mut prior = vec![0.0f32; n * 4 * b];
     phys.pmfs_batch(&prior_inputs_all, &mut prior);
-    let (pmf, log_q) = match model.trained {
-        None => (prior, None),
-        Some(t) => {
-            let data = Prepared::unlabelled(x, f, prior, b, model.norm.clone());
-            let idx: Vec<usize> = (0..n).collect();
-            let p = predict(t, &data, &idx);
-            (p.pmf, Some(p.log_q))
-        }
-    };
+    MapInputs {
+        n,
+        grid: MapGrid {
+            nx,
+            ny,
+            cell_m,
+            n_yaw,
+        },
+        x,
+        prior,
+    }
+}
+
+/// One CVaR map per risk level of the slots' PMFs (`[n, 4, B]`); with `ood` = (threshold,
+/// per-slot scores) a slot scoring below the threshold is flagged OOD.
+pub fn maps_from_pmfs(
+    g: MapGrid,
+    pmf: &[f32],
+    phys: &PhysicsPrior,
+    alphas: &[f32],
+    ood: Option<(f64, &[f32])>,
+) -> Vec<CvarMap> {
     alphas
         .iter()
         .map(|&a| {
-            let mut m = CvarMap::from_pmfs(nx, ny, cell_m, n_yaw, &pmf, &phys.bins, a);
-            if let (Some(th), Some(lq)) = (model.ood_log_q, &log_q) {
-                m.ood = lq.iter().map(|&q| u8::from((q as f64) < th)).collect();
+            let mut m = CvarMap::from_pmfs(g.nx, g.ny, g.cell_m, g.n_yaw, pmf, &phys.bins, a);
+            if let Some((th, score)) = ood {
+                m.ood = score.iter().map(|&q| u8::from((q as f64) < th)).collect();
             }
             m
         })

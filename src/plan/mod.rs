@@ -10,7 +10,7 @@ mod cvar_map;
 mod driver;
 mod mppi;
 
-pub use build::{MapModel, cvar_maps};
+pub use build::{MapGrid, MapInputs, MapModel, cvar_maps, map_inputs, maps_from_pmfs};
 pub use cvar_map::CvarMap;
 pub use driver::{MppiDriver, PlanStep, PlanTrace};
 pub use mppi::{Mppi, MppiConfig};

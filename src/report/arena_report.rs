@@ -12,7 +12,7 @@ use super::figures::{NavSeries, draw_navigation};
 use super::schema::{ARENA_TRIALS, names};
 use super::table::{Table, f, mean_std};
 use crate::bench::navigation::TrialResult;
-use crate::config::{ArenaConfig, NAV_METHODS, Scenario};
+use crate::config::{ArenaConfig, Scenario};
 use crate::error::{Error, Result};
 use crate::sim::EndReason;
 use crate::storage::CsvFile;
@@ -114,7 +114,7 @@ pub fn write_arena_report(sc: &Scenario, out: &Path, results: &[TrialResult]) ->
     }
     t.write(&dir.join("trials.csv"))?;
     draw_representative(sc, a, out, results)?;
-    summary_from_csv(&dir)
+    summary_from_csv(&dir, &sc.known_nav_methods())
 }
 
 /// `arena/paths.png`: the test arenas with the shortest and the tallest bushes, every method's
@@ -175,7 +175,7 @@ fn draw_representative(
 
 /// `arena/summary.csv` and `arena.png` from `arena/trials.csv` alone (used by `navigate` and
 /// `report`); returns a printable summary.
-pub fn summary_from_csv(dir: &Path) -> Result<String> {
+pub fn summary_from_csv(dir: &Path, order: &[String]) -> Result<String> {
     let csv = CsvFile::read(&dir.join("trials.csv"))?;
     let (cm, ce, ct, cr) = (
         csv.col("method")?,
@@ -193,7 +193,7 @@ pub fn summary_from_csv(dir: &Path) -> Result<String> {
     let mut groups: BTreeMap<(usize, String), Acc> = BTreeMap::new();
     for (line, row) in csv.rows.iter().enumerate() {
         let m = row[cm].clone();
-        let order = NAV_METHODS.iter().position(|x| *x == m).ok_or_else(|| {
+        let order = order.iter().position(|x| *x == m).ok_or_else(|| {
             Error::bad_input(
                 &csv.path,
                 format!("line {}: unknown method '{m}'", line + 2),

@@ -12,6 +12,7 @@ use super::table::{Table, f, mean_std};
 use crate::bench::learning::{
     ALPHAS, EvidenceStats, LearnOutcome, RunResult, learned, selected_points,
 };
+use crate::config::ModelKind;
 use crate::error::Result;
 use crate::storage::{CsvFile, write_atomic};
 use crate::train::Method;
@@ -64,6 +65,8 @@ pub struct TableRow {
     /// validation ID median log evidence at least ln(2 n_prior) and validation error at most
     /// 80 % of the prior's) and seeds in all.
     pub learned: Option<(usize, usize)>,
+    /// A user model's row (`[[models]]`): one evaluation, no seeds.
+    pub external: bool,
 }
 
 /// A table's rows.
@@ -148,6 +151,11 @@ fn write_table(dir: &Path, stem: &str, title: &str, rows: &[TableRow]) -> Result
     );
     for row in rows {
         let (name, r, q) = (&row.name, &row.mean, &row.sum);
+        let shown = if row.external {
+            format!("{name} (external)")
+        } else {
+            name.clone()
+        };
         let (learned, n_seeds) = match row.learned {
             Some((l, n)) => (l.to_string(), n.to_string()),
             None => ("nan".to_string(), "nan".to_string()),
@@ -167,7 +175,7 @@ fn write_table(dir: &Path, stem: &str, title: &str, rows: &[TableRow]) -> Result
             .learned
             .map_or("-".to_string(), |(l, n)| format!("{l} / {n}"));
         md.push_str(&format!(
-            "| {name} | {:.3} +- {:.3} | {:.3} +- {:.3} | {:.3} +- {:.3} | {:.2} +- {:.2} | {:.2} +- {:.2} | {:.2} +- {:.2} | {} | {} | {} | {seeds} |\n",
+            "| {shown} | {:.3} +- {:.3} | {:.3} +- {:.3} | {:.3} +- {:.3} | {:.2} +- {:.2} | {:.2} +- {:.2} | {:.2} +- {:.2} | {} | {} | {} | {seeds} |\n",
             r[0].0, r[0].1, r[1].0, r[1].1, r[2].0, r[2].1, q[0].0, q[0].1, q[1].0, q[1].1, q[2].0, q[2].1, p[0], p[1], p[2]
         ));
     }
@@ -188,6 +196,8 @@ pub fn tables_from_csv(dir: &Path, n_bins: usize) -> Result<(TableRows, TableRow
         }
     }
     t1.extend(prior_rows(&dir.join("priors.csv"))?);
+    let external = external_rows(dir)?;
+    t1.extend(external.iter().cloned());
     let mut t2 = Vec::new();
     for (name, m) in [
         ("PP+UPI", Method::Pietra),
@@ -205,6 +215,7 @@ pub fn tables_from_csv(dir: &Path, n_bins: usize) -> Result<(TableRows, TableRow
         t2.push(pio);
         t2.push(ev);
     }
+    t2.extend(external);
     write_table(dir, "table1", "Table 1: learning benchmark", &t1)?;
     write_table(dir, "table2", "Table 2: ablation w.r.t. EVORA", &t2)?;
     Ok((t1, t2))
@@ -276,6 +287,7 @@ impl<'a> Selected<'a> {
             sum: [(f64::NAN, f64::NAN); 3],
             psi: [f64::NAN; 4],
             learned: None,
+            external: false,
         };
         for (j, &col) in cols.iter().enumerate() {
             out.mean[j] = self.stats(rows, col)?;
@@ -303,6 +315,20 @@ impl<'a> Selected<'a> {
 
 /// The priors' rows of Table 1 from `priors.csv` (no seeds: std 0).
 fn prior_rows(pp: &Path) -> Result<Vec<TableRow>> {
+    single_rows(pp, false)
+}
+
+/// The user models' rows from `external.csv` (none without the file: no `[[models]]`).
+fn external_rows(dir: &Path) -> Result<Vec<TableRow>> {
+    let p = dir.join(EXTERNAL_FILE);
+    if !p.exists() {
+        return Ok(Vec::new());
+    }
+    single_rows(&p, true)
+}
+
+/// Rows of one evaluation each (no seeds: std 0) from a file with `priors.csv`'s error columns.
+fn single_rows(pp: &Path, external: bool) -> Result<Vec<TableRow>> {
     let priors = CsvFile::read(pp)?;
     let pc = |n: &str| priors.col(n);
     let (pm, mean_c, sum_c, psi_c) = (
@@ -319,6 +345,7 @@ fn prior_rows(pp: &Path) -> Result<Vec<TableRow>> {
             sum: [(0.0, 0.0); 3],
             psi: [0.0; 4],
             learned: None,
+            external,
         };
         for j in 0..3 {
             row.mean[j] = (priors.num(&r[mean_c[j]])?, 0.0);
@@ -398,6 +425,7 @@ pub fn write_learning_report(out: &Path, o: &LearnOutcome) -> Result<String> {
     let dir = out.join("learning");
     write_runs_csv(&dir, o)?;
     write_priors_csv(&dir, o)?;
+    write_external_csv(&dir, o)?;
     let (t1, t2) = tables_from_csv(&dir, o.n_bins)?;
     evidence_from_csv(&dir, o.n_bins)?;
     let selected = selected_runs(o);
@@ -521,6 +549,61 @@ fn write_priors_csv(dir: &Path, o: &LearnOutcome) -> Result<()> {
     Ok(())
 }
 
+/// The user models' table file in `learning/`.
+pub const EXTERNAL_FILE: &str = "external.csv";
+
+/// `external.csv`'s columns: `priors.csv`'s errors, then what identifies the model.
+pub const EXTERNAL_COLUMNS: [&str; 15] = [
+    "method",
+    "overall",
+    "id",
+    "ood",
+    "overall_sum",
+    "id_sum",
+    "ood_sum",
+    "psi1",
+    "psi2",
+    "psi3",
+    "psi4",
+    "kind",
+    "onnx_fnv1a64",
+    "val_error",
+    "val_log_n_median",
+];
+
+/// `external.csv`: one row per user model; without `[[models]]` no file (an earlier one is
+/// removed, so the tables never show a model the scenario no longer has).
+fn write_external_csv(dir: &Path, o: &LearnOutcome) -> Result<()> {
+    let path = dir.join(EXTERNAL_FILE);
+    if o.external.is_empty() {
+        if path.exists() {
+            std::fs::remove_file(&path).map_err(|e| crate::error::Error::write(&path, e))?;
+        }
+        return Ok(());
+    }
+    let is_id = &o.test_is_id;
+    let mut t = Table::new(&EXTERNAL_COLUMNS);
+    for x in &o.external {
+        let e = &x.test_err;
+        let r = row_of(&[e], is_id);
+        let mut cells = vec![x.name.clone(), f(r[0].0, 5), f(r[1].0, 5), f(r[2].0, 5)];
+        cells.extend([
+            f(sum_error(e, |_| true), 5),
+            f(sum_error(e, |i| is_id[i]), 5),
+            f(sum_error(e, |i| !is_id[i]), 5),
+        ]);
+        cells.extend(per_param(e).map(|v| f(v, 5)));
+        cells.extend([
+            x.kind.name().to_string(),
+            format!("{:016x}", x.checksum),
+            f(x.val_error, 5),
+            f(x.val_log_n_median, 4),
+        ]);
+        t.row(cells);
+    }
+    t.write(&path)
+}
+
 /// Each method's runs at its selected sweep point (the lowest mean validation error over seeds).
 fn selected_runs(o: &LearnOutcome) -> BTreeMap<Method, Vec<&RunResult>> {
     let mut points: BTreeMap<(Method, u64, u64, u64), Vec<&RunResult>> = BTreeMap::new();
@@ -564,6 +647,9 @@ fn write_binned(
             )
         })
         .collect();
+    for e in &o.external {
+        series.push((e.name.clone(), vec![&e.test_err]));
+    }
     series.push(("Physics prior".into(), vec![&o.physics_err]));
     series.push(("Uniform prior".into(), vec![&o.uniform_err]));
     let mut binned = Table::new(&BINNED_COLUMNS);
@@ -625,6 +711,23 @@ fn write_auroc_and_calibration(
                     format!("{alpha:.1}"),
                     f(c, 4),
                     f(s, 4),
+                ]);
+            }
+        }
+    }
+    for e in &o.external {
+        if e.kind == ModelKind::Evidential {
+            let a = auroc(&e.log_evidence, is_id);
+            au.row(vec![e.name.clone(), f(a, 4), f(0.0, 4), "1".into()]);
+        }
+        for k in 0..4 {
+            for (j, alpha) in ALPHAS.iter().enumerate() {
+                cal.row(vec![
+                    e.name.clone(),
+                    format!("psi{}", k + 1),
+                    format!("{alpha:.1}"),
+                    f(e.coverage[k * ALPHAS.len() + j] as f64, 4),
+                    f(0.0, 4),
                 ]);
             }
         }

@@ -10,7 +10,6 @@ use super::figures::{NavSeries, draw_navigation};
 use super::schema::{TRIALS, names};
 use super::table::{Table, f, mean_std};
 use crate::bench::navigation::NavOutcome;
-use crate::config::NAV_METHODS;
 use crate::error::{Error, Result};
 use crate::plan::PlanStep;
 use crate::sim::EndReason;
@@ -89,12 +88,12 @@ pub fn write_navigation_report(out: &Path, o: &NavOutcome) -> Result<String> {
         ]);
     }
     m.write(&dir.join("cvar_maps.csv"))?;
-    summary_from_csv(&dir)
+    summary_from_csv(&dir, &o.methods)
 }
 
 /// summary.csv and navigation.png from trials.csv alone (used by `navigate` and `report`);
 /// returns a printable summary.
-pub fn summary_from_csv(dir: &Path) -> Result<String> {
+pub fn summary_from_csv(dir: &Path, order: &[String]) -> Result<String> {
     let p = dir.join("trials.csv");
     let csv = CsvFile::read(&p)?;
     let col = |n: &str| csv.col(n);
@@ -112,12 +111,9 @@ pub fn summary_from_csv(dir: &Path) -> Result<String> {
     let mut groups: BTreeMap<(usize, String, u64), Acc> = BTreeMap::new();
     for (line, rec) in csv.rows.iter().enumerate() {
         let method = rec[cm].to_string();
-        let order = NAV_METHODS
-            .iter()
-            .position(|m| *m == method)
-            .ok_or_else(|| {
-                Error::bad_input(&p, format!("row {}: unknown method '{method}'", line + 2))
-            })?;
+        let order = order.iter().position(|m| *m == method).ok_or_else(|| {
+            Error::bad_input(&p, format!("row {}: unknown method '{method}'", line + 2))
+        })?;
         let alpha = num(&rec[ca])?;
         let g = groups
             .entry((order, method, alpha.to_bits()))

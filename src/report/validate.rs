@@ -11,7 +11,9 @@ use crate::config::{Scenario, Split};
 use crate::dataset::command_speeds;
 use crate::error::{Error, Result};
 use crate::prior::Limit;
-use crate::report::learning_report::{BINNED_COLUMNS, PRIORS_COLUMNS};
+use crate::report::learning_report::{
+    BINNED_COLUMNS, EXTERNAL_COLUMNS, EXTERNAL_FILE, PRIORS_COLUMNS,
+};
 use crate::report::prior_report::{
     PRIOR_FIT_COLUMNS, PRIOR_VALUE_COLUMNS, SLOPE_CALIBRATION_COLUMNS, VEG_CALIBRATION_COLUMNS,
     prior_cells,
@@ -351,6 +353,38 @@ pub fn priors_csv(sc: &Scenario, dir: &Path) -> Result<()> {
     Ok(())
 }
 
+/// `learning/external.csv`: exactly the scenario's `[[models]]`, once each, with their kinds;
+/// no file when the scenario has none.
+pub fn external_csv(sc: &Scenario, dir: &Path) -> Result<()> {
+    let path = dir.join(EXTERNAL_FILE);
+    let want: Vec<String> = sc.models.iter().map(|m| m.name.clone()).collect();
+    if !path.exists() {
+        if want.is_empty() {
+            return Ok(());
+        }
+        return Err(Error::bad_input(
+            &path,
+            format!("is missing: the scenario has [[models]] {want:?} (run `pietra learn`)"),
+        ));
+    }
+    let csv = CsvFile::read(&path)?;
+    let err = || num_or_nan(0.0, f64::MAX);
+    let spec = named(
+        EXTERNAL_COLUMNS,
+        std::array::from_fn(|i| match i {
+            0 => one_of(&want),
+            11 => one_of(&["pmf", "evidential"]),
+            12 => Kind::Any,
+            14 => num_or_nan(-f64::MAX, f64::MAX),
+            _ => err(),
+        }),
+    );
+    check_columns(&csv, &spec)?;
+    let cm = csv.col("method")?;
+    let keys: Vec<String> = csv.rows.iter().map(|r| r[cm].clone()).collect();
+    check_complete(&csv, &keys, &want, "model")
+}
+
 /// `learning/prior_fit.csv`: for each limit the scenario fits, its grid in order, one row
 /// selected, and that row's mean EMD2 the lowest of its curve. Returns the selected values.
 pub fn prior_fit_csv(sc: &Scenario, dir: &Path) -> Result<Vec<(Limit, f64)>> {
@@ -505,9 +539,9 @@ pub fn calibration_csvs(sc: &Scenario, dir: &Path) -> Result<()> {
 }
 
 /// `learning/binned.csv`: known methods, bin edges in order, counts and errors in range.
-pub fn binned_csv(dir: &Path) -> Result<()> {
+pub fn binned_csv(sc: &Scenario, dir: &Path) -> Result<()> {
     let csv = CsvFile::read(&dir.join("binned.csv"))?;
-    let names = [
+    let mut names = vec![
         "PIETRA",
         "EVORA",
         "PI",
@@ -517,6 +551,7 @@ pub fn binned_csv(dir: &Path) -> Result<()> {
         "Physics prior",
         "Uniform prior",
     ];
+    names.extend(sc.models.iter().map(|m| m.name.as_str()));
     check_columns(
         &csv,
         &named(

@@ -66,6 +66,18 @@ pub struct LearnOutcome {
     /// The physics prior's error per split and parameter: with the scenario's limits, and with
     /// the fitted ones where they were fitted.
     pub prior_errors: Vec<(&'static str, PriorConfig, Vec<PriorError>)>,
+    /// The user models' evaluations (`[[models]]`, in order; none in a shard's outcome).
+    pub external: Vec<ExternalResult>,
+}
+
+/// The shape of the features a user model is fed, from the dataset's layout.
+pub fn feature_shape(d: &Dataset, n_bins: usize) -> crate::external::FeatureShape {
+    crate::external::FeatureShape {
+        channels: crate::dataset::N_CHANNELS,
+        rows: d.index.layout.n_long,
+        cols: d.index.layout.n_lat,
+        n_bins,
+    }
 }
 
 /// The trainings of `sc` not done in `out` (run or model file missing or not verifying), as
@@ -104,6 +116,11 @@ pub fn learn(
         )));
     }
     let fp = fingerprint_with(sc, d, &prior_fit.prior);
+    // User models are checked before anything is trained (a shard does not evaluate them).
+    let user_models = match shard {
+        None => crate::external::files::load_user_models(sc, feature_shape(d, data.n_bins))?,
+        Some(_) => Vec::new(),
+    };
     let net_cfg = net_config(&sc.learning, &data);
     let test_is_id: Vec<bool> = data.test.iter().map(|&i| d.is_id(i)).collect();
     let ctx = Context {
@@ -160,6 +177,10 @@ pub fn learn(
         })
         .collect::<Result<_>>()?;
     progress.end("trainings");
+    let external = user_models
+        .iter()
+        .map(|m| evaluate_user_model(m, d, &data))
+        .collect::<Result<Vec<_>>>()?;
     let trained = results.iter().filter(|(_, t)| *t).count();
     Ok(LearnOutcome {
         runs: results.into_iter().map(|(r, _)| r).collect(),
@@ -172,6 +193,7 @@ pub fn learn(
         n_bins: data.n_bins,
         prior_errors: prior_error_table(sc, d, &prior_fit),
         prior_fit,
+        external,
     })
 }
 

@@ -2,10 +2,13 @@
 //! start-goal pairs, the trials of a scenario, one closed-loop trial under MPPI and what the
 //! CVaR maps say. No file access: the stage (`navigation`) reads and writes through `files`.
 
-use crate::config::{NAV_METHODS, RecordSpec, Scenario, Split, TrialConfig, fnv1a64};
+use crate::config::{RecordSpec, Scenario, Split, TrialConfig, fnv1a64};
+use crate::dataset::N_PRIOR_INPUTS;
 use crate::dataset::{Dataset, FeatureLayout, extract_patch};
 use crate::error::{Error, Result};
+use crate::external::UserModel;
 use crate::plan::{CvarMap, Mppi, MppiConfig, MppiDriver, PlanTrace};
+use crate::prior::PhysicsPrior;
 use crate::rng::{self, Stage};
 use crate::sim::run_episode;
 use crate::terrain::{Map, SpawnPose};
@@ -22,17 +25,57 @@ pub enum Source {
     Physics,
     /// The uniform prior (the same PMF everywhere: a terrain-blind planner).
     Uniform,
+    /// A user's ONNX model: entry `i` of the scenario's `[[models]]`.
+    User(usize),
 }
 
 impl Source {
-    /// Name in cvar_maps.csv.
-    pub fn name(self) -> &'static str {
+    /// Name in cvar_maps.csv (a user model's is its `[[models]]` name).
+    pub fn label(self, sc: &Scenario) -> String {
         match self {
-            Source::Model(m) => m.name(),
-            Source::Physics => "Physics prior",
-            Source::Uniform => "Uniform prior",
+            Source::Model(m) => m.name().to_string(),
+            Source::Physics => "Physics prior".to_string(),
+            Source::Uniform => "Uniform prior".to_string(),
+            Source::User(i) => sc.models[i].name.clone(),
         }
     }
+}
+
+/// [`nav_method`], with the scenario's user models (`NAME`, and `NAME+avoid` for an evidential
+/// one) as well.
+pub fn nav_source(sc: &Scenario, name: &str) -> Option<(Source, bool)> {
+    nav_method(name).or_else(|| {
+        sc.user_nav_method(name)
+            .map(|(i, avoid)| (Source::User(i), avoid))
+    })
+}
+
+/// The OOD threshold of an evidential user model, as EVORA's: the lowest log evidence it gives
+/// a training sample (the training split's ID samples, raw features and their physics prior).
+pub fn user_ood_threshold(m: &UserModel, d: &Dataset, phys: &PhysicsPrior) -> Result<f64> {
+    let f = d.index.layout.len();
+    let idx: Vec<usize> = (0..d.split.len())
+        .filter(|&i| d.split[i] == Split::Train && d.is_id(i))
+        .collect();
+    let x: Vec<f32> = idx
+        .iter()
+        .flat_map(|&i| d.samples.features[i * f..(i + 1) * f].iter().copied())
+        .collect();
+    let inputs: Vec<f32> = idx
+        .iter()
+        .flat_map(|&i| {
+            d.samples.prior[i * N_PRIOR_INPUTS..(i + 1) * N_PRIOR_INPUTS]
+                .iter()
+                .copied()
+        })
+        .collect();
+    let mut prior = vec![0.0f32; idx.len() * 4 * phys.n_bins()];
+    phys.pmfs_batch(&inputs, &mut prior);
+    let p = m.predict(&x, &prior)?;
+    Ok(p.log_evidence
+        .iter()
+        .filter(|v| v.is_finite())
+        .fold(f64::INFINITY, |a, &v| a.min(v as f64)))
 }
 
 /// The CVaR-map source a navigation method plans with and whether it avoids OOD cells.
@@ -128,7 +171,7 @@ pub struct MapStat {
 }
 
 pub(super) fn map_stats(
-    source: Source,
+    source: String,
     map_id: usize,
     set: &MapSet,
     alphas: &[f64],
@@ -155,7 +198,7 @@ pub(super) fn map_stats(
                 }
             }
             MapStat {
-                source: source.name().to_string(),
+                source: source.clone(),
                 map_id,
                 alpha,
                 mean,
@@ -190,14 +233,12 @@ pub fn nav_maps(sc: &Scenario, d: &Dataset) -> Result<Vec<usize>> {
 /// All trials of the scenario, in a fixed order (map, pair, alpha, method).
 pub fn trials(sc: &Scenario, maps: &[usize]) -> Vec<Trial> {
     let n = &sc.navigation;
+    let known = sc.known_nav_methods();
     let mut out = Vec::new();
     for &map_id in maps {
         for pair in 0..n.pairs_per_map {
             for &alpha in &n.alphas {
-                for m in NAV_METHODS
-                    .iter()
-                    .filter(|m| n.methods.iter().any(|x| x == *m))
-                {
+                for m in known.iter().filter(|m| n.methods.contains(m)) {
                     out.push(Trial {
                         method: m.to_string(),
                         alpha,
@@ -232,7 +273,7 @@ pub fn run_trial(
     trace: usize,
 ) -> (TrialResult, Vec<PlanTrace>) {
     let n = &sc.navigation;
-    let (_, avoid) = nav_method(&trial.method).unwrap_or((Source::Physics, false));
+    let (_, avoid) = nav_source(sc, &trial.method).unwrap_or((Source::Physics, false));
     let cfg = MppiConfig::from_scenario(n, &sc.vehicle, avoid);
     // Common random numbers: the noise depends on the task (map, pair), not on the method.
     let seed = rng::child_seed(
@@ -306,9 +347,10 @@ pub fn record_specs(sc: &Scenario, maps: &[usize]) -> Vec<RecordSpec> {
     let n = &sc.navigation;
     match &n.record {
         Some(r) => r.clone(),
-        None => NAV_METHODS
-            .iter()
-            .filter(|m| n.methods.iter().any(|x| x == *m))
+        None => sc
+            .known_nav_methods()
+            .into_iter()
+            .filter(|m| n.methods.contains(m))
             .map(|m| RecordSpec {
                 method: m.to_string(),
                 alpha: n.alphas[0],

@@ -11,7 +11,7 @@ use crate::plan::CvarMap;
 use crate::storage::{Container, CsvFile, Data};
 use crate::train::{Method, Trained};
 
-use super::domain::{MapSet, Source};
+use super::domain::MapSet;
 use crate::bench::learning::{method_by_name, model_file, selected_points};
 pub use crate::bench::trial::Trial;
 use crate::bench::trial::slug;
@@ -102,10 +102,10 @@ pub fn load_selected(out: &Path, key: &str, fp: u64) -> Result<SelectedModel> {
     })
 }
 
-pub(super) fn cvar_path(out: &Path, source: Source, map_id: usize) -> PathBuf {
+pub(super) fn cvar_path(out: &Path, source: &str, map_id: usize) -> PathBuf {
     out.join("navigation")
         .join("cvar_maps")
-        .join(format!("{}_m{map_id:03}.bin", slug(source.name())))
+        .join(format!("{}_m{map_id:03}.bin", slug(source)))
 }
 
 pub(super) fn save_mapset(

@@ -17,7 +17,8 @@ mod files;
 
 use domain::*;
 pub use domain::{
-    MapStat, Source, fingerprint, nav_maps, nav_method, pairs, record_specs, run_trial, trials,
+    MapStat, Source, fingerprint, nav_maps, nav_method, nav_source, pairs, record_specs, run_trial,
+    trials, user_ood_threshold,
 };
 use files::*;
 pub use files::{SelectedModel, load_selected, recording_path, selected_runs};
@@ -29,7 +30,7 @@ use std::path::{Path, PathBuf};
 use crate::config::{PriorConfig, RecordSpec, Scenario};
 use crate::dataset::{Dataset, FeatureLayout, Progress, load_map};
 use crate::error::{Error, Result};
-use crate::plan::{CvarMap, MapModel, PlanTrace, cvar_maps};
+use crate::plan::{CvarMap, MapModel, PlanTrace, cvar_maps, map_inputs, maps_from_pmfs};
 use crate::prior::{ParamBins, PhysicsPrior, fit_prior};
 use crate::terrain::Map;
 use crate::train::Method;
@@ -52,6 +53,9 @@ pub struct NavOutcome {
     pub recordings: Vec<PathBuf>,
     /// Physics steps simulated in this invocation.
     pub physics_steps: u64,
+    /// The scenario's navigation methods in the summary's order
+    /// ([`Scenario::known_nav_methods`]).
+    pub methods: Vec<String>,
 }
 
 /// The navigation maps of `sc` and their start-goal pairs (a cheap check that the pairs can
@@ -91,7 +95,7 @@ fn source_keys(
     let sources: BTreeSet<Source> = n
         .methods
         .iter()
-        .filter_map(|m| nav_method(m).map(|x| x.0))
+        .filter_map(|m| nav_source(sc, m).map(|x| x.0))
         .collect();
     let runs = if sources.iter().any(|s| matches!(s, Source::Model(_))) {
         selected_runs(out)?
@@ -103,6 +107,7 @@ fn source_keys(
         let key = match s {
             Source::Physics => "physics-prior".to_string(),
             Source::Uniform => "uniform-prior".to_string(),
+            Source::User(i) => format!("onnx:{}", sc.models[i].name),
             Source::Model(m) => runs.get(&m).cloned().ok_or_else(|| {
                 Error::bad_input(
                     out.join("learning").join("runs.csv"),
@@ -128,6 +133,7 @@ fn source_keys(
                     },
                     other => other,
                 })?,
+            Source::User(i) => crate::external::files::onnx_checksum(sc, i)?,
             _ => 0,
         };
         fps.insert(s, fp ^ sum.rotate_left(29));
@@ -155,7 +161,6 @@ fn cvar_map_sets(
     // CVaR maps: cached, else computed from the selected model (all of them, for the stats).
     let bins = ParamBins::from_config(&sc.dataset);
     let phys = PhysicsPrior::new(prior, bins);
-    let layout: &FeatureLayout = &d.index.layout;
     let alphas32: Vec<f32> = n.alphas.iter().map(|&a| a as f32).collect();
     let combos: Vec<(Source, usize)> = set_units(sources, maps)
         .into_iter()
@@ -166,7 +171,7 @@ fn cvar_map_sets(
     let cached: Vec<Option<MapSet>> = combos
         .par_iter()
         .map(|&(s, m)| {
-            let path = cvar_path(out, s, m);
+            let path = cvar_path(out, &s.label(sc), m);
             match load_mapset(&path, &keys[&s], n.alphas.len(), n.cell_m, fps[&s]) {
                 Ok(set) => Some(set),
                 Err(e) => {
@@ -178,22 +183,15 @@ fn cvar_map_sets(
             }
         })
         .collect();
-    let need_models: BTreeSet<Method> = combos
+    let need: BTreeSet<Source> = combos
         .iter()
         .zip(&cached)
         .filter(|(_, c)| c.is_none())
-        .filter_map(|((s, _), _)| match s {
-            Source::Model(m) => Some(*m),
-            _ => None,
-        })
+        .map(|((s, _), _)| *s)
         .collect();
-    let models: BTreeMap<Method, SelectedModel> = need_models
-        .iter()
-        .map(|&m| Ok((m, load_selected(out, &keys[&Source::Model(m)], learn_fp)?)))
-        .collect::<Result<_>>()?;
+    let builder = SetBuilder::new(sc, out, d, &need, keys, (&phys, learn_fp))?;
     let missing = cached.iter().filter(|c| c.is_none()).count();
     progress.begin("cvar maps", missing as u64);
-    let identity = (vec![0.0f32; layout.len()], vec![1.0f32; layout.len()]);
     let sets: Vec<MapSet> = combos
         .par_iter()
         .zip(cached)
@@ -201,37 +199,115 @@ fn cvar_map_sets(
             if let Some(c) = c {
                 return Ok(c);
             }
-            let sel = match s {
-                Source::Model(m) => Some(&models[&m]),
-                _ => None,
-            };
-            let mm = MapModel {
-                trained: sel.map(|x| &x.trained),
-                uniform: s == Source::Uniform,
-                norm: sel.map_or(&identity, |x| &x.norm),
-                ood_log_q: sel
-                    .filter(|x| x.trained.method.evidential())
-                    .map(|x| x.trained.min_train_log_q),
-            };
-            let set = MapSet {
-                maps: cvar_maps(
-                    &terrains[&m],
-                    &mm,
-                    layout,
-                    &sc.vehicle,
-                    &phys,
-                    n.cell_m,
-                    n.n_yaw,
-                    &alphas32,
-                ),
-            };
-            save_mapset(&cvar_path(out, s, m), &set, &keys[&s], &n.alphas, fps[&s])?;
+            let set = builder.build(sc, s, &terrains[&m], &alphas32)?;
+            save_mapset(
+                &cvar_path(out, &s.label(sc), m),
+                &set,
+                &keys[&s],
+                &n.alphas,
+                fps[&s],
+            )?;
             progress.advance("cvar maps", 1);
             Ok(set)
         })
         .collect::<Result<_>>()?;
     progress.end("cvar maps");
     Ok((combos, sets, missing))
+}
+
+/// What the CVaR-map sets still to build need: the selected models of the learned methods,
+/// the user models (with their OOD thresholds) and the physics prior.
+struct SetBuilder<'a> {
+    models: BTreeMap<Method, SelectedModel>,
+    users: BTreeMap<usize, (crate::external::files::LoadedModel, Option<f64>)>,
+    phys: &'a PhysicsPrior,
+    layout: &'a FeatureLayout,
+    identity: (Vec<f32>, Vec<f32>),
+}
+
+impl<'a> SetBuilder<'a> {
+    fn new(
+        sc: &Scenario,
+        out: &Path,
+        d: &'a Dataset,
+        need: &BTreeSet<Source>,
+        keys: &BTreeMap<Source, String>,
+        (phys, learn_fp): (&'a PhysicsPrior, u64),
+    ) -> Result<SetBuilder<'a>> {
+        let layout = &d.index.layout;
+        let mut b = SetBuilder {
+            models: BTreeMap::new(),
+            users: BTreeMap::new(),
+            phys,
+            layout,
+            identity: (vec![0.0f32; layout.len()], vec![1.0f32; layout.len()]),
+        };
+        for &s in need {
+            match s {
+                Source::Model(m) => {
+                    b.models.insert(m, load_selected(out, &keys[&s], learn_fp)?);
+                }
+                Source::User(i) => {
+                    let shape = learning::feature_shape(d, phys.n_bins());
+                    let m = crate::external::files::load_user_model(sc, i, shape)?;
+                    let th = match m.cfg.kind {
+                        crate::config::ModelKind::Evidential => {
+                            Some(user_ood_threshold(&m.model, d, phys)?)
+                        }
+                        crate::config::ModelKind::Pmf => None,
+                    };
+                    b.users.insert(i, (m, th));
+                }
+                Source::Physics | Source::Uniform => {}
+            }
+        }
+        Ok(b)
+    }
+
+    /// The CVaR maps of source `s` on `terrain`, one per risk level.
+    fn build(&self, sc: &Scenario, s: Source, terrain: &Map, alphas: &[f32]) -> Result<MapSet> {
+        let n = &sc.navigation;
+        if let Source::User(i) = s {
+            let (m, th) = &self.users[&i];
+            let inputs = map_inputs(
+                terrain,
+                self.layout,
+                &sc.vehicle,
+                self.phys,
+                (n.cell_m, n.n_yaw),
+                &self.identity,
+            );
+            let p = m.model.predict(&inputs.x, &inputs.prior)?;
+            let ood = th.map(|t| (t, p.log_evidence.as_slice()));
+            return Ok(MapSet {
+                maps: maps_from_pmfs(inputs.grid, &p.pmf, self.phys, alphas, ood),
+            });
+        }
+        let sel = match s {
+            Source::Model(m) => Some(&self.models[&m]),
+            _ => None,
+        };
+        let mm = MapModel {
+            trained: sel.map(|x| &x.trained),
+            uniform: s == Source::Uniform,
+            norm: sel.map_or(&self.identity, |x| &x.norm),
+            ood_log_q: sel
+                .filter(|x| x.trained.method.evidential())
+                .map(|x| x.trained.min_train_log_q),
+        };
+        Ok(MapSet {
+            maps: cvar_maps(
+                terrain,
+                &mm,
+                self.layout,
+                &sc.vehicle,
+                self.phys,
+                n.cell_m,
+                n.n_yaw,
+                alphas,
+            ),
+        })
+    }
 }
 
 /// The stage's name in `<out>/stages/`.
@@ -270,6 +346,7 @@ pub fn navigate(
     check_record_maps(sc, &specs, &maps)?;
     let (sources, keys, fps) = source_keys(sc, out, fp)?;
     let src = Sources {
+        sc,
         keys: &keys,
         fps: &fps,
         units: set_units(&sources, &maps),
@@ -347,6 +424,7 @@ pub fn navigate(
         map_stats: stats,
         recordings,
         physics_steps,
+        methods: sc.known_nav_methods(),
     })
 }
 
@@ -357,12 +435,13 @@ fn all_map_stats(sc: &Scenario, combos: &[(Source, usize)], sets: &[MapSet]) -> 
     combos
         .iter()
         .zip(sets)
-        .flat_map(|((s, m), set)| map_stats(*s, *m, set, &n.alphas, limit))
+        .flat_map(|((s, m), set)| map_stats(s.label(sc), *m, set, &n.alphas, limit))
         .collect()
 }
 
 /// Which CVaR-map source, model key and fingerprint each trial has, and the stage's units.
 struct Sources<'a> {
+    sc: &'a Scenario,
     keys: &'a BTreeMap<Source, String>,
     fps: &'a BTreeMap<Source, u64>,
     units: Vec<(Source, usize)>,
@@ -370,7 +449,7 @@ struct Sources<'a> {
 
 impl Sources<'_> {
     fn source_of(&self, t: &Trial) -> Source {
-        nav_method(&t.method).map_or(Source::Physics, |x| x.0)
+        nav_source(self.sc, &t.method).map_or(Source::Physics, |x| x.0)
     }
     fn key_of(&self, t: &Trial) -> &str {
         &self.keys[&self.source_of(t)]
@@ -397,8 +476,7 @@ struct World<'a> {
 
 impl World<'_> {
     /// The CVaR map a trial plans on (its source's on its map, at its alpha).
-    fn cvar_map(&self, alphas: &[f64], t: &Trial) -> &CvarMap {
-        let (s, _) = nav_method(&t.method).unwrap_or((Source::Physics, false));
+    fn cvar_map(&self, alphas: &[f64], s: Source, t: &Trial) -> &CvarMap {
         let i = self
             .combos
             .iter()
@@ -416,7 +494,7 @@ impl World<'_> {
         RecordJob {
             trial: t,
             terrain: &self.terrains[&t.map_id],
-            cmap: self.cvar_map(&sc.navigation.alphas, t),
+            cmap: self.cvar_map(&sc.navigation.alphas, src.source_of(t), t),
             pair: self.pair_sets[&t.map_id][t.pair],
             model_key: src.key_of(t),
             tie: recording_tie(t, src.fp_of(t), sc.navigation.record_rollouts),
@@ -557,7 +635,7 @@ fn run_todo(
             let (r, traces) = run_trial(
                 sc,
                 &world.terrains[&t.map_id],
-                world.cvar_map(&n.alphas, t),
+                world.cvar_map(&n.alphas, src.source_of(t), t),
                 t,
                 pair,
                 src.key_of(t),

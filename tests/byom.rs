@@ -1,0 +1,569 @@
+//! A user's own model in the benchmark (`[[models]]`, docs/byom.md). Without torch: the smoke
+//! run's Vanilla, exported by `pietra export`, is written here as an ONNX graph (with prost and
+//! tract-onnx's protobuf types) and benchmarked as a user model; its table row, CVaR maps and
+//! trials must equal Vanilla's. Broken models (wrong shapes, NaN outputs, a missing file, a
+//! wrong output name) must each exit 2 naming the file.
+#![cfg(feature = "onnx")]
+
+mod common;
+
+use common::*;
+use prost::Message;
+use std::path::{Path, PathBuf};
+use std::sync::OnceLock;
+use tract_onnx::pb;
+
+/// ONNX graphs of the exported MLPs (`PietraNet`'s tensor names).
+mod onnx {
+    use super::*;
+
+    fn dim(d: Option<i64>) -> pb::tensor_shape_proto::Dimension {
+        use pb::tensor_shape_proto::dimension::Value;
+        pb::tensor_shape_proto::Dimension {
+            value: Some(match d {
+                Some(n) => Value::DimValue(n),
+                None => Value::DimParam("N".into()),
+            }),
+            ..Default::default()
+        }
+    }
+
+    /// A graph value: f32 (type 1) with `dims` (None: the symbolic batch).
+    pub fn value(name: &str, dims: &[Option<i64>]) -> pb::ValueInfoProto {
+        value_typed(name, dims, 1)
+    }
+
+    pub fn value_typed(name: &str, dims: &[Option<i64>], elem_type: i32) -> pb::ValueInfoProto {
+        pb::ValueInfoProto {
+            name: name.into(),
+            r#type: Some(pb::TypeProto {
+                value: Some(pb::type_proto::Value::TensorType(pb::type_proto::Tensor {
+                    elem_type,
+                    shape: Some(pb::TensorShapeProto {
+                        dim: dims.iter().map(|&d| dim(d)).collect(),
+                    }),
+                })),
+                ..Default::default()
+            }),
+            ..Default::default()
+        }
+    }
+
+    pub fn tensor(name: &str, dims: &[usize], v: Vec<f32>) -> pb::TensorProto {
+        pb::TensorProto {
+            name: name.into(),
+            dims: dims.iter().map(|&d| d as i64).collect(),
+            data_type: 1,
+            float_data: v,
+            ..Default::default()
+        }
+    }
+
+    pub fn ints(name: &str, v: Vec<i64>) -> pb::TensorProto {
+        pb::TensorProto {
+            name: name.into(),
+            dims: vec![v.len() as i64],
+            data_type: 7,
+            int64_data: v,
+            ..Default::default()
+        }
+    }
+
+    fn attr_i(name: &str, i: i64) -> pb::AttributeProto {
+        pb::AttributeProto {
+            name: name.into(),
+            r#type: 2,
+            i,
+            ..Default::default()
+        }
+    }
+
+    pub fn node(op: &str, inputs: &[&str], output: &str, attrs: Vec<(&str, i64)>) -> pb::NodeProto {
+        pb::NodeProto {
+            op_type: op.into(),
+            name: format!("{op}_{output}"),
+            input: inputs.iter().map(|s| s.to_string()).collect(),
+            output: vec![output.into()],
+            attribute: attrs.into_iter().map(|(n, i)| attr_i(n, i)).collect(),
+            ..Default::default()
+        }
+    }
+
+    /// A graph's model bytes (opset 13).
+    pub fn model(g: pb::GraphProto) -> Vec<u8> {
+        pb::ModelProto {
+            ir_version: 8,
+            opset_import: vec![pb::OperatorSetIdProto {
+                domain: String::new(),
+                version: 13,
+            }],
+            producer_name: "pietra tests".into(),
+            graph: Some(g),
+            ..Default::default()
+        }
+        .encode_to_vec()
+    }
+
+    /// How to bend the exported Vanilla into a test case.
+    #[derive(Default, Clone, Copy)]
+    pub struct Variant {
+        /// Declare the input one feature wider than the data.
+        pub wide_input: bool,
+        /// Multiply the PMFs by NaN.
+        pub nan: bool,
+        /// Name the output `probs` instead of `pmf`.
+        pub misnamed: bool,
+        /// Also output a constant `log_evidence` (an evidential model).
+        pub log_evidence: Option<f32>,
+    }
+
+    /// The ONNX graph of an exported plain network (`models/<M>.safetensors`): the raw
+    /// features normalised with `norm_mean` / `norm_std`, the encoder, the four decoders, a
+    /// softmax per parameter.
+    pub fn from_safetensors(bytes: &[u8], n_bins: usize, v: Variant) -> Vec<u8> {
+        let st = safetensors::SafeTensors::deserialize(bytes).unwrap();
+        let get = |n: &str| -> (Vec<usize>, Vec<f32>) {
+            let t = st.tensor(n).unwrap();
+            let data = t
+                .data()
+                .chunks(4)
+                .map(|c| f32::from_le_bytes(c.try_into().unwrap()))
+                .collect();
+            (t.shape().to_vec(), data)
+        };
+        let mut init = Vec::new();
+        let mut nodes = Vec::new();
+        let (_, mean) = get("norm_mean");
+        let f = mean.len();
+        init.push(tensor("norm_mean", &[f], mean));
+        init.push(tensor("norm_std", &[f], get("norm_std").1));
+        nodes.push(node("Sub", &["features", "norm_mean"], "centred", vec![]));
+        nodes.push(node("Div", &["centred", "norm_std"], "x", vec![]));
+        // A stack of `Gemm` (+ `Relu` between) from `input`; returns the last output's name.
+        let mut mlp = |prefix: &str, input: &str, init: &mut Vec<pb::TensorProto>| -> String {
+            let mut cur = input.to_string();
+            let mut i = 0;
+            while st.tensor(&format!("{prefix}.layers.{i}.weight")).is_ok() {
+                let (ws, w) = get(&format!("{prefix}.layers.{i}.weight"));
+                let (bs, b) = get(&format!("{prefix}.layers.{i}.bias"));
+                let (wn, bn) = (format!("{prefix}.w{i}"), format!("{prefix}.b{i}"));
+                init.push(tensor(&wn, &ws, w));
+                init.push(tensor(&bn, &bs, b));
+                let out = format!("{prefix}.h{i}");
+                nodes.push(node("Gemm", &[&cur, &wn, &bn], &out, vec![("transB", 1)]));
+                cur = out;
+                i += 1;
+                if st.tensor(&format!("{prefix}.layers.{i}.weight")).is_ok() {
+                    let r = format!("{cur}.relu");
+                    nodes.push(node("Relu", &[&cur], &r, vec![]));
+                    cur = r;
+                }
+            }
+            cur
+        };
+        let z = mlp("encoder", "x", &mut init);
+        let logits: Vec<String> = (0..4)
+            .map(|k| mlp(&format!("decoders.{k}"), &z, &mut init))
+            .collect();
+        let refs: Vec<&str> = logits.iter().map(|s| s.as_str()).collect();
+        nodes.push(node("Concat", &refs, "logits", vec![("axis", 1)]));
+        init.push(ints("shape", vec![-1, 4, n_bins as i64]));
+        nodes.push(node("Reshape", &["logits", "shape"], "logits3", vec![]));
+        let pmf_name = if v.misnamed { "probs" } else { "pmf" };
+        if v.nan {
+            nodes.push(node("Softmax", &["logits3"], "soft", vec![("axis", 2)]));
+            init.push(tensor("nan", &[1], vec![f32::NAN]));
+            nodes.push(node("Mul", &["soft", "nan"], pmf_name, vec![]));
+        } else {
+            nodes.push(node("Softmax", &["logits3"], pmf_name, vec![("axis", 2)]));
+        }
+        let b = n_bins as i64;
+        let mut outputs = vec![value(pmf_name, &[None, Some(4), Some(b)])];
+        if let Some(c) = v.log_evidence {
+            // A constant per parameter, through the latent so that it has the batch's rows.
+            let d = st.tensor("decoders.0.layers.0.weight").unwrap().shape()[1];
+            init.push(tensor("ev.w", &[4, d], vec![0.0; 4 * d]));
+            init.push(tensor("ev.b", &[4], vec![c; 4]));
+            nodes.push(node(
+                "Gemm",
+                &[&z, "ev.w", "ev.b"],
+                "log_evidence",
+                vec![("transB", 1)],
+            ));
+            outputs.push(value("log_evidence", &[None, Some(4)]));
+        }
+        let width = f as i64 + i64::from(v.wide_input);
+        model(pb::GraphProto {
+            name: "user-model".into(),
+            node: nodes,
+            initializer: init,
+            input: vec![value("features", &[None, Some(width)])],
+            output: outputs,
+            ..Default::default()
+        })
+    }
+}
+
+/// The smoke suite's generate + learn + navigate and `pietra export` (made once).
+fn exported() -> &'static Path {
+    static A: OnceLock<(tempfile::TempDir, PathBuf)> = OnceLock::new();
+    &A.get_or_init(|| {
+        let t = tempfile::tempdir().unwrap();
+        let a = t.path().join("A");
+        for s in ["generate", "learn", "navigate", "export"] {
+            ok(&stage(s, &a));
+        }
+        (t, a)
+    })
+    .1
+}
+
+fn read_in(dir: &Path, p: &str) -> String {
+    std::fs::read_to_string(dir.join(p)).unwrap()
+}
+
+/// The exported Vanilla as ONNX bytes.
+fn vanilla_onnx(v: onnx::Variant) -> Vec<u8> {
+    let st = std::fs::read(exported().join("export/models/Vanilla.safetensors")).unwrap();
+    onnx::from_safetensors(&st, 12, v)
+}
+
+/// The smoke scenario with `models` (TOML `[[models]]` tables) and `methods` as
+/// `navigation.methods`, written into `dir`.
+fn scenario_with(dir: &Path, models: &str, methods: &[&str]) -> PathBuf {
+    let text = std::fs::read_to_string(root().join("scenarios/smoke.toml")).unwrap();
+    let list: Vec<String> = methods.iter().map(|m| format!("\"{m}\"")).collect();
+    let text = text.replace(
+        "[navigation]\n",
+        &format!("[navigation]\nmethods = [{}]\n", list.join(", ")),
+    );
+    let p = dir.join("byom.toml");
+    std::fs::write(&p, format!("{text}\n{models}")).unwrap();
+    p
+}
+
+/// A copy of the exported run folder (so each test changes its own).
+fn copy_run(to: &Path) {
+    let from = exported();
+    for e in walk(from) {
+        let rel = e.strip_prefix(from).unwrap();
+        if rel.starts_with("export") {
+            continue;
+        }
+        let dst = to.join(rel);
+        std::fs::create_dir_all(dst.parent().unwrap()).unwrap();
+        std::fs::copy(&e, &dst).unwrap();
+    }
+}
+
+fn walk(d: &Path) -> Vec<PathBuf> {
+    let mut out = Vec::new();
+    for e in std::fs::read_dir(d).unwrap() {
+        let p = e.unwrap().path();
+        if p.is_dir() {
+            out.extend(walk(&p));
+        } else {
+            out.push(p);
+        }
+    }
+    out
+}
+
+fn pietra(stage: &str, scenario: &Path, out: &Path) -> std::process::Output {
+    run(&[
+        stage,
+        "--scenario",
+        scenario.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ])
+}
+
+#[test]
+fn vanilla_as_a_user_model_gets_vanillas_rows_maps_and_trials() {
+    let t = tempfile::tempdir().unwrap();
+    let out = t.path().join("run");
+    copy_run(&out);
+    std::fs::write(
+        t.path().join("vanilla.onnx"),
+        vanilla_onnx(Default::default()),
+    )
+    .unwrap();
+    let sc = scenario_with(
+        t.path(),
+        "[[models]]\nname = \"MyVanilla\"\nonnx = \"vanilla.onnx\"\nkind = \"pmf\"\n",
+        &["Vanilla", "MyVanilla"],
+    );
+    for s in ["learn", "navigate", "report"] {
+        ok(&pietra(s, &sc, &out));
+    }
+    let read = |p: &str| std::fs::read_to_string(out.join(p)).unwrap();
+    // The learning tables: one row, marked external in the .md; its errors are those of the
+    // exported Vanilla seed (to the CSV's rounding: the PMFs agree to 1e-6).
+    let md = read("learning/table1.md");
+    assert!(md.contains("| MyVanilla (external) |"), "{md}");
+    assert!(read("learning/table2.md").contains("| MyVanilla (external) |"));
+    assert!(read("learning/table1.csv").contains("\nMyVanilla,"));
+    let side: serde_json::Value =
+        serde_json::from_str(&read_in(exported(), "export/models/Vanilla.json")).unwrap();
+    let key = side["key"].as_str().unwrap().to_string();
+    let seed = key.rsplit_once("_s").unwrap().1.to_string();
+    let runs = read("learning/runs.csv");
+    let header: Vec<&str> = runs.lines().next().unwrap().split(',').collect();
+    let run_row: Vec<&str> = runs
+        .lines()
+        .skip(1)
+        .find(|l| {
+            let c: Vec<&str> = l.split(',').collect();
+            c[0] == "Vanilla" && c[header.iter().position(|h| *h == "seed").unwrap()] == seed
+        })
+        .unwrap()
+        .split(',')
+        .collect();
+    let ext = read("learning/external.csv");
+    let eh: Vec<&str> = ext.lines().next().unwrap().split(',').collect();
+    let er: Vec<&str> = ext.lines().nth(1).unwrap().split(',').collect();
+    assert_eq!(
+        (er[0], er[eh.iter().position(|h| *h == "kind").unwrap()]),
+        ("MyVanilla", "pmf")
+    );
+    for (mine, theirs) in [
+        ("overall", "test_overall"),
+        ("id", "test_id"),
+        ("ood", "test_ood"),
+        ("overall_sum", "test_sum_overall"),
+        ("psi1", "test_psi1"),
+        ("psi4", "test_psi4"),
+    ] {
+        let a: f64 = er[eh.iter().position(|h| *h == mine).unwrap()]
+            .parse()
+            .unwrap();
+        let b: f64 = run_row[header.iter().position(|h| *h == theirs).unwrap()]
+            .parse()
+            .unwrap();
+        // (The smoke test map's samples are all OOD: both ID errors are NaN.)
+        assert!(
+            (a - b).abs() <= 2e-5 || a.is_nan() && b.is_nan(),
+            "{mine}: {a} vs Vanilla's {b}"
+        );
+    }
+    assert!(read("learning/binned.csv").contains("MyVanilla,"));
+    assert!(read("learning/calibration.csv").contains("MyVanilla,"));
+    // The closed loop: the same CVaR-map statistics, the same trial (ending, time, path; all
+    // but the model key) and the same step log, byte for byte, as Vanilla's.
+    let rows = |file: &str, m: &str| -> Vec<String> {
+        read(file)
+            .lines()
+            .filter(|l| l.starts_with(&format!("{m},")))
+            .map(|l| {
+                let rest = l.split_once(',').unwrap().1;
+                match file {
+                    "navigation/trials.csv" => rest.rsplit_once(',').unwrap().0.to_string(),
+                    _ => rest.to_string(),
+                }
+            })
+            .collect()
+    };
+    for file in ["navigation/trials.csv", "navigation/cvar_maps.csv"] {
+        assert_eq!(rows(file, "MyVanilla").len(), 1, "{file}");
+        assert_eq!(rows(file, "MyVanilla"), rows(file, "Vanilla"), "{file}");
+    }
+    let (mine, theirs) = (
+        read("navigation/logs/MyVanilla_a0.4_m002_p00.csv"),
+        read("navigation/logs/Vanilla_a0.4_m002_p00.csv"),
+    );
+    // The PMFs differ in the last float bits (tract's kernels are not burn's), so MPPI's
+    // choices may too: the logs must have the same steps and agree closely, not bit for bit.
+    assert_eq!(mine.lines().count(), theirs.lines().count());
+    let worst = mine
+        .lines()
+        .zip(theirs.lines())
+        .skip(1)
+        .flat_map(|(a, b)| {
+            let nums = |l: &str| -> Vec<f64> { l.split(',').map(|v| v.parse().unwrap()).collect() };
+            nums(a)
+                .into_iter()
+                .zip(nums(b))
+                .map(|(x, y)| (x - y).abs())
+                .collect::<Vec<_>>()
+        })
+        .fold(0.0f64, f64::max);
+    println!("largest step-log difference from Vanilla's: {worst}");
+    assert!(worst <= 0.01, "the step logs differ by up to {worst}");
+    assert!(read("navigation/summary.csv").contains("MyVanilla,"));
+}
+
+#[test]
+fn a_user_models_pmfs_equal_the_built_in_models_to_float_rounding() {
+    use pietra::external::UserModel;
+    let a = exported();
+    let sc = pietra::Scenario::load(&root().join("scenarios/smoke.toml")).unwrap();
+    let d = pietra::dataset::Dataset::load(a, Some(sc.data_fingerprint())).unwrap();
+    let bins = pietra::prior::ParamBins::from_config(&sc.dataset);
+    let prior = pietra::prior::fit_prior(&sc, &d).unwrap().prior;
+    let phys = pietra::prior::PhysicsPrior::new(&prior, bins);
+    let data = pietra::train::Prepared::new(&d, &bins, &phys);
+    let shape = pietra::bench::learning::feature_shape(&d, 12);
+    let m = UserModel::from_bytes(
+        Path::new("vanilla.onnx"),
+        &vanilla_onnx(Default::default()),
+        pietra::config::ModelKind::Pmf,
+        shape,
+    )
+    .unwrap();
+    let got = pietra::bench::learning::predict_user(&m, &d, &data, &data.test).unwrap();
+    let want = pietra::export::read_npz(&a.join("export/predictions/Vanilla.npz")).unwrap();
+    let want: Vec<f32> = match &want["pmf"].data {
+        pietra::export::NpyData::F32(v) => v.clone(),
+        _ => panic!("pmf is f32"),
+    };
+    assert_eq!(got.pmf.len(), want.len());
+    let worst = got
+        .pmf
+        .iter()
+        .zip(&want)
+        .map(|(x, y)| (x - y).abs())
+        .fold(0.0f32, f32::max);
+    assert!(worst <= 1e-6, "largest PMF difference {worst}");
+    assert!(got.log_evidence.iter().all(|v| v.is_nan()));
+    // An evidential variant: the posterior with the physics prior, as PIETRA's is.
+    let ev = UserModel::from_bytes(
+        Path::new("ev.onnx"),
+        &vanilla_onnx(onnx::Variant {
+            log_evidence: Some(2.0),
+            ..Default::default()
+        }),
+        pietra::config::ModelKind::Evidential,
+        shape,
+    )
+    .unwrap();
+    let p = pietra::bench::learning::predict_user(&ev, &d, &data, &data.test).unwrap();
+    let (b, n) = (12usize, 2f64.exp());
+    for (r, &i) in data.test.iter().enumerate().take(50) {
+        for k in 0..4 {
+            let at = (r * 4 + k) * b;
+            let pr = &data.prior[(i * 4 + k) * b..(i * 4 + k + 1) * b];
+            for (j, &q) in pr.iter().enumerate() {
+                let want = (b as f64 * q as f64 + n * got.pmf[at + j] as f64) / (b as f64 + n);
+                assert!((p.pmf[at + j] as f64 - want).abs() < 1e-6);
+            }
+        }
+        assert!((p.log_evidence[r] - 2.0).abs() < 1e-6);
+    }
+    // Samples go through in chunks over the pool: the same with one thread and with two.
+    let one = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .unwrap()
+        .install(|| pietra::bench::learning::predict_user(&m, &d, &data, &data.test).unwrap());
+    let bits = |p: &pietra::external::UserPrediction| -> Vec<u32> {
+        p.pmf
+            .iter()
+            .chain(&p.log_evidence)
+            .map(|v| v.to_bits())
+            .collect()
+    };
+    assert_eq!(bits(&one), bits(&got));
+}
+
+#[test]
+fn a_broken_user_model_is_refused_naming_its_file() {
+    let t = tempfile::tempdir().unwrap();
+    let out = t.path().join("run");
+    copy_run(&out);
+    let cases: [(&str, onnx::Variant, &str, &str); 4] = [
+        (
+            "wide.onnx",
+            onnx::Variant {
+                wide_input: true,
+                ..Default::default()
+            },
+            "pmf",
+            "has shape [N, ",
+        ),
+        (
+            "nan.onnx",
+            onnx::Variant {
+                nan: true,
+                ..Default::default()
+            },
+            "pmf",
+            "must be finite",
+        ),
+        (
+            "misnamed.onnx",
+            onnx::Variant {
+                misnamed: true,
+                ..Default::default()
+            },
+            "pmf",
+            "has no output \"pmf\"",
+        ),
+        (
+            "plain.onnx",
+            Default::default(),
+            "evidential",
+            "has no output \"log_evidence\"",
+        ),
+    ];
+    for (file, v, kind, needle) in cases {
+        std::fs::write(t.path().join(file), vanilla_onnx(v)).unwrap();
+        let sc = scenario_with(
+            t.path(),
+            &format!("[[models]]\nname = \"Mine\"\nonnx = \"{file}\"\nkind = \"{kind}\"\n"),
+            &["Vanilla"],
+        );
+        let err = expect_exit_2(&pietra("learn", &sc, &out), file);
+        assert!(err.contains(needle), "{file}: {err}");
+    }
+    // A missing file, and one that is not ONNX at all.
+    std::fs::write(t.path().join("junk.onnx"), b"not a model").unwrap();
+    for (file, needle) in [("absent.onnx", "cannot read"), ("junk.onnx", "not an ONNX")] {
+        let sc = scenario_with(
+            t.path(),
+            &format!("[[models]]\nname = \"Mine\"\nonnx = \"{file}\"\nkind = \"pmf\"\n"),
+            &["Vanilla"],
+        );
+        let err = expect_exit_2(&pietra("learn", &sc, &out), file);
+        assert!(err.contains(needle), "{file}: {err}");
+    }
+    // Nothing half-written: the tables are those of the run without the model.
+    assert!(!out.join("learning/external.csv").exists());
+}
+
+#[test]
+fn a_user_models_name_and_navigation_use_are_checked_with_the_scenario() {
+    let t = tempfile::tempdir().unwrap();
+    let out = t.path().join("run");
+    let cases = [
+        (
+            "[[models]]\nname = \"PIETRA\"\nonnx = \"m.onnx\"\nkind = \"pmf\"\n",
+            vec!["Vanilla"],
+            "models[0].name",
+        ),
+        (
+            "[[models]]\nname = \"a b\"\nonnx = \"m.onnx\"\nkind = \"pmf\"\n",
+            vec!["Vanilla"],
+            "models[0].name",
+        ),
+        (
+            "[[models]]\nname = \"M\"\nonnx = \"m.onnx\"\nkind = \"pmf\"\n[[models]]\nname = \"M\"\nonnx = \"n.onnx\"\nkind = \"pmf\"\n",
+            vec!["Vanilla"],
+            "models.name[1]",
+        ),
+        (
+            "[[models]]\nname = \"M\"\nonnx = \"m.onnx\"\nkind = \"pmf\"\n",
+            vec!["M+avoid"],
+            "navigation.methods[0]",
+        ),
+        (
+            "[[models]]\nname = \"M\"\nonnx = \"m.onnx\"\nkind = \"logits\"\n",
+            vec!["Vanilla"],
+            "unknown variant `logits`",
+        ),
+    ];
+    for (models, methods, needle) in cases {
+        let sc = scenario_with(t.path(), models, &methods);
+        expect_exit_2(&pietra("learn", &sc, &out), needle);
+    }
+}
