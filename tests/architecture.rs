@@ -81,13 +81,17 @@ fn only_the_files_modules_touch_the_filesystem() {
 }
 
 #[test]
-fn only_sim_imports_the_physics_engine_and_only_the_learning_code_burn() {
+fn only_sim_imports_the_physics_engine_only_the_learning_code_burn_and_only_external_tract() {
     let sim = |p: &str| p.starts_with("sim/");
     for needle in ["rapier3d", "parry3d"] {
         assert_eq!(offenders(needle, sim), Vec::<String>::new(), "{needle}");
     }
     let learning = |p: &str| p.starts_with("model/") || p.starts_with("train/") || p == "loss.rs";
     assert_eq!(offenders("burn::", learning), Vec::<String>::new());
+    // The ONNX runtime sits behind `external` (the `onnx` feature).
+    let external = |p: &str| p.starts_with("external/");
+    assert_eq!(offenders("tract_onnx", external), Vec::<String>::new());
+    assert!(offenders("tract_onnx", |_| false).contains(&"external/tract.rs".to_string()));
 }
 
 #[test]

@@ -424,6 +424,7 @@ fn a_user_models_pmfs_equal_the_built_in_models_to_float_rounding() {
         .zip(&want)
         .map(|(x, y)| (x - y).abs())
         .fold(0.0f32, f32::max);
+    println!("largest test-PMF difference from the built-in Vanilla's: {worst:e}");
     assert!(worst <= 1e-6, "largest PMF difference {worst}");
     assert!(got.log_evidence.iter().all(|v| v.is_nan()));
     // An evidential variant: the posterior with the physics prior, as PIETRA's is.
@@ -566,4 +567,112 @@ fn a_user_models_name_and_navigation_use_are_checked_with_the_scenario() {
         let sc = scenario_with(t.path(), models, &methods);
         expect_exit_2(&pietra("learn", &sc, &out), needle);
     }
+}
+
+#[test]
+fn the_example_scenario_is_the_quick_one_with_a_user_model() {
+    let quick = pietra::Scenario::load(&root().join("scenarios/quick.toml")).unwrap();
+    let byom = pietra::Scenario::load(&root().join("scenarios/examples/byom.toml")).unwrap();
+    // The same run folder, data and trainings: the example reuses the quick suite's.
+    assert_eq!(byom.scenario.name, quick.scenario.name);
+    assert_eq!(byom.data_fingerprint(), quick.data_fingerprint());
+    assert_eq!(
+        serde_json::to_value(&byom.learning).unwrap(),
+        serde_json::to_value(&quick.learning).unwrap()
+    );
+    // Every built-in navigation method it keeps has the quick suite's trials: the navigation
+    // settings differ only by the user model.
+    let (mut a, b) = (byom.navigation.clone(), quick.navigation.clone());
+    assert_eq!(a.methods.pop().as_deref(), Some("MyNet"));
+    assert_eq!(
+        serde_json::to_value(&a).unwrap(),
+        serde_json::to_value(&b).unwrap()
+    );
+    assert_eq!(byom.models.len(), 1);
+    assert_eq!(
+        pietra::bench::navigation::fingerprint(&byom, 1),
+        pietra::bench::navigation::fingerprint(&quick, 1)
+    );
+}
+
+/// An evidential model with no evidence anywhere: a uniform `pmf` and `log_evidence` -30 for
+/// `f` features, so its posterior is the physics prior itself.
+fn no_evidence_onnx(f: usize, n_bins: usize) -> Vec<u8> {
+    use onnx::*;
+    let b = n_bins;
+    model(pb::GraphProto {
+        name: "no-evidence".into(),
+        node: vec![
+            node("Gemm", &["features", "w", "c"], "zero", vec![("transB", 1)]),
+            node("Reshape", &["zero", "shape"], "zero3", vec![]),
+            node("Softmax", &["zero3"], "pmf", vec![("axis", 2)]),
+            node(
+                "Gemm",
+                &["features", "we", "ce"],
+                "log_evidence",
+                vec![("transB", 1)],
+            ),
+        ],
+        initializer: vec![
+            tensor("w", &[4 * b, f], vec![0.0; 4 * b * f]),
+            tensor("c", &[4 * b], vec![0.0; 4 * b]),
+            ints("shape", vec![-1, 4, b as i64]),
+            tensor("we", &[4, f], vec![0.0; 4 * f]),
+            tensor("ce", &[4], vec![-30.0; 4]),
+        ],
+        input: vec![value("features", &[None, Some(f as i64)])],
+        output: vec![
+            value("pmf", &[None, Some(4), Some(b as i64)]),
+            value("log_evidence", &[None, Some(4)]),
+        ],
+        ..Default::default()
+    })
+}
+
+#[test]
+fn in_the_arena_a_model_without_evidence_drives_as_the_physics_prior() {
+    let t = tempfile::tempdir().unwrap();
+    let out = t.path().join("run");
+    let base = root().join("scenarios/arena_smoke.toml");
+    let sc0 = pietra::Scenario::load(&base).unwrap();
+    // The feature width of the arena's patches (the layout the dataset will have).
+    let layout = pietra::dataset::FeatureLayout::new(&sc0.dataset, &sc0.vehicle);
+    std::fs::write(
+        t.path().join("none.onnx"),
+        no_evidence_onnx(layout.len(), sc0.dataset.n_bins),
+    )
+    .unwrap();
+    let text = std::fs::read_to_string(&base).unwrap().replace(
+        "methods = [\"PIETRA\", \"EVORA\", \"Physics prior\"]",
+        "methods = [\"PIETRA\", \"EVORA\", \"Physics prior\", \"None\", \"None+avoid\"]",
+    );
+    let sc = t.path().join("arena_byom.toml");
+    std::fs::write(
+        &sc,
+        format!(
+            "{text}\n[[models]]\nname = \"None\"\nonnx = \"none.onnx\"\nkind = \"evidential\"\n"
+        ),
+    )
+    .unwrap();
+    ok(&pietra("run", &sc, &out));
+    let trials = std::fs::read_to_string(out.join("arena/trials.csv")).unwrap();
+    let of = |m: &str| -> Vec<String> {
+        trials
+            .lines()
+            .filter(|l| l.starts_with(&format!("{m},")))
+            .map(|l| l.split_once(',').unwrap().1.to_string())
+            .collect()
+    };
+    assert_eq!(of("None").len(), 2);
+    // The posterior is the prior to the last bit, and nothing is below the lowest training
+    // evidence: both plan exactly as the physics prior does.
+    assert_eq!(of("None"), of("Physics prior"), "{trials}");
+    assert_eq!(of("None+avoid"), of("Physics prior"), "{trials}");
+    let summary = std::fs::read_to_string(out.join("arena/summary.csv")).unwrap();
+    assert!(
+        summary.contains("\nNone,") && summary.contains("\nNone+avoid,"),
+        "{summary}"
+    );
+    let auroc = std::fs::read_to_string(out.join("learning/auroc.csv")).unwrap();
+    assert!(auroc.contains("\nNone,"), "{auroc}");
 }

@@ -12,6 +12,7 @@ pietra combines with its physics prior as PIETRA's posterior does. Needs torch, 
 import argparse
 import json
 import os
+import warnings
 
 import numpy as np
 import torch
@@ -118,9 +119,12 @@ def main():
     net.eval()
     outputs = ["pmf", "log_evidence"] if a.evidential else ["pmf"]
     axes = {"features": {0: "N"}, **{o: {0: "N"} for o in outputs}}
-    torch.onnx.export(net, (x_va[:2],), a.out_onnx, input_names=["features"],
-                      output_names=outputs, dynamic_axes=axes, opset_version=17,
-                      dynamo=False)
+    with warnings.catch_warnings():
+        # The TorchScript exporter needs nothing beyond torch and onnx (dynamo needs onnxscript).
+        warnings.simplefilter("ignore")
+        torch.onnx.export(net, (x_va[:2],), a.out_onnx, input_names=["features"],
+                          output_names=outputs, dynamic_axes=axes, opset_version=17,
+                          dynamo=False)
     print(f"wrote {a.out_onnx} (best validation loss {best:.4f})")
 
 

@@ -67,8 +67,8 @@ fn pm(csv: &CsvFile, r: &[String], stem: &str) -> Result<String> {
 }
 
 /// A learning table (Table 1 or 2) from its CSV: the mean of four overall / ID / OOD and the
-/// seeds learned.
-fn learning_table(path: &Path) -> Result<String> {
+/// seeds learned; the scenario's user models are marked external.
+fn learning_table(path: &Path, sc: &Scenario) -> Result<String> {
     let csv = CsvFile::read(path)?;
     let mut s =
         String::from("| method | overall | ID | OOD | seeds learned |\n|---|---|---|---|---|\n");
@@ -83,10 +83,12 @@ fn learning_table(path: &Path) -> Result<String> {
         } else {
             format!("{} / {}", r[cl], r[cn])
         };
+        let external = sc.models.iter().any(|m| m.name == r[cm]);
         let _ = writeln!(
             s,
-            "| {} | {} | {} | {} | {learned} |",
+            "| {}{} | {} | {} | {} | {learned} |",
             r[cm],
+            if external { " (external)" } else { "" },
             pm(&csv, r, "overall")?,
             pm(&csv, r, "id")?,
             pm(&csv, r, "ood")?
@@ -296,9 +298,9 @@ pub fn write_results_page(sc: &Scenario, out: &Path, machine: &Machine) -> Resul
     if learning.join("table1.csv").exists() {
         page.push_str(&prior_section(&learning, sc)?);
         page.push_str("\n## Table 1: learning benchmark\n\nTest EMD2 of the expected PMF, mean of the four parameters, mean +- std over the seeds of each method's selected sweep point (`learning/table1.csv`, `table1.md` beside the paper's numbers). Seeds learned: validation ID median log evidence >= ln(2 n_prior) and validation EMD2 <= 80 % of the method's prior's.\n\n");
-        page.push_str(&learning_table(&learning.join("table1.csv"))?);
+        page.push_str(&learning_table(&learning.join("table1.csv"), sc)?);
         page.push_str("\n## Table 2: ablation\n\n");
-        page.push_str(&learning_table(&learning.join("table2.csv"))?);
+        page.push_str(&learning_table(&learning.join("table2.csv"), sc)?);
         page.push('\n');
     }
     let nav = out.join("navigation/summary.csv");

@@ -253,11 +253,13 @@ pub fn trials(sc: &Scenario, maps: &[usize]) -> Vec<Trial> {
 }
 
 /// The stage's fingerprint: the learning stage's (`learn_fp`, which holds the physics prior)
-/// and `[navigation]` (recordings aside).
+/// and `[navigation]` (recordings aside, and the user models among the methods: adding one
+/// keeps every other trial; its own are tied to its file's checksum).
 pub fn fingerprint(sc: &Scenario, learn_fp: u64) -> u64 {
     let mut n = sc.navigation.clone();
     n.record = None;
     n.record_rollouts = 0;
+    n.methods.retain(|m| sc.user_nav_method(m).is_none());
     learn_fp ^ fnv1a64(serde_json::to_string(&n).unwrap_or_default().as_bytes()).rotate_left(1)
 }
 
