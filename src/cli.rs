@@ -237,6 +237,12 @@ fn setup(
     if matches!(stage, Stage::Navigate | Stage::Run) {
         sc.check_navigation_models()?;
     }
+    if matches!(stage, Stage::Run) && sc.import.is_none() {
+        // The user models' files are checked before minutes of simulation, not after.
+        let layout = crate::dataset::FeatureLayout::new(&sc.dataset, &sc.vehicle);
+        let shape = crate::bench::learning::feature_shape_of(&layout, sc.dataset.n_bins);
+        crate::external::files::load_user_models(&sc, shape)?;
+    }
     crate::budget::check(&sc, stage, &out)?;
     let lock = match shard {
         Some(s) => s.lock(&out, stage.name())?,

@@ -115,6 +115,10 @@ mod onnx {
         pub misnamed: bool,
         /// Also output a constant `log_evidence` (an evidential model).
         pub log_evidence: Option<f32>,
+        /// Output twice the softmax (rows that sum to 2).
+        pub doubled: bool,
+        /// Declare the input float64.
+        pub double: bool,
     }
 
     /// The ONNX graph of an exported plain network (`models/<M>.safetensors`): the raw
@@ -170,10 +174,11 @@ mod onnx {
         init.push(ints("shape", vec![-1, 4, n_bins as i64]));
         nodes.push(node("Reshape", &["logits", "shape"], "logits3", vec![]));
         let pmf_name = if v.misnamed { "probs" } else { "pmf" };
-        if v.nan {
+        if v.nan || v.doubled {
             nodes.push(node("Softmax", &["logits3"], "soft", vec![("axis", 2)]));
-            init.push(tensor("nan", &[1], vec![f32::NAN]));
-            nodes.push(node("Mul", &["soft", "nan"], pmf_name, vec![]));
+            let factor = if v.nan { f32::NAN } else { 2.0 };
+            init.push(tensor("factor", &[1], vec![factor]));
+            nodes.push(node("Mul", &["soft", "factor"], pmf_name, vec![]));
         } else {
             nodes.push(node("Softmax", &["logits3"], pmf_name, vec![("axis", 2)]));
         }
@@ -197,7 +202,11 @@ mod onnx {
             name: "user-model".into(),
             node: nodes,
             initializer: init,
-            input: vec![value("features", &[None, Some(width)])],
+            input: vec![value_typed(
+                "features",
+                &[None, Some(width)],
+                if v.double { 11 } else { 1 },
+            )],
             output: outputs,
             ..Default::default()
         })
@@ -472,7 +481,25 @@ fn a_broken_user_model_is_refused_naming_its_file() {
     let t = tempfile::tempdir().unwrap();
     let out = t.path().join("run");
     copy_run(&out);
-    let cases: [(&str, onnx::Variant, &str, &str); 4] = [
+    let cases: [(&str, onnx::Variant, &str, &str); 6] = [
+        (
+            "doubled.onnx",
+            onnx::Variant {
+                doubled: true,
+                ..Default::default()
+            },
+            "pmf",
+            "not 1 (within 0.0001)",
+        ),
+        (
+            "double.onnx",
+            onnx::Variant {
+                double: true,
+                ..Default::default()
+            },
+            "pmf",
+            "must be float32",
+        ),
         (
             "wide.onnx",
             onnx::Variant {
@@ -530,6 +557,15 @@ fn a_broken_user_model_is_refused_naming_its_file() {
     }
     // Nothing half-written: the tables are those of the run without the model.
     assert!(!out.join("learning/external.csv").exists());
+    // `pietra run` checks the files before it simulates anything.
+    let sc = scenario_with(
+        t.path(),
+        "[[models]]\nname = \"Mine\"\nonnx = \"wide.onnx\"\nkind = \"pmf\"\n",
+        &["Vanilla"],
+    );
+    let fresh = t.path().join("fresh");
+    expect_exit_2(&pietra("run", &sc, &fresh), "wide.onnx");
+    assert!(!fresh.join("maps").exists());
 }
 
 #[test]

@@ -72,10 +72,18 @@ pub struct LearnOutcome {
 
 /// The shape of the features a user model is fed, from the dataset's layout.
 pub fn feature_shape(d: &Dataset, n_bins: usize) -> crate::external::FeatureShape {
+    feature_shape_of(&d.index.layout, n_bins)
+}
+
+/// The shape of the features of `layout`.
+pub fn feature_shape_of(
+    layout: &crate::dataset::FeatureLayout,
+    n_bins: usize,
+) -> crate::external::FeatureShape {
     crate::external::FeatureShape {
         channels: crate::dataset::N_CHANNELS,
-        rows: d.index.layout.n_long,
-        cols: d.index.layout.n_lat,
+        rows: layout.n_long,
+        cols: layout.n_lat,
         n_bins,
     }
 }
