@@ -400,6 +400,11 @@ fn vanilla_as_a_user_model_gets_vanillas_rows_maps_and_trials() {
     println!("largest step-log difference from Vanilla's: {worst}");
     assert!(worst <= 0.01, "the step logs differ by up to {worst}");
     assert!(read("navigation/summary.csv").contains("MyVanilla,"));
+    // `results.md` lists it, marked external; the paper's claims are about the paper's methods.
+    let page = read("results.md");
+    assert!(page.contains("| MyVanilla (external) |"), "{page}");
+    let claims = page.split("## The paper's claims").nth(1).unwrap();
+    assert!(!claims.contains("MyVanilla"), "{claims}");
 }
 
 #[test]
@@ -711,4 +716,62 @@ fn in_the_arena_a_model_without_evidence_drives_as_the_physics_prior() {
     );
     let auroc = std::fs::read_to_string(out.join("learning/auroc.csv")).unwrap();
     assert!(auroc.contains("\nNone,"), "{auroc}");
+}
+
+#[test]
+fn an_evidential_user_models_posterior_is_pietras() {
+    use rand::{RngExt, SeedableRng};
+    // pietra::model::posterior with log q = 0, no budget and the log scales carrying log n is
+    // beta = B p_prior + n p: what `combine` computes from a user model's outputs.
+    let (n, b) = (64usize, 12usize);
+    let mut r = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+    let pmf_of = |r: &mut rand_chacha::ChaCha8Rng| -> Vec<f32> {
+        (0..n * 4)
+            .flat_map(|_| {
+                let v: Vec<f32> = (0..b).map(|_| r.random_range(0.01f32..1.0)).collect();
+                let s: f32 = v.iter().sum();
+                v.into_iter().map(move |x| x / s)
+            })
+            .collect()
+    };
+    let (p, prior) = (pmf_of(&mut r), pmf_of(&mut r));
+    // Low, middle and high evidence, and past the clamp at both ends.
+    let log_n: Vec<f32> = (0..n * 4)
+        .map(|i| [-40.0, -3.0, 0.0, 2.5, 9.0, 40.0][i % 6] + r.random_range(-0.5f32..0.5))
+        .collect();
+    let got = pietra::external::combine(&p, Some(&log_n), &prior, b);
+    let dev = pietra::model::device(false);
+    let t3 = |v: &[f32]| {
+        burn::tensor::Tensor::<3>::from_data(
+            burn::tensor::TensorData::new(v.to_vec(), [n, 4, b]),
+            &dev,
+        )
+    };
+    let beta = pietra::model::posterior(
+        t3(&p),
+        pietra::model::tensor1(vec![0.0; n], &dev),
+        Some(pietra::model::tensor2(log_n.clone(), n, 4, &dev)),
+        t3(&prior),
+        b as f64,
+        0.0,
+    );
+    let beta = pietra::model::values(beta);
+    for (row, want) in beta.chunks(b).enumerate() {
+        let s: f32 = want.iter().sum();
+        for (j, &x) in want.iter().enumerate() {
+            let (g, w) = (got.pmf[row * b + j], x / s);
+            assert!(
+                (g - w).abs() < 1e-6,
+                "row {row} bin {j}: {g} vs PIETRA's {w}"
+            );
+        }
+    }
+    for (i, v) in got.log_evidence.iter().enumerate() {
+        let mean = log_n[i * 4..i * 4 + 4]
+            .iter()
+            .map(|&x| x as f64)
+            .sum::<f64>()
+            / 4.0;
+        assert!((*v as f64 - mean.clamp(-30.0, 30.0)).abs() < 1e-5);
+    }
 }

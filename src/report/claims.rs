@@ -17,6 +17,15 @@ struct Claim {
     holds: Option<bool>,
 }
 
+/// `path` without the rows of the methods in `exclude` (the user models: the claims are the
+/// paper's, about its methods).
+fn read_without(path: &Path, exclude: &[String]) -> Result<CsvFile> {
+    let mut csv = CsvFile::read(path)?;
+    let cm = csv.col("method")?;
+    csv.rows.retain(|r| !exclude.contains(&r[cm]));
+    Ok(csv)
+}
+
 /// A table CSV's `column` by its `method` column.
 fn by_method(csv: &CsvFile, column: &str) -> Result<BTreeMap<String, f64>> {
     let (cm, cv) = (csv.col("method")?, csv.col(column)?);
@@ -50,9 +59,9 @@ fn listed(names: &[&str], v: &[f64], digits: usize) -> String {
 }
 
 /// The learning claims from `learning/table1.csv`, `table2.csv` and `binned.csv`.
-fn learning_claims(dir: &Path) -> Result<Vec<Claim>> {
-    let t1 = CsvFile::read(&dir.join("table1.csv"))?;
-    let t2 = CsvFile::read(&dir.join("table2.csv"))?;
+fn learning_claims(dir: &Path, exclude: &[String]) -> Result<Vec<Claim>> {
+    let t1 = read_without(&dir.join("table1.csv"), exclude)?;
+    let t2 = read_without(&dir.join("table2.csv"), exclude)?;
     let mut out = Vec::new();
     let mut best = Vec::new();
     let mut holds = Some(true);
@@ -143,8 +152,8 @@ fn far_ood_claim(path: &Path) -> Result<Claim> {
 }
 
 /// Success rates by (method, alpha) of `navigation/summary.csv`.
-fn success(path: &Path) -> Result<BTreeMap<String, BTreeMap<String, f64>>> {
-    let csv = CsvFile::read(path)?;
+fn success(path: &Path, exclude: &[String]) -> Result<BTreeMap<String, BTreeMap<String, f64>>> {
+    let csv = read_without(path, exclude)?;
     let (cm, ca, cs) = (
         csv.col("method")?,
         csv.col("alpha")?,
@@ -186,8 +195,8 @@ fn nav_claim(
 }
 
 /// The navigation claims from `navigation/summary.csv`.
-fn navigation_claims(path: &Path) -> Result<Vec<Claim>> {
-    let s = success(path)?;
+fn navigation_claims(path: &Path, exclude: &[String]) -> Result<Vec<Claim>> {
+    let s = success(path, exclude)?;
     let mut best = Vec::new();
     let mut holds = Some(true);
     for (alpha, m) in &s {
@@ -240,16 +249,17 @@ fn arena_claims(path: &Path) -> Result<Vec<Claim>> {
     )])
 }
 
-/// The claims section of `results.md` from the CSVs of `out` that exist (empty without them).
-pub fn claims_section(out: &Path) -> Result<String> {
+/// The claims section of `results.md` from the CSVs of `out` that exist (empty without them),
+/// on the paper's methods: the rows of the user models in `exclude` are left out.
+pub fn claims_section(out: &Path, exclude: &[String]) -> Result<String> {
     let mut claims = Vec::new();
     let learning = out.join("learning");
     if learning.join("table1.csv").exists() && learning.join("binned.csv").exists() {
-        claims.extend(learning_claims(&learning)?);
+        claims.extend(learning_claims(&learning, exclude)?);
     }
     let nav = out.join("navigation/summary.csv");
     if nav.exists() {
-        claims.extend(navigation_claims(&nav)?);
+        claims.extend(navigation_claims(&nav, exclude)?);
     }
     let arena = out.join("arena/summary.csv");
     if arena.exists() {
@@ -311,7 +321,7 @@ mod tests {
             "navigation/summary.csv",
             "method,alpha,success_rate\nPIETRA,0.4,0.5\nPIETRA+avoid,0.4,0.2\nEVORA,0.4,0.3\nPI,0.4,0.4\nVanilla,0.4,0.4\nPhysics prior,0.4,0.5\n",
         );
-        let s = claims_section(d).unwrap();
+        let s = claims_section(d, &[]).unwrap();
         let row = |start: &str| -> String {
             s.lines()
                 .find(|l| l.starts_with(&format!("| {start}")))
@@ -335,7 +345,7 @@ mod tests {
             .unwrap()
             .replace(",0.10,0,", ",nan,nan,");
         write(d, "learning/table1.csv", &id_nan);
-        let s = claims_section(d).unwrap();
+        let s = claims_section(d, &[]).unwrap();
         assert!(s.contains("| no ID test sample | not measured |"), "{s}");
     }
 }

@@ -313,7 +313,11 @@ pub fn write_results_page(sc: &Scenario, out: &Path, machine: &Machine) -> Resul
         page.push_str(&arena_section(&arena)?);
         page.push('\n');
     }
-    let claims = super::claims::claims_section(out)?;
+    // The user models' rows (and their `+avoid` methods) are not the paper's claims.
+    let users: Vec<String> = (sc.known_nav_methods().into_iter())
+        .filter(|m| sc.user_nav_method(m).is_some())
+        .collect();
+    let claims = super::claims::claims_section(out, &users)?;
     if !claims.is_empty() {
         page.push_str(&claims);
         page.push('\n');

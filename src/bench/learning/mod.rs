@@ -101,6 +101,30 @@ pub fn missing_trainings(sc: &Scenario, out: &Path, d: &Dataset) -> Result<Vec<(
         .collect())
 }
 
+/// The unsharded run of a stage that was sharded trains nothing itself: it refuses, naming the
+/// trainings the shards left undone.
+fn refuse_sharded_gaps(sc: &Scenario, out: &Path, d: &Dataset, fp: u64) -> Result<()> {
+    let Some(n) = crate::shard::sharded(out, STAGE, fp) else {
+        return Ok(());
+    };
+    let missing = missing_trainings(sc, out, d)?;
+    if !missing.is_empty() {
+        return Err(crate::shard::missing_error(
+            out,
+            STAGE,
+            "trainings",
+            jobs(&sc.learning).len(),
+            &missing,
+            n,
+            &format!(
+                "run those `learn --shard K/{n}` again, or remove {} to train them here",
+                crate::shard::record_path(out, STAGE).display()
+            ),
+        ));
+    }
+    Ok(())
+}
+
 /// Runs the learning benchmark of `sc` on the dataset in `out`: every training, or with
 /// `shard` only the shard's (job `i` of [`jobs`] when `shard.owns(i)`), whose outcome then holds
 /// only those runs.
@@ -139,24 +163,8 @@ pub fn learn(
             .map(|physics| crate::train::mean_error(&prior_errors_on(&data, &data.val, physics))),
     };
     crate::shard::begin(out, STAGE, &sc.scenario.name, fp, shard)?;
-    if shard.is_none()
-        && let Some(n) = crate::shard::sharded(out, STAGE, fp)
-    {
-        let missing = missing_trainings(sc, out, d)?;
-        if !missing.is_empty() {
-            return Err(crate::shard::missing_error(
-                out,
-                STAGE,
-                "trainings",
-                jobs(&sc.learning).len(),
-                &missing,
-                n,
-                &format!(
-                    "run those `learn --shard K/{n}` again, or remove {} to train them here",
-                    crate::shard::record_path(out, STAGE).display()
-                ),
-            ));
-        }
+    if shard.is_none() {
+        refuse_sharded_gaps(sc, out, d, fp)?;
     }
     let all: Vec<Job> = jobs(&sc.learning)
         .into_iter()

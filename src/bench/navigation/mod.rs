@@ -345,12 +345,7 @@ pub fn navigate(
     let specs = record_specs(sc, &maps);
     check_record_maps(sc, &specs, &maps)?;
     let (sources, keys, fps) = source_keys(sc, out, fp)?;
-    let src = Sources {
-        sc,
-        keys: &keys,
-        fps: &fps,
-        units: set_units(&sources, &maps),
-    };
+    let src = Sources::new(sc, (&keys, &fps), &sources, &maps);
     let all: Vec<Trial> = trials(sc, &maps)
         .into_iter()
         .filter(|t| shard.is_none_or(|s| s.owns(src.unit_of(t))))
@@ -447,7 +442,20 @@ struct Sources<'a> {
     units: Vec<(Source, usize)>,
 }
 
-impl Sources<'_> {
+impl<'a> Sources<'a> {
+    fn new(
+        sc: &'a Scenario,
+        (keys, fps): (&'a BTreeMap<Source, String>, &'a BTreeMap<Source, u64>),
+        sources: &BTreeSet<Source>,
+        maps: &[usize],
+    ) -> Sources<'a> {
+        Sources {
+            sc,
+            keys,
+            fps,
+            units: set_units(sources, maps),
+        }
+    }
     fn source_of(&self, t: &Trial) -> Source {
         nav_source(self.sc, &t.method).map_or(Source::Physics, |x| x.0)
     }
