@@ -518,6 +518,20 @@ fn write_runs_csv(dir: &Path, o: &LearnOutcome) -> Result<()> {
     Ok(())
 }
 
+/// The cells of one evaluation's row in `priors.csv` and `external.csv`: its name, its test
+/// errors (mean of 4 overall / ID / OOD, their sums, per parameter), five decimals.
+fn error_cells(name: &str, e: &[f32], is_id: &[bool]) -> Vec<String> {
+    let r = row_of(&[e], is_id);
+    let mut cells = vec![name.to_string(), f(r[0].0, 5), f(r[1].0, 5), f(r[2].0, 5)];
+    cells.extend([
+        f(sum_error(e, |_| true), 5),
+        f(sum_error(e, |i| is_id[i]), 5),
+        f(sum_error(e, |i| !is_id[i]), 5),
+    ]);
+    cells.extend(per_param(e).map(|x| f(x, 5)));
+    cells
+}
+
 /// `priors.csv` (with the physics prior's numbers), `prior_fit.csv` + figure and
 /// `prior_errors.csv`.
 fn write_priors_csv(dir: &Path, o: &LearnOutcome) -> Result<()> {
@@ -527,14 +541,7 @@ fn write_priors_csv(dir: &Path, o: &LearnOutcome) -> Result<()> {
         ("Physics prior", &o.physics_err),
         ("Uniform prior", &o.uniform_err),
     ] {
-        let r = row_of(&[e], is_id);
-        let mut cells = vec![name.to_string(), f(r[0].0, 5), f(r[1].0, 5), f(r[2].0, 5)];
-        cells.extend([
-            f(sum_error(e, |_| true), 5),
-            f(sum_error(e, |i| is_id[i]), 5),
-            f(sum_error(e, |i| !is_id[i]), 5),
-        ]);
-        cells.extend(per_param(e).map(|x| f(x, 5)));
+        let mut cells = error_cells(name, e, is_id);
         // The physics prior's numbers (the fitted ones where fitted); the uniform has none.
         if name == "Physics prior" {
             cells.extend(prior_cells(&o.prior_fit.prior));
@@ -585,14 +592,7 @@ fn write_external_csv(dir: &Path, o: &LearnOutcome) -> Result<()> {
     let mut t = Table::new(&EXTERNAL_COLUMNS);
     for x in &o.external {
         let e = &x.test_err;
-        let r = row_of(&[e], is_id);
-        let mut cells = vec![x.name.clone(), f(r[0].0, 5), f(r[1].0, 5), f(r[2].0, 5)];
-        cells.extend([
-            f(sum_error(e, |_| true), 5),
-            f(sum_error(e, |i| is_id[i]), 5),
-            f(sum_error(e, |i| !is_id[i]), 5),
-        ]);
-        cells.extend(per_param(e).map(|v| f(v, 5)));
+        let mut cells = error_cells(&x.name, e, is_id);
         cells.extend([
             x.kind.name().to_string(),
             format!("{:016x}", x.checksum),
