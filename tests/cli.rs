@@ -260,6 +260,15 @@ fn smoke_learn_end_to_end_is_deterministic_resumable_and_names_its_methods() {
             p.display()
         );
     }
+    // The smoke test split has no ID sample and Phys-if-OOD no sum of four: the Markdown tables
+    // say "-" there, never "NaN".
+    for f in ["table1.md", "table2.md"] {
+        let md = std::fs::read_to_string(a.join("learning").join(f)).unwrap();
+        assert!(
+            md.contains("| - |") && !md.contains("NaN"),
+            "learning/{f}:\n{md}"
+        );
+    }
     let (h, rows) = read_csv(&a.join("learning/table1.csv"));
     assert_eq!(
         h,

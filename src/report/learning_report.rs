@@ -174,13 +174,24 @@ fn write_table(dir: &Path, stem: &str, title: &str, rows: &[TableRow]) -> Result
         let seeds = row
             .learned
             .map_or("-".to_string(), |(l, n)| format!("{l} / {n}"));
+        let (rm, qm) = (r.map(|x| md_pm(x, 3)), q.map(|x| md_pm(x, 2)));
         md.push_str(&format!(
-            "| {shown} | {:.3} +- {:.3} | {:.3} +- {:.3} | {:.3} +- {:.3} | {:.2} +- {:.2} | {:.2} +- {:.2} | {:.2} +- {:.2} | {} | {} | {} | {seeds} |\n",
-            r[0].0, r[0].1, r[1].0, r[1].1, r[2].0, r[2].1, q[0].0, q[0].1, q[1].0, q[1].1, q[2].0, q[2].1, p[0], p[1], p[2]
+            "| {shown} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {seeds} |\n",
+            rm[0], rm[1], rm[2], qm[0], qm[1], qm[2], p[0], p[1], p[2]
         ));
     }
     t.write(&dir.join(format!("{stem}.csv")))?;
     write_atomic(&dir.join(format!("{stem}.md")), md.as_bytes())
+}
+
+/// A `mean +- std` cell of a Markdown table with `d` decimals; "-" where the mean is not
+/// defined (no sample of that kind, or a sum of four a method does not report).
+fn md_pm((m, s): (f64, f64), d: usize) -> String {
+    if m.is_nan() {
+        "-".to_string()
+    } else {
+        format!("{m:.d$} +- {s:.d$}")
+    }
 }
 
 /// Tables 1 and 2 from `runs.csv` and `priors.csv` alone (used by `learn` and by `report`):
