@@ -44,6 +44,24 @@ fn values(m: &BTreeMap<String, f64>, names: &[&str]) -> Option<Vec<f64>> {
         .collect()
 }
 
+/// Why [`values`] found nothing: the named methods this run lacks, or has without a value.
+fn missing(m: &BTreeMap<String, f64>, names: &[&str]) -> String {
+    let (absent, empty): (Vec<&str>, Vec<&str>) = names
+        .iter()
+        .filter(|n| !m.get(**n).is_some_and(|v| v.is_finite()))
+        .partition(|n| !m.contains_key(**n));
+    match (absent.is_empty(), empty.is_empty()) {
+        (false, true) => format!("not in this run: {}", absent.join(", ")),
+        (true, false) => format!("no value: {}", empty.join(", ")),
+        (false, false) => format!(
+            "not in this run: {}; no value: {}",
+            absent.join(", "),
+            empty.join(", ")
+        ),
+        (true, true) => "-".into(),
+    }
+}
+
 /// Strictly increasing.
 fn ascending(v: &[f64]) -> bool {
     v.windows(2).all(|w| w[0] < w[1])
@@ -86,9 +104,13 @@ fn learning_claims(dir: &Path, exclude: &[String]) -> Result<Vec<Claim>> {
     let pair = values(&id, &["PIETRA", "PI"]);
     out.push(Claim {
         text: "PI is about PIETRA on ID (within 10 %)",
-        measured: pair.as_ref().map_or("no ID test sample".into(), |v| {
-            listed(&["PIETRA", "PI"], v, 3)
-        }),
+        measured: match &pair {
+            Some(v) => listed(&["PIETRA", "PI"], v, 3),
+            None if !(id.contains_key("PIETRA") && id.contains_key("PI")) => {
+                missing(&id, &["PIETRA", "PI"])
+            }
+            None => "no ID test sample".into(),
+        },
         holds: pair.map(|v| (v[0] - v[1]).abs() <= 0.1 * v[0].min(v[1])),
     });
     let overall = by_method(&t1, "overall_mean")?;
@@ -96,19 +118,25 @@ fn learning_claims(dir: &Path, exclude: &[String]) -> Result<Vec<Claim>> {
     let p = values(&overall, &priors);
     out.push(Claim {
         text: "The physics prior's error is below the uniform prior's (overall)",
-        measured: p.as_ref().map_or("-".into(), |v| listed(&priors, v, 3)),
+        measured: p
+            .as_ref()
+            .map_or_else(|| missing(&overall, &priors), |v| listed(&priors, v, 3)),
         holds: p.map(|v| ascending(&v)),
     });
     let abl = ["PP+UPI", "PP", "Phys-if-OOD", "EVORA"];
-    let a = values(&by_method(&t2, "overall_mean")?, &abl);
+    let t2_overall = by_method(&t2, "overall_mean")?;
+    let a = values(&t2_overall, &abl);
     out.push(Claim {
         text: "Ablation order PIETRA (PP+UPI) < PP < Phys-if-OOD < EVORA (Table 2, overall)",
-        measured: a.as_ref().map_or("-".into(), |v| listed(&abl, v, 3)),
+        measured: a
+            .as_ref()
+            .map_or_else(|| missing(&t2_overall, &abl), |v| listed(&abl, v, 3)),
         holds: a.map(|v| ascending(&v)),
     });
     out.push(far_ood_claim(&dir.join("binned.csv"))?);
     let names = ["PIETRA", "PI", "Vanilla", "EVORA"];
-    let sd = values(&by_method(&t1, "overall_std")?, &names);
+    let t1_std = by_method(&t1, "overall_std")?;
+    let sd = values(&t1_std, &names);
     let mean = values(&overall, &names);
     let holds = sd
         .as_ref()
@@ -116,7 +144,9 @@ fn learning_claims(dir: &Path, exclude: &[String]) -> Result<Vec<Claim>> {
         .map(|(s, m)| s.iter().zip(m).all(|(s, m)| *s <= 0.05 * m));
     out.push(Claim {
         text: "The std over seeds is small (paper: 0.01-0.02; rule: at most 5 % of the mean, overall)",
-        measured: sd.as_ref().map_or("-".into(), |v| listed(&names, v, 3)),
+        measured: sd
+            .as_ref()
+            .map_or_else(|| missing(&t1_std, &names), |v| listed(&names, v, 3)),
         holds,
     });
     Ok(out)
@@ -144,7 +174,9 @@ fn far_ood_claim(path: &Path) -> Result<Claim> {
     let v = values(&m, &names);
     Ok(Claim {
         text: "Far OOD, PIETRA falls back to the physics prior and EVORA to the uniform prior (most uneven bin of binned.csv: each nearer its own prior)",
-        measured: v.as_ref().map_or("-".into(), |v| listed(&names, v, 3)),
+        measured: v
+            .as_ref()
+            .map_or_else(|| missing(&m, &names), |v| listed(&names, v, 3)),
         holds: v.map(|v| {
             (v[0] - v[1]).abs() < (v[0] - v[3]).abs() && (v[2] - v[3]).abs() < (v[2] - v[1]).abs()
         }),
@@ -184,7 +216,10 @@ fn nav_claim(
                 measured.push(format!("{alpha}: {}", listed(names, &v, 2)));
                 holds = holds.map(|h| h && rule(&v, m));
             }
-            None => holds = None,
+            None => {
+                measured.push(format!("{alpha}: {}", missing(m, names)));
+                holds = None;
+            }
         }
     }
     Claim {
@@ -347,5 +382,28 @@ mod tests {
         write(d, "learning/table1.csv", &id_nan);
         let s = claims_section(d, &[]).unwrap();
         assert!(s.contains("| no ID test sample | not measured |"), "{s}");
+        // A run without a method names it (the arena has no PI, Vanilla or ablations).
+        let no_pi: String = id_nan
+            .lines()
+            .filter(|l| !l.starts_with("PI,"))
+            .map(|l| format!("{l}\n"))
+            .collect();
+        write(d, "learning/table1.csv", &no_pi);
+        let s = claims_section(d, &[]).unwrap();
+        let row = |start: &str| {
+            s.lines()
+                .find(|l| l.starts_with(&format!("| {start}")))
+                .unwrap_or_else(|| panic!("no row {start}: {s}"))
+                .to_string()
+        };
+        assert!(
+            row("PI is about PIETRA")
+                .ends_with("| not in this run: PI; no value: PIETRA | not measured |"),
+            "{s}"
+        );
+        assert!(
+            row("The std over seeds").ends_with("| not in this run: PI | not measured |"),
+            "{s}"
+        );
     }
 }
