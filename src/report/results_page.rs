@@ -246,13 +246,23 @@ fn provenance(out: &Path, machine: &Machine) -> Result<String> {
     let t = out.join("timings.csv");
     if t.exists() {
         let csv = CsvFile::read(&t)?;
-        s.push_str("\nWall times (`timings.csv`; they differ between runs and machines):\n\n");
-        s.push_str(&md_table(
-            &csv,
-            &["stage", "wall_s", "note"],
-            &["stage", "wall (s)", "note"],
-            |r| r[1] == "total",
-        )?);
+        s.push_str("\nWall times (`timings.csv`; they differ between runs and machines). A stage whose units were reused from earlier or sharded invocations says so in its note; only this invocation's time is counted:\n\n| stage | wall (s) | note |\n|---|---|---|\n");
+        let (cs, cw, cn) = (csv.col("stage")?, csv.col("wall_s")?, csv.col("note")?);
+        let cwhat = csv.col("what")?;
+        for r in csv.rows.iter().filter(|r| r[cwhat] == "total") {
+            // A total's note, or else the notes of its stage's parts (trained / reused units).
+            let note = if r[cn].is_empty() {
+                csv.rows
+                    .iter()
+                    .filter(|q| q[cs] == r[cs] && q[cwhat] != "total" && !q[cn].is_empty())
+                    .map(|q| q[cn].as_str())
+                    .collect::<Vec<_>>()
+                    .join("; ")
+            } else {
+                r[cn].clone()
+            };
+            let _ = writeln!(s, "| {} | {} | {note} |", r[cs], r[cw]);
+        }
     }
     Ok(s)
 }
@@ -324,4 +334,30 @@ pub fn write_results_page(sc: &Scenario, out: &Path, machine: &Machine) -> Resul
     }
     page.push_str(&provenance(out, machine)?);
     write_atomic(&out.join("results.md"), page.as_bytes())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_stage_total_without_a_note_shows_its_parts_notes() {
+        let t = tempfile::tempdir().unwrap();
+        std::fs::write(
+            t.path().join("timings.csv"),
+            "stage,what,wall_s,note,peak_rss_mb,estimated_mb\nlearn,trainings,1.913,\"0 trained, 420 reused, on 2 threads\",,\nlearn,total,2.315,,315.1,703.2\nrun,total,9.000,generate + learn,,\n",
+        )
+        .unwrap();
+        let m = Machine {
+            cpu: "cpu".into(),
+            cpus: 2,
+        };
+        let s = provenance(t.path(), &m).unwrap();
+        assert!(
+            s.contains("| learn | 2.315 | 0 trained, 420 reused, on 2 threads |\n"),
+            "{s}"
+        );
+        assert!(s.contains("| run | 9.000 | generate + learn |\n"), "{s}");
+        assert!(!s.contains("| trainings"), "{s}");
+    }
 }
