@@ -27,8 +27,8 @@ fn the_committed_smoke_results_page_is_the_smoke_runs() {
 }
 
 /// The README's headline tables are the generated pages' rows, copied verbatim: every row of a
-/// table in its "Headline results" section appears in `docs/results/quick.md` or
-/// `docs/results/arena.md` (so a number there cannot drift from the run it came from).
+/// table in its "Headline results" section appears in `docs/results/quick.md`, `paper.md` or
+/// `arena.md` (so a number there cannot drift from the run it came from).
 #[test]
 fn the_readmes_headline_rows_are_rows_of_the_generated_pages() {
     let readme = std::fs::read_to_string(root().join("README.md")).unwrap();
@@ -37,7 +37,7 @@ fn the_readmes_headline_rows_are_rows_of_the_generated_pages() {
         .expect("a headline section");
     let section = &readme[start..];
     let section = &section[..section[3..].find("\n## ").map_or(section.len(), |i| i + 3)];
-    let pages: String = ["quick", "arena"]
+    let pages: String = ["quick", "paper", "arena"]
         .iter()
         .map(|p| std::fs::read_to_string(root().join(format!("docs/results/{p}.md"))).unwrap())
         .collect();
@@ -50,10 +50,10 @@ fn the_readmes_headline_rows_are_rows_of_the_generated_pages() {
     for r in rows {
         assert!(
             page_rows.contains(&r),
-            "README headline row not in docs/results/quick.md or arena.md: {r}"
+            "README headline row not in docs/results/quick.md, paper.md or arena.md: {r}"
         );
     }
-    for p in ["quick", "arena"] {
+    for p in ["quick", "paper", "arena"] {
         let page = std::fs::read_to_string(root().join(format!("docs/results/{p}.md"))).unwrap();
         assert!(page.contains("Written by `pietra report`"), "{p}");
         assert!(
@@ -61,4 +61,93 @@ fn the_readmes_headline_rows_are_rows_of_the_generated_pages() {
             "{p}"
         );
     }
+}
+
+/// The claims of a generated page: claim text -> verdict (the last cell of each row of its
+/// "The paper's claims on this run" table).
+fn page_claims(page: &str) -> Vec<(String, String)> {
+    let start = page
+        .find("## The paper's claims on this run")
+        .expect("a claims section");
+    let section = &page[start..];
+    let section = &section[..section[3..].find("\n## ").map_or(section.len(), |i| i + 3)];
+    section
+        .lines()
+        .filter(|l| l.starts_with("| ") && !l.starts_with("| claim |"))
+        .map(|l| {
+            let cells: Vec<&str> = l.trim_matches('|').split(" | ").collect();
+            let claim = cells[0].trim().to_string();
+            (claim, cells[cells.len() - 1].trim().to_string())
+        })
+        .collect()
+}
+
+/// `docs/claims.md`'s matrix is the generated pages' verdicts: every row's cell for quick,
+/// paper and arena is that page's "holds" cell for the claim ("-" where the page has no such
+/// row), and every claim of every page has a row.
+#[test]
+fn the_claims_matrix_is_the_generated_pages_verdicts() {
+    let protocols = ["quick", "paper", "arena"];
+    let pages: Vec<Vec<(String, String)>> = protocols
+        .iter()
+        .map(|p| {
+            page_claims(
+                &std::fs::read_to_string(root().join(format!("docs/results/{p}.md"))).unwrap(),
+            )
+        })
+        .collect();
+    let doc = std::fs::read_to_string(root().join("docs/claims.md")).unwrap();
+    let header = "| claim | quick | paper | arena |";
+    let start = doc.find(header).expect("docs/claims.md has the matrix");
+    let rows: Vec<Vec<String>> = doc[start..]
+        .lines()
+        .skip(2)
+        .take_while(|l| l.starts_with("| "))
+        .map(|l| {
+            l.trim_matches('|')
+                .split(" | ")
+                .map(|c| c.trim().to_string())
+                .collect()
+        })
+        .collect();
+    for r in &rows {
+        assert_eq!(
+            r.len(),
+            4,
+            "a matrix row has a claim and three verdicts: {r:?}"
+        );
+        for (i, p) in protocols.iter().enumerate() {
+            let verdict = pages[i]
+                .iter()
+                .find(|(c, _)| *c == r[0])
+                .map_or("-", |(_, v)| v.as_str());
+            assert_eq!(r[i + 1], verdict, "docs/claims.md, {p}, claim {:?}", r[0]);
+        }
+    }
+    for (i, p) in protocols.iter().enumerate() {
+        assert!(pages[i].len() >= 9, "{p} checks the paper's nine claims");
+        for (c, _) in &pages[i] {
+            assert!(
+                rows.iter().any(|r| r[0] == *c),
+                "docs/claims.md lacks {p}'s claim {c:?}"
+            );
+        }
+    }
+}
+
+/// Every page under docs/ (and docs/results/) is named in the README's documentation map.
+#[test]
+fn every_docs_page_is_linked_from_the_readme() {
+    let readme = std::fs::read_to_string(root().join("README.md")).unwrap();
+    let mut named = 0;
+    for e in std::fs::read_dir(root().join("docs")).unwrap() {
+        let p = e.unwrap().path();
+        if p.extension().is_some_and(|x| x == "md") {
+            let rel = format!("docs/{}", p.file_name().unwrap().to_string_lossy());
+            assert!(readme.contains(&rel), "README does not link {rel}");
+            named += 1;
+        }
+    }
+    assert!(named >= 10, "docs/ has its topic pages");
+    assert!(readme.contains("docs/results/"));
 }

@@ -458,6 +458,20 @@ fn paper_selected_retrains_the_paper_sweeps_own_jobs_on_its_data() {
     }
 }
 
+/// The quick suite trains every method at the point the paper sweep selected (validation chose
+/// them on the paper protocol): quick.toml's points are paper_selected.toml's.
+#[test]
+fn quick_trains_at_the_paper_sweeps_selected_points() {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios");
+    let quick = pietra::Scenario::load(&root.join("quick.toml")).unwrap();
+    let sel = pietra::Scenario::load(&root.join("paper_selected.toml")).unwrap();
+    assert_eq!(quick.learning.points.len(), quick.learning.methods.len());
+    assert_eq!(
+        serde_json::to_value(&quick.learning.points).unwrap(),
+        serde_json::to_value(&sel.learning.points).unwrap()
+    );
+}
+
 #[test]
 fn stopping_the_evidence_gradient_leaves_the_encoder_to_the_decoders() {
     // d/dx of (log q + log scales): the encoder's only path to them. With the gradient
