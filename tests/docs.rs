@@ -151,3 +151,34 @@ fn every_docs_page_is_linked_from_the_readme() {
     assert!(named >= 10, "docs/ has its topic pages");
     assert!(readme.contains("docs/results/"));
 }
+
+/// `learning/table1.md` and the results page's Table 1 show the same means (both rounded from
+/// `table1.csv`'s four decimals), on the smoke run.
+#[test]
+fn the_learning_table_and_the_results_page_agree_digit_for_digit() {
+    let page = std::fs::read_to_string(reference().join("results.md")).unwrap();
+    let md = std::fs::read_to_string(reference().join("learning/table1.md")).unwrap();
+    let mean = |cell: &str| cell.split(" +- ").next().unwrap().trim().to_string();
+    let start = page.find("## Table 1").unwrap();
+    let mut checked = 0;
+    for l in page[start..]
+        .lines()
+        .skip(1)
+        .take_while(|l| !l.starts_with("## "))
+    {
+        if !l.starts_with("| ") || l.starts_with("| method") {
+            continue;
+        }
+        let c: Vec<&str> = l.trim_matches('|').split(" | ").collect();
+        let row = md
+            .lines()
+            .find(|r| r.starts_with(&format!("| {} |", c[0].trim())))
+            .unwrap_or_else(|| panic!("table1.md has no row {}", c[0]));
+        let d: Vec<&str> = row.trim_matches('|').split(" | ").collect();
+        for i in 1..=3 {
+            assert_eq!(mean(c[i]), mean(d[i]), "{} column {i}", c[0]);
+        }
+        checked += 1;
+    }
+    assert!(checked >= 6, "Table 1 has its rows");
+}

@@ -185,8 +185,12 @@ fn write_table(dir: &Path, stem: &str, title: &str, rows: &[TableRow]) -> Result
 }
 
 /// A `mean +- std` cell of a Markdown table with `d` decimals; "-" where the mean is not
-/// defined (no sample of that kind, or a sum of four a method does not report).
+/// defined (no sample of that kind, or a sum of four a method does not report). The values are
+/// rounded from the CSV's four decimals, as `results.md` (which reads the CSV) rounds them, so
+/// the two never differ in the last digit shown.
 fn md_pm((m, s): (f64, f64), d: usize) -> String {
+    let csv = |v: f64| f(v, 4).parse::<f64>().unwrap_or(f64::NAN);
+    let (m, s) = (csv(m), csv(s));
     if m.is_nan() {
         "-".to_string()
     } else {
@@ -762,4 +766,18 @@ fn summary_lines(t1: &[TableRow], t2: &[TableRow]) -> String {
         ));
     }
     summary
+}
+
+#[cfg(test)]
+mod tests {
+    use super::md_pm;
+
+    #[test]
+    fn markdown_cells_round_as_the_csv_does() {
+        // 0.13746 is "0.1375" in the CSV, which results.md shows as 0.138; rounding the exact
+        // value would show 0.137.
+        assert_eq!(md_pm((0.13746, 0.0), 3), "0.138 +- 0.000");
+        assert_eq!(md_pm((0.5, 0.01), 2), "0.50 +- 0.01");
+        assert_eq!(md_pm((f64::NAN, f64::NAN), 3), "-");
+    }
 }
