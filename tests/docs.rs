@@ -6,6 +6,15 @@ mod common;
 
 use common::{reference, root};
 
+/// A Markdown page's section from its heading to the next `## ` heading.
+fn section<'a>(page: &'a str, heading: &str) -> &'a str {
+    let start = page
+        .find(heading)
+        .unwrap_or_else(|| panic!("no section {heading:?}"));
+    let s = &page[start..];
+    &s[..s[3..].find("\n## ").map_or(s.len(), |i| i + 3)]
+}
+
 /// The page up to its provenance section (the only machine- and build-dependent part).
 fn content(page: &str) -> &str {
     let end = page
@@ -32,11 +41,7 @@ fn the_committed_smoke_results_page_is_the_smoke_runs() {
 #[test]
 fn the_readmes_headline_rows_are_rows_of_the_generated_pages() {
     let readme = std::fs::read_to_string(root().join("README.md")).unwrap();
-    let start = readme
-        .find("## Headline results")
-        .expect("a headline section");
-    let section = &readme[start..];
-    let section = &section[..section[3..].find("\n## ").map_or(section.len(), |i| i + 3)];
+    let section = section(&readme, "## Headline results");
     let pages: String = ["quick", "paper", "arena"]
         .iter()
         .map(|p| std::fs::read_to_string(root().join(format!("docs/results/{p}.md"))).unwrap())
@@ -66,12 +71,7 @@ fn the_readmes_headline_rows_are_rows_of_the_generated_pages() {
 /// The claims of a generated page: claim text -> verdict (the last cell of each row of its
 /// "The paper's claims on this run" table).
 fn page_claims(page: &str) -> Vec<(String, String)> {
-    let start = page
-        .find("## The paper's claims on this run")
-        .expect("a claims section");
-    let section = &page[start..];
-    let section = &section[..section[3..].find("\n## ").map_or(section.len(), |i| i + 3)];
-    section
+    section(page, "## The paper's claims on this run")
         .lines()
         .filter(|l| l.starts_with("| ") && !l.starts_with("| claim |"))
         .map(|l| {
