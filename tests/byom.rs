@@ -278,16 +278,6 @@ fn walk(d: &Path) -> Vec<PathBuf> {
     out
 }
 
-fn pietra(stage: &str, scenario: &Path, out: &Path) -> std::process::Output {
-    run(&[
-        stage,
-        "--scenario",
-        scenario.to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-    ])
-}
-
 #[test]
 fn vanilla_as_a_user_model_gets_vanillas_rows_maps_and_trials() {
     let t = tempfile::tempdir().unwrap();
@@ -304,7 +294,7 @@ fn vanilla_as_a_user_model_gets_vanillas_rows_maps_and_trials() {
         &["Vanilla", "MyVanilla"],
     );
     for s in ["learn", "navigate", "report"] {
-        ok(&pietra(s, &sc, &out));
+        ok(&stage_on(s, &sc, &out));
     }
     let read = |p: &str| std::fs::read_to_string(out.join(p)).unwrap();
     // The learning tables: one row, marked external in the .md; its errors are those of the
@@ -546,7 +536,7 @@ fn a_broken_user_model_is_refused_naming_its_file() {
             &format!("[[models]]\nname = \"Mine\"\nonnx = \"{file}\"\nkind = \"{kind}\"\n"),
             &["Vanilla"],
         );
-        let err = expect_exit_2(&pietra("learn", &sc, &out), file);
+        let err = expect_exit_2(&stage_on("learn", &sc, &out), file);
         assert!(err.contains(needle), "{file}: {err}");
     }
     // A missing file, and one that is not ONNX at all.
@@ -557,7 +547,7 @@ fn a_broken_user_model_is_refused_naming_its_file() {
             &format!("[[models]]\nname = \"Mine\"\nonnx = \"{file}\"\nkind = \"pmf\"\n"),
             &["Vanilla"],
         );
-        let err = expect_exit_2(&pietra("learn", &sc, &out), file);
+        let err = expect_exit_2(&stage_on("learn", &sc, &out), file);
         assert!(err.contains(needle), "{file}: {err}");
     }
     // Nothing half-written: the tables are those of the run without the model.
@@ -569,7 +559,7 @@ fn a_broken_user_model_is_refused_naming_its_file() {
         &["Vanilla"],
     );
     let fresh = t.path().join("fresh");
-    expect_exit_2(&pietra("run", &sc, &fresh), "wide.onnx");
+    expect_exit_2(&stage_on("run", &sc, &fresh), "wide.onnx");
     assert!(!fresh.join("maps").exists());
 }
 
@@ -606,7 +596,7 @@ fn a_user_models_name_and_navigation_use_are_checked_with_the_scenario() {
     ];
     for (models, methods, needle) in cases {
         let sc = scenario_with(t.path(), models, &methods);
-        expect_exit_2(&pietra("learn", &sc, &out), needle);
+        expect_exit_2(&stage_on("learn", &sc, &out), needle);
     }
 }
 
@@ -695,7 +685,7 @@ fn in_the_arena_a_model_without_evidence_drives_as_the_physics_prior() {
         ),
     )
     .unwrap();
-    ok(&pietra("run", &sc, &out));
+    ok(&stage_on("run", &sc, &out));
     let trials = std::fs::read_to_string(out.join("arena/trials.csv")).unwrap();
     let of = |m: &str| -> Vec<String> {
         trials

@@ -166,23 +166,13 @@ fn import_scenario(t: &Path, dir: &Path) -> PathBuf {
     p
 }
 
-fn learn_with(scenario: &Path, out: &Path) -> std::process::Output {
-    run(&[
-        "learn",
-        "--scenario",
-        scenario.to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-    ])
-}
-
 #[test]
 fn the_exported_dataset_imported_trains_to_the_same_runs() {
     let a = exported();
     let t = tempfile::tempdir().unwrap();
     let sc = import_scenario(t.path(), &a.join("export/dataset"));
     let out = t.path().join("I");
-    ok(&learn_with(&sc, &out));
+    ok(&stage_on("learn", &sc, &out));
     for f in ["runs.csv", "table1.csv", "table2.csv"] {
         assert_eq!(
             std::fs::read(a.join("learning").join(f)).unwrap(),
@@ -191,14 +181,7 @@ fn the_exported_dataset_imported_trains_to_the_same_runs() {
         );
     }
     // The stages that need the simulator refuse an imported dataset.
-    let o = run(&[
-        "navigate",
-        "--scenario",
-        sc.to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-    ]);
-    expect_exit_2(&o, "import");
+    expect_exit_2(&stage_on("navigate", &sc, &out), "import");
 }
 
 /// A change to one split's arrays.
@@ -314,12 +297,12 @@ fn a_damaged_import_is_one_line_naming_the_array() {
         }
         let sc = import_scenario(t.path(), &dir);
         let out = t.path().join("o");
-        let e = expect_exit_2(&learn_with(&sc, &out), needle);
+        let e = expect_exit_2(&stage_on("learn", &sc, &out), needle);
         assert!(e.contains("val.npz"), "{what}: {e}");
         assert!(!out.join("learning").exists(), "{what}: nothing trained");
     }
     // A missing split file.
     let t = tempfile::tempdir().unwrap();
     let sc = import_scenario(t.path(), t.path());
-    expect_exit_2(&learn_with(&sc, &t.path().join("o")), "train.npz");
+    expect_exit_2(&stage_on("learn", &sc, &t.path().join("o")), "train.npz");
 }

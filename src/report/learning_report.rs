@@ -449,9 +449,9 @@ pub fn write_learning_report(out: &Path, o: &LearnOutcome) -> Result<String> {
     Ok(summary_lines(&t1, &t2))
 }
 
-/// `priors.csv`'s columns: the priors' test errors (mean and sum of 4, per parameter) and the
-/// physics prior's numbers ([`PRIOR_VALUE_COLUMNS`]).
-pub const PRIORS_COLUMNS: [&str; 15] = [
+/// The error columns `priors.csv` and `external.csv` share: the method, its test errors (mean
+/// and sum of 4, overall / ID / OOD) and each parameter's, as [`error_cells`] writes them.
+const ERROR_COLUMNS: [&str; 11] = [
     "method",
     "overall",
     "id",
@@ -463,12 +463,30 @@ pub const PRIORS_COLUMNS: [&str; 15] = [
     "psi2",
     "psi3",
     "psi4",
-    PRIOR_VALUE_COLUMNS[0],
-    PRIOR_VALUE_COLUMNS[1],
-    PRIOR_VALUE_COLUMNS[2],
-    PRIOR_VALUE_COLUMNS[3],
 ];
 
+/// `a` then `b`, at compile time (`N` = `A + B`, checked).
+const fn concat<const A: usize, const B: usize, const N: usize>(
+    a: [&'static str; A],
+    b: [&'static str; B],
+) -> [&'static str; N] {
+    assert!(A + B == N, "column list lengths");
+    let mut out = [""; N];
+    let mut i = 0;
+    while i < A {
+        out[i] = a[i];
+        i += 1;
+    }
+    while i < N {
+        out[i] = b[i - A];
+        i += 1;
+    }
+    out
+}
+
+/// `priors.csv`'s columns: the priors' test errors ([`ERROR_COLUMNS`]) and the physics prior's
+/// numbers ([`PRIOR_VALUE_COLUMNS`]).
+pub const PRIORS_COLUMNS: [&str; 15] = concat(ERROR_COLUMNS, PRIOR_VALUE_COLUMNS);
 /// `binned.csv`'s columns.
 pub const BINNED_COLUMNS: [&str; 7] = [
     "method",
@@ -574,25 +592,12 @@ fn write_priors_csv(dir: &Path, o: &LearnOutcome) -> Result<()> {
 /// The user models' table file in `learning/`.
 pub const EXTERNAL_FILE: &str = "external.csv";
 
-/// `external.csv`'s columns: `priors.csv`'s errors, then what identifies the model.
-pub const EXTERNAL_COLUMNS: [&str; 15] = [
-    "method",
-    "overall",
-    "id",
-    "ood",
-    "overall_sum",
-    "id_sum",
-    "ood_sum",
-    "psi1",
-    "psi2",
-    "psi3",
-    "psi4",
-    "kind",
-    "onnx_fnv1a64",
-    "val_error",
-    "val_log_n_median",
-];
-
+/// `external.csv`'s columns: `priors.csv`'s errors ([`ERROR_COLUMNS`]), then what identifies
+/// the model.
+pub const EXTERNAL_COLUMNS: [&str; 15] = concat(
+    ERROR_COLUMNS,
+    ["kind", "onnx_fnv1a64", "val_error", "val_log_n_median"],
+);
 /// `external.csv`: one row per user model; without `[[models]]` no file (an earlier one is
 /// removed, so the tables never show a model the scenario no longer has).
 fn write_external_csv(dir: &Path, o: &LearnOutcome) -> Result<()> {

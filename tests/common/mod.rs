@@ -72,6 +72,17 @@ pub fn stage(stage: &str, out: &Path) -> Output {
     ])
 }
 
+/// `pietra <stage>` on the scenario file `scenario` into `out` (its exit status unchecked).
+pub fn stage_on(stage: &str, scenario: &Path, out: &Path) -> Output {
+    run(&[
+        stage,
+        "--scenario",
+        scenario.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ])
+}
+
 /// `pietra <stage>` on `scenario` into `out` with `threads` threads; it must succeed.
 pub fn run_stage(scenario: &str, stage: &str, out: &Path, threads: usize) -> Output {
     let o = run(&[
