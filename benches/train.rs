@@ -59,6 +59,9 @@ fn step(c: &mut Criterion) {
         upi_on_network: false,
         stop_on_loss: None,
         scale_bias_init: None,
+        heads_first: None,
+        evidence_above_prior: false,
+        freeze_encoder: false,
     };
     let mut g = c.benchmark_group("train_step_batch512");
     g.throughput(Throughput::Elements(batch as u64));

@@ -5,12 +5,15 @@
 //! the KEYs, on the dataset in `OUT/dataset/`, exactly as `pietra learn` does (same random
 //! stream, same weights), and prints one CSV row per epoch: the validation EMD2 of the
 //! posterior and of the softmax heads alone, the median / min / max log evidence of the
-//! training samples before the clamp, in the flow phases the mean log-density they monitor
+//! training samples before the clamp, the validation samples' 10th percentile and median log
+//! evidence and their share below n_prior (the low-evidence tail), in the flow phases the mean log-density they monitor
 //! (training latents in the warm-up, validation latents in the fine-tuning), the validation
 //! EMD2 per parameter of the posterior and of the heads, the median log evidence scale per
 //! parameter, and for each loss term (data, physics, entropy) its value and the L2 norm of its
 //! gradient in the heads, the encoder, the flow and the scaler (on the first 1,024 training
-//! samples as one batch). Nothing is written.
+//! samples as one batch). With `[learning] schedule = "heads_first"` the rows of the heads'
+//! phase come first (phase "heads"), then the warm-up on the normalised latent. Nothing is
+//! written.
 
 use std::path::Path;
 
@@ -35,7 +38,7 @@ fn main() {
         let data = Prepared::new(&d, &bins, &phys);
         let net_cfg = net_config(&sc.learning, &data);
         let mut head = String::from(
-            "job,phase,epoch,val,val_heads,log_n_median,log_n_min,log_n_max,flow_log_q",
+            "job,phase,epoch,val,val_heads,log_n_median,log_n_min,log_n_max,val_log_n_p10,val_log_n_median,val_share_below_prior,flow_log_q",
         );
         for k in 1..=4 {
             head.push_str(&format!(",val_psi{k},val_heads_psi{k}"));
@@ -58,8 +61,9 @@ fn main() {
             let cfg = train_config(&sc.learning, &job);
             let mut print = |t: EpochTrace| {
                 let [med, min, max] = t.log_n_train;
+                let [p10, vmed, below] = t.log_n_val;
                 let mut row = format!(
-                    "{key},{},{},{:.5},{:.5},{med:.2},{min:.2},{max:.2},{:.3}",
+                    "{key},{},{},{:.5},{:.5},{med:.2},{min:.2},{max:.2},{p10:.2},{vmed:.2},{below:.4},{:.3}",
                     t.phase, t.epoch, t.val, t.val_heads, t.flow_log_q
                 );
                 for k in 0..4 {

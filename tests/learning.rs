@@ -304,6 +304,9 @@ fn training_on_smoke_beats_the_uniform_prior_and_is_reproducible() {
         upi_on_network: false,
         stop_on_loss: None,
         scale_bias_init: None,
+        heads_first: None,
+        evidence_above_prior: false,
+        freeze_encoder: false,
     };
     // The uniform prior's validation error: EMD2 of 1/B against the one-hot targets.
     let b = data.n_bins;
@@ -543,6 +546,9 @@ fn small_cfg() -> pietra::train::TrainConfig {
         upi_on_network: false,
         stop_on_loss: None,
         scale_bias_init: None,
+        heads_first: None,
+        evidence_above_prior: false,
+        freeze_encoder: false,
     }
 }
 
@@ -725,6 +731,9 @@ fn the_whole_physics_prior_objective_matches_finite_differences_at_low_middle_an
             upi_on_network: false,
             stop_on_loss: None,
             scale_bias_init: None,
+            heads_first: None,
+            evidence_above_prior: false,
+            freeze_encoder: false,
         };
         for target_log_n in [-6.0f64, 2.5, 11.0, 34.0] {
             let logits: Vec<f32> = (0..n * 4 * b)

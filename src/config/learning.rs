@@ -81,6 +81,33 @@ pub struct LearningConfig {
     /// i.e. near EVORA's s = 1). The same for every method with scales (PIETRA, PP).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub scale_bias_init: Option<f64>,
+    /// The evidential methods' training schedule. "joint" (the default): NatPN's phases from
+    /// the start (flow warm-up, joint training, fine-tuning). "heads_first": first the encoder
+    /// and the heads alone on the method's loss without the posterior (EMD2, plus kappa EMD2 to
+    /// the physics prior for PIETRA and UPI), early stopping on the heads' validation EMD2 with
+    /// the best epoch kept; then the latent normalised on the training latents
+    /// (`latent_norm`), folded into the adjacent layers; then NatPN's phases (Posterior
+    /// Network's order: Charpentier et al., 2020). PI and Vanilla are unaffected. Left out of the
+    /// serialised settings when "joint".
+    #[serde(skip_serializing_if = "is_joint")]
+    pub schedule: String,
+    /// How "heads_first" normalises the latent: "standardise" (per dimension, the training
+    /// latents' mean and standard deviation) or "whiten" (their mean and full covariance,
+    /// `C^(-1/2)`). Left out of the serialised settings when "standardise".
+    #[serde(skip_serializing_if = "is_standardise")]
+    pub latent_norm: String,
+    /// Where the evidence starts after the warm-up. "warm_up" (the default): as the warm-up
+    /// left it. "above_prior": the budget moved (up or down) so that the median training
+    /// sample's evidence is e n_prior. Left out of the serialised settings at its default.
+    #[serde(skip_serializing_if = "is_warm_up")]
+    pub evidence_start: String,
+    /// Whether the encoder trains in joint training after "heads_first": "trained" (the
+    /// default) or "frozen" (the heads, the flow and the scales train on the latent the heads'
+    /// phase left, as Posterior Network's sequential training freezes its encoder while its
+    /// flows train: `src/posterior_networks/train.py` of sharpenb/Posterior-Network). Left out
+    /// of the serialised settings when "trained".
+    #[serde(skip_serializing_if = "is_trained")]
+    pub joint_encoder: String,
     /// Hidden sizes of the encoder.
     pub encoder_hidden: Vec<usize>,
     /// Latent dimension D (NatPN: 16).
@@ -121,6 +148,22 @@ fn is_plateau(rule: &str) -> bool {
     rule == "plateau"
 }
 
+fn is_joint(rule: &str) -> bool {
+    rule == "joint"
+}
+
+fn is_standardise(rule: &str) -> bool {
+    rule == "standardise"
+}
+
+fn is_trained(rule: &str) -> bool {
+    rule == "trained"
+}
+
+fn is_warm_up(rule: &str) -> bool {
+    rule == "warm_up"
+}
+
 fn is_val_error(rule: &str) -> bool {
     rule == "val_error"
 }
@@ -147,6 +190,10 @@ impl Default for LearningConfig {
             stop_on: "val_error".into(),
             stop_min_delta: None,
             scale_bias_init: None,
+            schedule: "joint".into(),
+            latent_norm: "standardise".into(),
+            evidence_start: "warm_up".into(),
+            joint_encoder: "trained".into(),
             encoder_hidden: vec![256, 256],
             latent_dim: 16,
             decoder_hidden: 64,
@@ -246,6 +293,54 @@ impl super::Scenario {
             return Err(c.err(
                 "learning.warmup",
                 format!("must be \"fixed\" or \"plateau\", got \"{}\"", l.warmup),
+            ));
+        }
+        self.validate_learning_schedule(c)
+    }
+
+    /// The schedule, its latent normalisation and where the evidence starts.
+    fn validate_learning_schedule(&self, c: &Check) -> Result<()> {
+        let l = &self.learning;
+        for (key, value, allowed) in [
+            ("learning.schedule", &l.schedule, ["joint", "heads_first"]),
+            (
+                "learning.latent_norm",
+                &l.latent_norm,
+                ["standardise", "whiten"],
+            ),
+            (
+                "learning.evidence_start",
+                &l.evidence_start,
+                ["warm_up", "above_prior"],
+            ),
+            (
+                "learning.joint_encoder",
+                &l.joint_encoder,
+                ["trained", "frozen"],
+            ),
+        ] {
+            if !allowed.contains(&value.as_str()) {
+                return Err(c.err(
+                    key,
+                    format!(
+                        "must be \"{}\" or \"{}\", got \"{value}\"",
+                        allowed[0], allowed[1]
+                    ),
+                ));
+            }
+        }
+        for (key, changed) in [
+            ("learning.latent_norm", l.latent_norm != "standardise"),
+            ("learning.joint_encoder", l.joint_encoder != "trained"),
+        ] {
+            if changed && l.schedule != "heads_first" {
+                return Err(c.err(key, "applies only to schedule = \"heads_first\""));
+            }
+        }
+        if l.evidence_start != "warm_up" && l.init_at_prior {
+            return Err(c.err(
+                "learning.evidence_start",
+                "cannot be combined with init_at_prior (both set where the evidence starts)",
             ));
         }
         Ok(())

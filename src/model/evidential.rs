@@ -103,7 +103,18 @@ impl EvidentialNet {
         scales: bool,
         detach_evidence: bool,
     ) -> NetOutput {
-        let z = self.encoder.forward(x);
+        self.forward_latent(self.encoder.forward(x), density, scales, detach_evidence)
+    }
+
+    /// [`EvidentialNet::forward_with`] from the encoder's latent `z` (`[n, D]`): the heads, and
+    /// the flow and the scaler when asked for. A detached `z` trains everything but the encoder.
+    pub fn forward_latent(
+        &self,
+        z: Tensor<2>,
+        density: bool,
+        scales: bool,
+        detach_evidence: bool,
+    ) -> NetOutput {
         let z_ev = if detach_evidence {
             z.clone().detach()
         } else {
@@ -154,6 +165,21 @@ impl EvidentialNet {
     /// start near sigmoid(b)); every other parameter unchanged.
     pub fn with_scale_bias(mut self, b: f64) -> EvidentialNet {
         self.scaler = self.scaler.with_output_bias(b);
+        self
+    }
+
+    /// The same network on the latent `z' = (z - shift) A` (`A` and its inverse `a_inv`
+    /// row-major `[D, D]`): the encoder's last layer outputs `z'`, and the first layers of the
+    /// decoders and of the evidence scaler take it back to `z`, so the heads and the scales
+    /// compute what they did (up to f32 rounding). The flow is not changed: it sees `z'`.
+    pub fn with_latent_affine(mut self, shift: &[f64], a: &[f64], a_inv: &[f64]) -> EvidentialNet {
+        self.encoder = self.encoder.with_output_affine(shift, a);
+        self.decoders = self
+            .decoders
+            .into_iter()
+            .map(|d| d.with_input_affine(shift, a_inv))
+            .collect();
+        self.scaler = self.scaler.with_input_affine(shift, a_inv);
         self
     }
 

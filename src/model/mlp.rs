@@ -77,6 +77,44 @@ impl Mlp {
         self
     }
 
+    /// The MLP whose output is `(y - shift) A` of this one's `y` (`A` row-major `[d_out,
+    /// d_out]`): the last layer's `W A` and `(b - shift) A`, computed in f64 from its f32 weights.
+    pub fn with_output_affine(mut self, shift: &[f64], a: &[f64]) -> Mlp {
+        let last = self.layers.last_mut().expect("an MLP has layers");
+        let (w, b, [d_in, d]) = weights(last);
+        let mut w2 = vec![0.0f32; d_in * d];
+        let mut b2 = vec![0.0f32; d];
+        for j in 0..d {
+            for i in 0..d_in {
+                w2[i * d + j] = (0..d).map(|k| w[i * d + k] * a[k * d + j]).sum::<f64>() as f32;
+            }
+            b2[j] = (0..d)
+                .map(|k| (b[k] - shift[k]) * a[k * d + j])
+                .sum::<f64>() as f32;
+        }
+        set_weights(last, w2, b2, [d_in, d]);
+        self
+    }
+
+    /// The MLP that takes `z'` where this one took `z = z' A_inv + shift` (`A_inv` row-major
+    /// `[d_in, d_in]`): the first layer's `A_inv W` and `b + shift W`.
+    pub fn with_input_affine(mut self, shift: &[f64], a_inv: &[f64]) -> Mlp {
+        let first = self.layers.first_mut().expect("an MLP has layers");
+        let (w, b, [d, d_out]) = weights(first);
+        let mut w2 = vec![0.0f32; d * d_out];
+        let mut b2 = vec![0.0f32; d_out];
+        for j in 0..d_out {
+            for i in 0..d {
+                w2[i * d_out + j] = (0..d)
+                    .map(|k| a_inv[i * d + k] * w[k * d_out + j])
+                    .sum::<f64>() as f32;
+            }
+            b2[j] = (b[j] + (0..d).map(|k| shift[k] * w[k * d_out + j]).sum::<f64>()) as f32;
+        }
+        set_weights(first, w2, b2, [d, d_out]);
+        self
+    }
+
     /// An MLP with layer sizes `sizes` (input first, output last).
     pub fn new(sizes: &[usize], rng: &mut Rng, device: &Device) -> Mlp {
         assert!(sizes.len() >= 2, "an MLP needs an input and an output size");
@@ -99,6 +137,27 @@ impl Mlp {
         }
         x
     }
+}
+
+/// A layer's weights `[d_in * d_out]` row-major and biases `[d_out]` in f64, with its sizes.
+fn weights(l: &Linear) -> (Vec<f64>, Vec<f64>, [usize; 2]) {
+    let dims = l.weight.dims();
+    let w = super::values(l.weight.val())
+        .into_iter()
+        .map(f64::from)
+        .collect();
+    let b = match &l.bias {
+        Some(b) => super::values(b.val()).into_iter().map(f64::from).collect(),
+        None => vec![0.0; dims[1]],
+    };
+    (w, b, dims)
+}
+
+/// Replaces a layer's weights and biases (same sizes, same device).
+fn set_weights(l: &mut Linear, w: Vec<f32>, b: Vec<f32>, [d_in, d_out]: [usize; 2]) {
+    let device = l.weight.val().device();
+    l.weight = Param::from_tensor(tensor2(w, d_in, d_out, &device));
+    l.bias = Some(Param::from_tensor(tensor1(b, &device)));
 }
 
 #[cfg(test)]

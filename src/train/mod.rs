@@ -4,11 +4,13 @@
 //! (`phases`).
 
 mod phases;
+mod schedule;
 pub use phases::per_param;
+pub use schedule::{Heads, LatentAffine, LatentNorm, heads, latent_affine, normalise_latent};
 
 pub use phases::{
     ADAM_EPSILON, EpochTrace, FlowPhase, Joint, adam, fine_tune, head_errors, joint, log_evidence,
-    start_at_prior, train, train_traced, warm_up,
+    start_above_prior, start_at_prior, train, train_traced, warm_up,
 };
 
 use burn::module::Module;
@@ -71,6 +73,22 @@ pub struct TrainConfig {
     /// scale_bias_init`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub scale_bias_init: Option<f64>,
+    /// The heads-first schedule (`[learning] schedule = "heads_first"`, evidential methods
+    /// only): the heads' phase, then the latent normalised this way, before NatPN's phases.
+    /// None: joint training from the start. Not serialised when absent.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub heads_first: Option<LatentNorm>,
+    /// After the warm-up, move the budget (up or down) so that the median training sample's
+    /// evidence is e n_prior (`[learning] evidence_start = "above_prior"`). Not serialised
+    /// when false.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub evidence_above_prior: bool,
+    /// The encoder does not train in joint training (`[learning] joint_encoder = "frozen"`,
+    /// with `heads_first` only): the heads, the flow and the evidence scales do, on the latent
+    /// the heads' phase left, as Posterior Network's sequential training freezes its encoder
+    /// while its flows train. Not serialised when false.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub freeze_encoder: bool,
 }
 
 /// Tensors-to-be of the whole dataset, prepared once and shared by every training.
@@ -329,8 +347,10 @@ fn loss(
     batch: &Batch,
     log_budget: f64,
 ) -> Tensor<1> {
-    let out = net.forward_with(
-        batch.x.clone(),
+    let z = net.latent(batch.x.clone());
+    let z = if cfg.freeze_encoder { z.detach() } else { z };
+    let out = net.forward_latent(
+        z,
         method.evidential(),
         method.evidence_scales(),
         cfg.stop_evidence_gradient,
@@ -361,12 +381,8 @@ pub fn objective(
     let own_pmf = flat(out.probs.clone());
     let per = match method_posterior(method, out, prior, log_budget) {
         Head::Softmax(probs) => {
-            let p = flat(probs);
-            let mut l = lt::emd2(p.clone(), y);
-            if method.physics_loss() {
-                l = l + lt::emd2(p, flat(prior.clone())) * cfg.kappa;
-            }
-            l
+            let parts = (targets, prior, mask);
+            return schedule::heads_objective(method.physics_loss(), cfg.kappa, probs, parts);
         }
         Head::Dirichlet(beta) => {
             let beta = flat(beta);
@@ -715,6 +731,9 @@ mod tests {
             upi_on_network: false,
             stop_on_loss: None,
             scale_bias_init: None,
+            heads_first: None,
+            evidence_above_prior: false,
+            freeze_encoder: false,
         };
         let batch = data.gather(&data.train, &device);
         let budget = net_cfg.log_budget();

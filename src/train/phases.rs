@@ -1,11 +1,14 @@
 //! NatPN's training phases (MATH.md, "Radial normalising flow"), each a function of its own
 //! that starts a fresh Adam, as NatPN's code does:
 //!
+//! 0. with `heads_first` only ([`super::schedule`]): the encoder and the heads alone, then the
+//!    latent normalised;
 //! 1. [`warm_up`]: the flow alone fits the frozen encoder's training latents by maximum
 //!    likelihood for `warmup_epochs` epochs (NatPN's fixed 3 by default), or until the mean
 //!    training log-density stops improving (the plateau rule of `flow_patience` /
 //!    `flow_min_delta`, with `warmup_epochs` as the cap; `[learning] warmup = "plateau"`);
-//!    [`start_at_prior`] then optionally lowers the budget (a study variant);
+//!    [`start_at_prior`] then optionally lowers the budget (a study variant), or
+//!    [`start_above_prior`] moves it so the median training evidence is e n_prior;
 //! 2. [`joint`]: everything trains on the method's loss, with early stopping on validation
 //!    EMD2 and the best epoch kept;
 //! 3. [`fine_tune`]: the flow alone again fits the training latents by maximum likelihood,
@@ -40,7 +43,8 @@ pub fn adam() -> AdamConfig {
 /// What one epoch of [`train_traced`] left behind (for studying the training dynamics).
 #[derive(Debug, Clone)]
 pub struct EpochTrace {
-    /// "init" (before any training), "warmup", "joint" or "finetune".
+    /// "init" (before any training), "heads" (the heads-first schedule's first phase),
+    /// "warmup", "joint" or "finetune".
     pub phase: &'static str,
     /// Epoch number within the phase, from 1; the flow phases also report their starting
     /// point as epoch 0.
@@ -53,6 +57,10 @@ pub struct EpochTrace {
     /// Median, minimum and maximum over the training samples of the log evidence averaged over
     /// the four parameters, before the clamp (NaN for plain networks).
     pub log_n_train: [f64; 3],
+    /// Over the validation samples (all ID): the 10th percentile and the median of the log
+    /// evidence as in `log_n_train`, and the share of samples whose evidence is below n_prior
+    /// (NaN for plain networks): the low-evidence tail.
+    pub log_n_val: [f64; 3],
     /// The quantity a flow phase monitors: mean log-density of the training latents
     /// ("warmup") or of the validation latents ("finetune"); NaN in the other phases.
     pub flow_log_q: f64,
@@ -124,10 +132,16 @@ pub fn train_traced(
     }
     let (mut net, mut warm, mut warmup_log_n_median) = (net, FlowPhase::default(), f64::NAN);
     if method.evidential() {
+        if let Some(norm) = cfg.heads_first {
+            net = heads_phase(method, cfg, &net_cfg, net, data, rng, again(&mut trace));
+            net = super::normalise_latent(net, &net_cfg, data, norm);
+        }
         (net, warm) = warm_up(method, cfg, &net_cfg, net, data, rng, again(&mut trace));
         warmup_log_n_median = median(log_evidence(method, &net, &net_cfg, data, &data.train));
         if cfg.init_at_prior {
             net_cfg.log_budget_offset = start_at_prior(warmup_log_n_median, data.n_bins);
+        } else if cfg.evidence_above_prior {
+            net_cfg.log_budget_offset = start_above_prior(warmup_log_n_median, data.n_bins);
         }
     }
     let j = joint(method, cfg, &net_cfg, net, data, rng, again(&mut trace));
@@ -204,6 +218,47 @@ pub fn start_at_prior(median_log_n: f64, n_bins: usize) -> f64 {
     } else {
         0.0
     }
+}
+
+/// The budget offset (added to `log N`) that puts the median training sample's evidence at
+/// e n_prior (log n = 1 + ln n_prior), raising or lowering it: NatPN's budget on a standard
+/// normal latent gives `N q ~ 2^(D/2) e^(-|z|^2/2)`, far below n_prior, so a normalised
+/// latent would start every posterior at its prior.
+pub fn start_above_prior(median_log_n: f64, n_bins: usize) -> f64 {
+    if median_log_n.is_finite() {
+        1.0 + (n_bins as f64).ln() - median_log_n
+    } else {
+        0.0
+    }
+}
+
+/// [`super::heads`] with the trace's "heads" rows (the epoch's network as it stands).
+fn heads_phase(
+    method: Method,
+    cfg: &TrainConfig,
+    net_cfg: &NetConfig,
+    net: EvidentialNet,
+    data: &Prepared,
+    rng: &mut Rng,
+    mut trace: Trace<'_>,
+) -> EvidentialNet {
+    let on_epoch = |epoch: usize, net: &EvidentialNet| {
+        if trace.is_some() {
+            let v = val_error(method, net, net_cfg, data);
+            emit(
+                &mut trace,
+                (method, cfg),
+                net,
+                net_cfg,
+                data,
+                "heads",
+                epoch,
+                v,
+                f64::NAN,
+            );
+        }
+    };
+    super::heads(method, cfg, net_cfg, net, data, rng, on_epoch).net
 }
 
 /// What joint training returns.
@@ -411,7 +466,7 @@ fn fit_flow(
 }
 
 /// The encoder's latents of samples `idx`, `[idx.len() * D]` row-major (no gradients).
-fn latents(net: &EvidentialNet, data: &Prepared, idx: &[usize]) -> Vec<f32> {
+pub(super) fn latents(net: &EvidentialNet, data: &Prepared, idx: &[usize]) -> Vec<f32> {
     let device = model::device(false);
     let valid = net.clone().valid();
     let mut z = Vec::new();
@@ -593,7 +648,18 @@ fn emit(
         return;
     };
     let (mut log_n, _) = evidence_and_heads(method, net, net_cfg, data, &data.train);
-    let (_, heads) = evidence_and_heads(method, net, net_cfg, data, &data.val);
+    let (mut val_log_n, heads) = evidence_and_heads(method, net, net_cfg, data, &data.val);
+    val_log_n.sort_by(f32::total_cmp);
+    let log_n_val = if val_log_n.is_empty() {
+        [f64::NAN; 3]
+    } else {
+        let below = val_log_n.partition_point(|&v| (v as f64) < (data.n_bins as f64).ln());
+        [
+            val_log_n[val_log_n.len() / 10] as f64,
+            val_log_n[val_log_n.len() / 2] as f64,
+            below as f64 / val_log_n.len() as f64,
+        ]
+    };
     log_n.sort_by(f32::total_cmp);
     let log_n_train = if log_n.is_empty() {
         [f64::NAN; 3]
@@ -617,6 +683,7 @@ fn emit(
         val,
         val_heads: mean_error(&heads),
         log_n_train,
+        log_n_val,
         flow_log_q,
         val_psi: per_param(&posterior),
         val_heads_psi: per_param(&heads),

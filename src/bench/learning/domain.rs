@@ -13,7 +13,8 @@ use crate::prior::fit::{PriorError, prior_errors};
 use crate::prior::{ParamBins, PhysicsPrior, PriorFit, fit_prior, uniform_pmf};
 use crate::rng::{self, Stage};
 use crate::train::{
-    Method, Prediction, Prepared, TrainConfig, Trained, head_errors, log_evidence, predict, train,
+    LatentNorm, Method, Prediction, Prepared, TrainConfig, Trained, head_errors, log_evidence,
+    predict, train,
 };
 
 /// Risk levels of the calibration check.
@@ -332,6 +333,13 @@ pub fn train_config(l: &LearningConfig, job: &Job) -> TrainConfig {
         upi_on_network: l.upi_physics_on == "network",
         stop_on_loss: (l.stop_on == "val_loss").then(|| l.stop_min_delta.unwrap_or(1e-3)),
         scale_bias_init: l.scale_bias_init,
+        heads_first: (l.schedule == "heads_first").then_some(if l.latent_norm == "whiten" {
+            LatentNorm::Whiten
+        } else {
+            LatentNorm::Standardise
+        }),
+        evidence_above_prior: l.evidence_start == "above_prior",
+        freeze_encoder: l.joint_encoder == "frozen",
     }
 }
 
