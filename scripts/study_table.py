@@ -9,8 +9,8 @@ docs/learning.md), mean +- std validation EMD2 of the posterior and of the heads
 overall / ID / OOD EMD2 (mean of the four parameters), the range of the validation ID median log
 evidence and of the joint-training epochs. Then, for the first arm, a least-squares fit of each
 evidential method's validation EMD2 and of its learned flag on the median training log evidence
-after the flow warm-up, over its seeds. Last, every seed of the physics-prior methods (PIETRA,
-PP): its validation EMD2 of the posterior, marked * where the seed is learned.
+after the flow warm-up, over its seeds. Last, every seed of the evidential methods (PIETRA, PP,
+EVORA, UPI): its validation EMD2 of the posterior, marked * where the seed is learned.
 """
 import csv
 import math
@@ -88,7 +88,7 @@ def main():
     for arm in arms:
         with open(f"{root}/{arm}/learning/runs.csv") as f:
             rows = list(csv.DictReader(f))
-        for m in ["PIETRA", "PP"]:
+        for m in EVIDENTIAL:
             rs = sorted((r for r in rows if r["method"] == m), key=lambda r: int(r["seed"]))
             if seeds is None:
                 seeds = [r["seed"] for r in rs]

@@ -21,6 +21,55 @@ pub enum Method {
     AblationPp,
 }
 
+/// An evidential method's training schedule (`[learning] schedule`, and `schedules` where the
+/// sweep offers several): docs/learning.md, "The heads-first schedule".
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, serde::Serialize, serde::Deserialize,
+)]
+pub enum Schedule {
+    /// NatPN's phases from the start: flow warm-up, joint training, fine-tuning.
+    Joint,
+    /// The encoder and the heads first, then the latent standardised per dimension, then
+    /// NatPN's phases.
+    HeadsFirst,
+    /// The encoder and the heads first, then the latent whitened, NatPN's warm-up, the
+    /// evidence started at e n_prior, joint training and fine-tuning.
+    HeadsFirstWhitened,
+}
+
+impl Schedule {
+    /// Every schedule, in the order of their names in the docs.
+    pub const ALL: [Schedule; 3] = [
+        Schedule::Joint,
+        Schedule::HeadsFirst,
+        Schedule::HeadsFirstWhitened,
+    ];
+
+    /// The schedule of a name (`None` for an unknown one).
+    pub fn parse(name: &str) -> Option<Schedule> {
+        Schedule::ALL.into_iter().find(|s| s.name() == name)
+    }
+
+    /// The name in scenario files and tables.
+    pub fn name(self) -> &'static str {
+        match self {
+            Schedule::Joint => "joint",
+            Schedule::HeadsFirst => "heads_first",
+            Schedule::HeadsFirstWhitened => "heads_first_whitened",
+        }
+    }
+
+    /// What a job key carries after its seed ("" for the joint schedule, so its keys and files
+    /// are those it had before schedules existed).
+    pub fn key_suffix(self) -> &'static str {
+        match self {
+            Schedule::Joint => "",
+            Schedule::HeadsFirst => "_hf",
+            Schedule::HeadsFirstWhitened => "_hfw",
+        }
+    }
+}
+
 /// The prior in a method's posterior.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum PriorKind {

@@ -412,6 +412,48 @@ fn smoke_learn_end_to_end_is_deterministic_resumable_and_names_its_methods() {
 }
 
 #[test]
+fn a_schedule_sweep_adds_heads_first_trainings_and_keeps_the_joint_ones_bit_for_bit() {
+    let tmp = tempfile::tempdir().unwrap();
+    let (a, b) = (tmp.path().join("a"), tmp.path().join("b"));
+    learn(&a, 2);
+    let text = std::fs::read_to_string(root().join("scenarios/smoke.toml")).unwrap();
+    let swept = tmp.path().join("swept.toml");
+    let schedules = "schedules = [\"joint\", \"heads_first\", \"heads_first_whitened\"]\n";
+    std::fs::write(
+        &swept,
+        text.replace("[learning]\n", &format!("[learning]\n{schedules}")),
+    )
+    .unwrap();
+    let sc = swept.to_str().unwrap();
+    common::run_stage(sc, "learn", &b, 2);
+    common::ok(&common::stage_on("report", &swept, &b));
+    let (ha, ra) = read_csv(&a.join("learning/runs.csv"));
+    let (hb, rb) = read_csv(&b.join("learning/runs.csv"));
+    assert_eq!(ha, hb);
+    let col = |n: &str| ha.iter().position(|h| h == n).unwrap();
+    let (cm, cs) = (col("method"), col("schedule"));
+    let evidential = |m: &str| ["PIETRA", "EVORA", "UPI", "PP"].contains(&m);
+    // Every evidential method three times, the plain networks once.
+    for m in ["PIETRA", "EVORA", "PI", "Vanilla", "UPI", "PP"] {
+        let n = |rows: &[Vec<String>]| rows.iter().filter(|r| r[cm] == m).count();
+        let k = if evidential(m) { 3 } else { 1 };
+        assert_eq!(n(&rb), k * n(&ra), "{m}");
+    }
+    // The joint trainings are the run's without schedules, cell for cell.
+    let joint: Vec<&Vec<String>> = rb.iter().filter(|r| r[cs] == "joint").collect();
+    assert_eq!(joint.len(), ra.len());
+    for r in &ra {
+        assert!(joint.contains(&r), "joint row differs: {r:?}");
+    }
+    let heads: Vec<&Vec<String>> = rb.iter().filter(|r| r[cs] == "heads_first").collect();
+    assert!(heads.iter().all(|r| evidential(&r[cm])) && !heads.is_empty());
+    assert!(
+        b.join("learning/models/PIETRA_lr1e-3_k0.1_e1e-4_s0_hfw.bin")
+            .exists()
+    );
+}
+
+#[test]
 fn learn_repairs_a_corrupt_dataset_file_before_training_on_it() {
     let tmp = tempfile::tempdir().unwrap();
     let a = tmp.path().join("a");

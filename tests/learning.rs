@@ -469,10 +469,24 @@ fn quick_trains_at_the_paper_sweeps_selected_points() {
     let quick = pietra::Scenario::load(&root.join("quick.toml")).unwrap();
     let sel = pietra::Scenario::load(&root.join("paper_selected.toml")).unwrap();
     assert_eq!(quick.learning.points.len(), quick.learning.methods.len());
+    // A point without a schedule trains quick's one schedule, "joint".
     assert_eq!(
-        serde_json::to_value(&quick.learning.points).unwrap(),
-        serde_json::to_value(&sel.learning.points).unwrap()
+        quick.learning.swept_schedules(),
+        [pietra::method::Schedule::Joint]
     );
+    let effective = |sc: &pietra::Scenario| {
+        let mut points = sc.learning.points.clone();
+        for p in &mut points {
+            let evidential = pietra::method::Method::parse(&p.method)
+                .unwrap()
+                .evidential();
+            if evidential && p.schedule.is_none() {
+                p.schedule = Some("joint".into());
+            }
+        }
+        serde_json::to_value(&points).unwrap()
+    };
+    assert_eq!(effective(&quick), effective(&sel));
 }
 
 #[test]
@@ -608,6 +622,69 @@ fn each_phase_starts_fresh_and_the_phases_compose_to_train() {
         (whole.epochs, whole.finetune_epochs),
         (j.epochs, fine.epochs)
     );
+    let parts = pietra::train::Trained::from_net(method, net, c);
+    let bits = |v: Vec<f32>| v.into_iter().map(f32::to_bits).collect::<Vec<_>>();
+    assert_eq!(
+        bits(errors(&whole, &data, &data.test)),
+        bits(errors(&parts, &data, &data.test))
+    );
+}
+
+#[test]
+fn the_heads_first_schedule_composes_the_heads_phase_the_whitening_and_natpns_phases() {
+    // `train` with the whitened heads-first schedule is exactly: the heads' phase (the best
+    // epoch kept, the flow untouched), the latent whitened, the warm-up, the budget moved so
+    // that the median training evidence is e n_prior, joint training and fine-tuning.
+    use pietra::train::{
+        LatentNorm, Method, errors, fine_tune, head_errors, heads, joint, log_evidence, mean_error,
+        normalise_latent, start_above_prior, train, warm_up,
+    };
+    let (_, data) = smoke_data();
+    let net_cfg = small_net(&data);
+    let mut cfg = small_cfg();
+    cfg.init_at_prior = false;
+    cfg.heads_first = Some(LatentNorm::Whiten);
+    cfg.evidence_above_prior = true;
+    let method = Method::Pietra;
+    let mut r1 = pietra::rng::stream(5, pietra::rng::Stage::Train, 2);
+    let whole = train(method, &cfg, &net_cfg, &data, &mut r1);
+
+    let mut r2 = pietra::rng::stream(5, pietra::rng::Stage::Train, 2);
+    let mut c = net_cfg.clone();
+    let start = pietra::model::EvidentialNet::new(&c, &mut r2, &model::device(true));
+    let start_heads = mean_error(&head_errors(method, &start, &c, &data, &data.val));
+    let d = c.latent_dim;
+    let probe = || {
+        let z: Vec<f32> = (0..5 * d).map(|i| (i as f32 * 0.37).sin()).collect();
+        pietra::model::tensor2(z, 5, d, &model::device(false))
+    };
+    let density = |n: &pietra::model::EvidentialNet| model::values(n.flow.log_prob(probe()));
+    let flow_before = density(&start);
+    let h = heads(method, &cfg, &c, start, &data, &mut r2, |_, _| {});
+    let kept = mean_error(&head_errors(method, &h.net, &c, &data, &data.val));
+    assert_eq!(h.best_val, kept, "the kept epoch's error is reported");
+    assert!(h.best_val <= start_heads && h.epochs >= 1);
+    assert_eq!(
+        density(&h.net),
+        flow_before,
+        "the flow moved in the heads' phase"
+    );
+    let net = normalise_latent(h.net, &c, &data, LatentNorm::Whiten);
+    let (net, _) = warm_up(method, &cfg, &c, net, &data, &mut r2, None);
+    let mut ln = log_evidence(method, &net, &c, &data, &data.train);
+    ln.sort_by(f32::total_cmp);
+    c.log_budget_offset = start_above_prior(ln[ln.len() / 2] as f64, data.n_bins);
+    let mut after = log_evidence(method, &net, &c, &data, &data.train);
+    after.sort_by(f32::total_cmp);
+    let want = 1.0 + (data.n_bins as f64).ln();
+    assert!(
+        (after[after.len() / 2] as f64 - want).abs() < 1e-3,
+        "median log n {}",
+        after[after.len() / 2]
+    );
+    let j = joint(method, &cfg, &c, net, &data, &mut r2, None);
+    let (net, _) = fine_tune(method, &cfg, &c, j.net, &data, &mut r2, None);
+    assert_eq!(whole.net_config, c);
     let parts = pietra::train::Trained::from_net(method, net, c);
     let bits = |v: Vec<f32>| v.into_iter().map(f32::to_bits).collect::<Vec<_>>();
     assert_eq!(

@@ -6,7 +6,7 @@
 #
 #   PIETRA=$PWD/target/release/pietra OUT=/shared/pietra/paper scripts/slurm/submit-paper.sh
 #
-# Array sizes (units per stage of scenarios/paper.toml): 30 maps, 420 trainings, 50 CVaR-map
+# Array sizes (units per stage of scenarios/paper.toml): 30 maps, 1,140 trainings, 50 CVaR-map
 # sets (5 map sources x 10 test maps, each with its 36 trials). More tasks than units is harmless
 # (a task with no units does nothing); fewer gives each task several. Override with
 # GENERATE_TASKS, LEARN_TASKS, NAVIGATE_TASKS; extra sbatch options (partition, account) in

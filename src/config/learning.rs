@@ -4,7 +4,7 @@ use serde::{Deserialize, Serialize};
 
 use super::{Check, bounds};
 use crate::error::Result;
-use crate::method::Method;
+use crate::method::{Method, Schedule};
 
 /// `[learning]`: the learning benchmark (paper, Learning Benchmark and Implementation Details).
 /// The sweep grids default to the paper's hardware values (lr 1e-4, entropy 1e-4, kappa 0.1);
@@ -81,21 +81,23 @@ pub struct LearningConfig {
     /// i.e. near EVORA's s = 1). The same for every method with scales (PIETRA, PP).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub scale_bias_init: Option<f64>,
-    /// The evidential methods' training schedule. "joint" (the default): NatPN's phases from
-    /// the start (flow warm-up, joint training, fine-tuning). "heads_first": first the encoder
-    /// and the heads alone on the method's loss without the posterior (EMD2, plus kappa EMD2 to
-    /// the physics prior for PIETRA and UPI), early stopping on the heads' validation EMD2 with
-    /// the best epoch kept; then the latent normalised on the training latents
-    /// (`latent_norm`), folded into the adjacent layers; then NatPN's phases (Posterior
-    /// Network's order: Charpentier et al., 2020). PI and Vanilla are unaffected. Left out of the
-    /// serialised settings when "joint".
+    /// The evidential methods' training schedule ([`Schedule::name`]). "joint" (the default):
+    /// NatPN's phases from the start (flow warm-up, joint training, fine-tuning).
+    /// "heads_first": first the encoder and the heads alone on the method's loss without the
+    /// posterior (EMD2, plus kappa EMD2 to the physics prior for PIETRA and UPI), early
+    /// stopping on the heads' validation EMD2 with the best epoch kept; then the latent
+    /// standardised per dimension on the training latents, folded into the adjacent layers;
+    /// then NatPN's phases (Posterior Network's order: Charpentier et al., 2020).
+    /// "heads_first_whitened": the same with the latent whitened (its full covariance) and the
+    /// evidence started at e n_prior after the warm-up. PI and Vanilla are unaffected. Left out
+    /// of the serialised settings when "joint".
     #[serde(skip_serializing_if = "is_joint")]
     pub schedule: String,
-    /// How "heads_first" normalises the latent: "standardise" (per dimension, the training
-    /// latents' mean and standard deviation) or "whiten" (their mean and full covariance,
-    /// `C^(-1/2)`). Left out of the serialised settings when "standardise".
-    #[serde(skip_serializing_if = "is_standardise")]
-    pub latent_norm: String,
+    /// The schedules swept for the evidential methods, a dimension of the sweep like `lr`
+    /// (validation selects per method); empty (the default): `schedule` alone. A job's key ends
+    /// in `_hf` / `_hfw` for the heads-first schedules.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub schedules: Vec<String>,
     /// Where the evidence starts after the warm-up. "warm_up" (the default): as the warm-up
     /// left it. "above_prior": the budget moved (up or down) so that the median training
     /// sample's evidence is e n_prior. Left out of the serialised settings at its default.
@@ -142,6 +144,10 @@ pub struct LearningPoint {
     /// Entropy weight: required for the evidential methods (PIETRA, EVORA, UPI, PP), not
     /// allowed for PI and Vanilla.
     pub w_ent: Option<f64>,
+    /// The schedule of this point (evidential methods only; absent: every schedule of
+    /// `learning.schedules`, or `learning.schedule`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub schedule: Option<String>,
 }
 
 fn is_plateau(rule: &str) -> bool {
@@ -150,10 +156,6 @@ fn is_plateau(rule: &str) -> bool {
 
 fn is_joint(rule: &str) -> bool {
     rule == "joint"
-}
-
-fn is_standardise(rule: &str) -> bool {
-    rule == "standardise"
 }
 
 fn is_trained(rule: &str) -> bool {
@@ -191,7 +193,7 @@ impl Default for LearningConfig {
             stop_min_delta: None,
             scale_bias_init: None,
             schedule: "joint".into(),
-            latent_norm: "standardise".into(),
+            schedules: Vec::new(),
             evidence_start: "warm_up".into(),
             joint_encoder: "trained".into(),
             encoder_hidden: vec![256, 256],
@@ -201,6 +203,21 @@ impl Default for LearningConfig {
             scaler_hidden: 32,
             unevenness_bins: 10,
             points: Vec::new(),
+        }
+    }
+}
+
+impl LearningConfig {
+    /// The schedules the evidential methods are trained with where a point names none:
+    /// `schedules`, or `schedule` alone (unknown names, refused by validation, are skipped).
+    pub fn swept_schedules(&self) -> Vec<Schedule> {
+        if self.schedules.is_empty() {
+            Schedule::parse(&self.schedule).into_iter().collect()
+        } else {
+            self.schedules
+                .iter()
+                .filter_map(|s| Schedule::parse(s))
+                .collect()
         }
     }
 }
@@ -298,16 +315,31 @@ impl super::Scenario {
         self.validate_learning_schedule(c)
     }
 
-    /// The schedule, its latent normalisation and where the evidence starts.
+    /// The schedules, where the evidence starts and whether the encoder trains jointly.
     fn validate_learning_schedule(&self, c: &Check) -> Result<()> {
         let l = &self.learning;
+        let known = |key: &str, name: &str| -> Result<()> {
+            if Schedule::parse(name).is_none() {
+                let names: Vec<&str> = Schedule::ALL.iter().map(|s| s.name()).collect();
+                return Err(c.err(
+                    key,
+                    format!("unknown schedule \"{name}\" ({})", names.join(", ")),
+                ));
+            }
+            Ok(())
+        };
+        known("learning.schedule", &l.schedule)?;
+        c.distinct("learning.schedules", &l.schedules)?;
+        for (i, name) in l.schedules.iter().enumerate() {
+            known(&format!("learning.schedules[{i}]"), name)?;
+        }
+        if !l.schedules.is_empty() && l.schedule != "joint" {
+            return Err(c.err(
+                "learning.schedule",
+                "set learning.schedule or learning.schedules, not both",
+            ));
+        }
         for (key, value, allowed) in [
-            ("learning.schedule", &l.schedule, ["joint", "heads_first"]),
-            (
-                "learning.latent_norm",
-                &l.latent_norm,
-                ["standardise", "whiten"],
-            ),
             (
                 "learning.evidence_start",
                 &l.evidence_start,
@@ -329,13 +361,15 @@ impl super::Scenario {
                 ));
             }
         }
-        for (key, changed) in [
-            ("learning.latent_norm", l.latent_norm != "standardise"),
-            ("learning.joint_encoder", l.joint_encoder != "trained"),
-        ] {
-            if changed && l.schedule != "heads_first" {
-                return Err(c.err(key, "applies only to schedule = \"heads_first\""));
-            }
+        let heads_first = l.swept_schedules().iter().any(|&s| s != Schedule::Joint)
+            || l.points
+                .iter()
+                .any(|p| p.schedule.as_deref().is_some_and(|s| s != "joint"));
+        if l.joint_encoder != "trained" && !heads_first {
+            return Err(c.err(
+                "learning.joint_encoder",
+                "applies only to the heads-first schedules",
+            ));
         }
         if l.evidence_start != "warm_up" && l.init_at_prior {
             return Err(c.err(
@@ -383,7 +417,12 @@ impl super::Scenario {
                 bounds::WIDTH,
             )?;
         }
-        let trainings = l.methods.len() * l.lr.len() * l.kappa.len() * l.w_ent.len() * l.seeds;
+        let trainings = l.methods.len()
+            * l.lr.len()
+            * l.kappa.len()
+            * l.w_ent.len()
+            * l.seeds
+            * l.swept_schedules().len().max(1);
         if trainings > bounds::TRAININGS {
             return Err(c.err(
                 "learning.seeds",
@@ -427,6 +466,17 @@ impl super::Scenario {
                         ));
                     }
                     (None, false) => {}
+                }
+            }
+            if let Some(name) = &pt.schedule {
+                if Schedule::parse(name).is_none() {
+                    return Err(c.err(&key("schedule"), format!("unknown schedule \"{name}\"")));
+                }
+                if !method.is_some_and(Method::evidential) {
+                    return Err(c.err(
+                        &key("schedule"),
+                        format!("{} has one schedule; leave it out", pt.method),
+                    ));
                 }
             }
         }

@@ -417,6 +417,35 @@ mod tests {
                 "learning.upi_physics_on",
             ),
             ("[learning]\nwarmup = \"early\"\n", "learning.warmup"),
+            ("[learning]\nschedule = \"later\"\n", "learning.schedule"),
+            (
+                "[learning]\nschedules = [\"joint\", \"heads\"]\n",
+                "learning.schedules[1]",
+            ),
+            (
+                "[learning]\nschedules = [\"joint\", \"joint\"]\n",
+                "learning.schedules",
+            ),
+            (
+                "[learning]\nschedule = \"heads_first\"\nschedules = [\"joint\"]\n",
+                "learning.schedule",
+            ),
+            (
+                "[learning]\njoint_encoder = \"frozen\"\n",
+                "learning.joint_encoder",
+            ),
+            (
+                "[learning]\nevidence_start = \"late\"\n",
+                "learning.evidence_start",
+            ),
+            (
+                "[learning]\nevidence_start = \"above_prior\"\ninit_at_prior = true\n",
+                "learning.evidence_start",
+            ),
+            (
+                "[[learning.points]]\nmethod = \"PI\"\nlr = 1e-4\nkappa = 0.1\nschedule = \"heads_first\"\n",
+                "learning.points[0].schedule",
+            ),
             ("[learning]\nstop_on = \"test_error\"\n", "learning.stop_on"),
             (
                 "[learning]\nstop_min_delta = -1.0\n",

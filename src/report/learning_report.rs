@@ -384,6 +384,7 @@ pub fn evidence_from_csv(dir: &Path, n_bins: usize) -> Result<()> {
     names.extend(&EvidenceStats::KEYS[..4]);
     names.extend(["val_error", "learned", "epochs"]);
     names.extend(&EvidenceStats::KEYS[4..]);
+    names.push("schedule");
     let cols = names
         .iter()
         .filter(|&&n| n != "learned")
@@ -545,6 +546,7 @@ fn write_runs_csv(dir: &Path, o: &LearnOutcome) -> Result<()> {
                     }
                 }),
         );
+        v.push(r.job.schedule.name().to_string());
         runs_t.row(v);
     }
     runs_t.write(&dir.join("runs.csv"))?;
@@ -626,7 +628,7 @@ fn write_external_csv(dir: &Path, o: &LearnOutcome) -> Result<()> {
 
 /// Each method's runs at its selected sweep point (the lowest mean validation error over seeds).
 fn selected_runs(o: &LearnOutcome) -> BTreeMap<Method, Vec<&RunResult>> {
-    let mut points: BTreeMap<(Method, u64, u64, u64), Vec<&RunResult>> = BTreeMap::new();
+    let mut points: BTreeMap<_, Vec<&RunResult>> = BTreeMap::new();
     for r in &o.runs {
         points.entry(r.job.point()).or_default().push(r);
     }

@@ -23,6 +23,8 @@ pub enum Col {
     ArenaTrial,
     /// A training seed (index).
     Seed,
+    /// A training schedule's name (`method::Schedule`).
+    Schedule,
     /// An epoch count, at most the scenario's cap.
     Epochs,
     /// 0 or 1.
@@ -102,9 +104,9 @@ pub const ARENA_TRIALS: [(&str, Col); 14] = [
     ("ood_fraction", Col::Fraction),
 ];
 
-/// `learning/runs.csv`: the sweep point, the errors, and the evidence statistics (in
-/// `bench::learning::EvidenceStats::KEYS` order).
-pub const RUNS: [(&str, Col); 31] = [
+/// `learning/runs.csv`: the sweep point, the errors, the evidence statistics (in
+/// `bench::learning::EvidenceStats::KEYS` order), then the point's schedule.
+pub const RUNS: [(&str, Col); 32] = [
     ("method", Col::LearnMethod),
     ("lr", Col::Positive),
     ("kappa", Col::NonNegative),
@@ -136,6 +138,7 @@ pub const RUNS: [(&str, Col); 31] = [
     ("finetune_epochs", Col::EvidenceEpochs),
     ("head_val_error", Col::Evidence),
     ("prior_val_error", Col::Evidence),
+    ("schedule", Col::Schedule),
 ];
 
 /// The evidence columns of `runs.csv` that are NaN for a plain network (no flow, or no prior
@@ -184,9 +187,11 @@ mod tests {
     use super::*;
 
     #[test]
-    fn the_runs_schema_ends_with_the_evidence_keys_and_names_the_plain_nans() {
-        let evidence: Vec<&str> = RUNS[RUNS.len() - 10..].iter().map(|(n, _)| *n).collect();
+    fn the_runs_schema_ends_with_the_evidence_keys_and_the_schedule_and_names_the_plain_nans() {
+        let n = RUNS.len();
+        let evidence: Vec<&str> = RUNS[n - 11..n - 1].iter().map(|(n, _)| *n).collect();
         assert_eq!(evidence, crate::bench::learning::EvidenceStats::KEYS);
+        assert_eq!(RUNS[n - 1].0, "schedule");
         for c in NAN_FOR_PLAIN {
             assert!(evidence.contains(&c), "{c}");
         }

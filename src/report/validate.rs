@@ -85,6 +85,12 @@ fn kind(c: Col, sc: &Scenario) -> Kind {
         Col::Pair => int(0.0, last(n.pairs_per_map)),
         Col::ArenaTrial => int(0.0, last(n_nav_maps(sc) * n.pairs_per_map)),
         Col::Seed => int(0.0, last(sc.learning.seeds)),
+        Col::Schedule => one_of(
+            &crate::method::Schedule::ALL
+                .iter()
+                .map(|s| s.name())
+                .collect::<Vec<_>>(),
+        ),
         Col::Epochs => int(0.0, sc.learning.max_epochs as f64),
         Col::Flag => one_of(&["0", "1"]),
         Col::End => one_of(&EndReason::ALL.iter().map(|e| e.name()).collect::<Vec<_>>()),
@@ -261,18 +267,11 @@ pub fn runs_csv(sc: &Scenario, dir: &Path) -> Result<()> {
     let l = &sc.learning;
     check_columns(&csv, &spec(&RUNS, sc))?;
     check_evidence_nans(&csv)?;
-    let (cm, clr, ck, ce, cs) = (
-        csv.col("method")?,
-        csv.col("lr")?,
-        csv.col("kappa")?,
-        csv.col("w_ent")?,
-        csv.col("seed")?,
-    );
     let keys: Vec<String> = csv
         .rows
         .iter()
-        .map(|r| format!("{}_lr{}_k{}_e{}_s{}", r[cm], r[clr], r[ck], r[ce], r[cs]))
-        .collect();
+        .map(|r| crate::bench::learning::run_key(&csv, r))
+        .collect::<Result<_>>()?;
     let want: Vec<String> = jobs(l).iter().map(|j| j.key()).collect();
     check_complete(&csv, &keys, &want, "training")
 }

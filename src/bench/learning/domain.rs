@@ -8,6 +8,7 @@ use crate::error::Result;
 use crate::external::files::LoadedModel;
 use crate::external::{UserModel, UserPrediction};
 use crate::loss::emd2;
+use crate::method::Schedule;
 use crate::model::NetConfig;
 use crate::prior::fit::{PriorError, prior_errors};
 use crate::prior::{ParamBins, PhysicsPrior, PriorFit, fit_prior, uniform_pmf};
@@ -33,27 +34,31 @@ pub struct Job {
     pub w_ent: f64,
     /// Seed index.
     pub seed: usize,
+    /// The training schedule (always [`Schedule::Joint`] for the plain networks).
+    pub schedule: Schedule,
 }
 
 impl Job {
     /// File-name key.
     pub fn key(&self) -> String {
         format!(
-            "{}_lr{:e}_k{}_e{:e}_s{}",
+            "{}_lr{:e}_k{}_e{:e}_s{}{}",
             self.method.name(),
             self.lr,
             self.kappa,
             self.w_ent,
-            self.seed
+            self.seed,
+            self.schedule.key_suffix()
         )
     }
     /// The sweep point (everything but the seed).
-    pub fn point(&self) -> (Method, u64, u64, u64) {
+    pub fn point(&self) -> (Method, u64, u64, u64, Schedule) {
         (
             self.method,
             self.lr.to_bits(),
             self.kappa.to_bits(),
             self.w_ent.to_bits(),
+            self.schedule,
         )
     }
 }
@@ -70,12 +75,26 @@ pub fn jobs(l: &LearningConfig) -> Vec<Job> {
         let Some(method) = method_by_name(name) else {
             continue;
         };
+        // The method's schedules: the plain networks have one; a point may name its own.
+        let swept = if method.evidential() {
+            l.swept_schedules()
+        } else {
+            vec![Schedule::Joint]
+        };
         // The method's sweep points (lr, kappa, w_ent): its explicit ones, else the grid.
-        let mut points: Vec<(f64, f64, f64)> = l
+        let mut points: Vec<(f64, f64, f64, Option<Schedule>)> = l
             .points
             .iter()
             .filter(|p| &p.method == name)
-            .map(|p| (p.lr, p.kappa.unwrap_or(0.0), p.w_ent.unwrap_or(0.0)))
+            .map(|p| {
+                let schedule = p.schedule.as_deref().and_then(Schedule::parse);
+                (
+                    p.lr,
+                    p.kappa.unwrap_or(0.0),
+                    p.w_ent.unwrap_or(0.0),
+                    schedule,
+                )
+            })
             .collect();
         if points.is_empty() {
             let kappas = if method.physics_loss() {
@@ -91,20 +110,24 @@ pub fn jobs(l: &LearningConfig) -> Vec<Job> {
             for &lr in &l.lr {
                 for &kappa in kappas {
                     for &w_ent in ents {
-                        points.push((lr, kappa, w_ent));
+                        points.push((lr, kappa, w_ent, None));
                     }
                 }
             }
         }
-        for (lr, kappa, w_ent) in points {
-            for seed in 0..l.seeds {
-                out.push(Job {
-                    method,
-                    lr,
-                    kappa,
-                    w_ent,
-                    seed,
-                });
+        for (lr, kappa, w_ent, own) in points {
+            let schedules = own.map_or_else(|| swept.clone(), |s| vec![s]);
+            for schedule in schedules {
+                for seed in 0..l.seeds {
+                    out.push(Job {
+                        method,
+                        lr,
+                        kappa,
+                        w_ent,
+                        seed,
+                        schedule,
+                    });
+                }
             }
         }
     }
@@ -333,20 +356,28 @@ pub fn train_config(l: &LearningConfig, job: &Job) -> TrainConfig {
         upi_on_network: l.upi_physics_on == "network",
         stop_on_loss: (l.stop_on == "val_loss").then(|| l.stop_min_delta.unwrap_or(1e-3)),
         scale_bias_init: l.scale_bias_init,
-        heads_first: (l.schedule == "heads_first").then_some(if l.latent_norm == "whiten" {
-            LatentNorm::Whiten
-        } else {
-            LatentNorm::Standardise
-        }),
-        evidence_above_prior: l.evidence_start == "above_prior",
+        heads_first: match job.schedule {
+            Schedule::Joint => None,
+            Schedule::HeadsFirst => Some(LatentNorm::Standardise),
+            Schedule::HeadsFirstWhitened => Some(LatentNorm::Whiten),
+        },
+        evidence_above_prior: job.schedule == Schedule::HeadsFirstWhitened
+            || l.evidence_start == "above_prior",
         freeze_encoder: l.joint_encoder == "frozen",
     }
 }
 
 /// The random stream of `job`: one per sweep point and seed (the method, hyperparameters and
-/// seed pick it), so a training does not depend on which others run.
+/// seed pick it), so a training does not depend on which others run. The schedule does not
+/// enter it: a seed starts from the same initial weights and draws the same stream under every
+/// schedule, so schedules are compared seed for seed (and a joint job's stream is the one it
+/// had before schedules existed).
 pub fn job_rng(sc: &Scenario, job: &Job) -> rng::Rng {
-    let key_hash = crate::config::fnv1a64(job.key().as_bytes());
+    let joint = Job {
+        schedule: Schedule::Joint,
+        ..job.clone()
+    };
+    let key_hash = crate::config::fnv1a64(joint.key().as_bytes());
     rng::stream(sc.scenario.seed, Stage::Train, key_hash)
 }
 

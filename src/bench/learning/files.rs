@@ -5,6 +5,7 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use crate::error::{Error, Result};
+use crate::method::Schedule;
 use crate::storage::{Container, CsvFile, Data};
 
 use super::domain::*;
@@ -111,18 +112,13 @@ pub(super) fn finished(out: &Path, job: &Job, fp: u64, n_test: usize) -> Result<
 /// the first point in file order on ties. Rows are indices into `runs.rows`, in file order.
 /// Tables 1 and 2 and the navigation benchmark's model choice both use it.
 pub fn selected_points(runs: &CsvFile) -> Result<BTreeMap<String, Vec<usize>>> {
-    let (cm, clr, ck, ce, cv) = (
-        runs.col("method")?,
-        runs.col("lr")?,
-        runs.col("kappa")?,
-        runs.col("w_ent")?,
-        runs.col("val_error")?,
-    );
+    let (cm, cv) = (runs.col("method")?, runs.col("val_error")?);
+    let mut point_cols = vec![cm, runs.col("lr")?, runs.col("kappa")?, runs.col("w_ent")?];
+    point_cols.extend(runs.col("schedule").ok());
     // Points in order of first appearance, each with its rows.
     let mut points: Vec<(&[String], Vec<usize>)> = Vec::new();
     for (i, r) in runs.rows.iter().enumerate() {
-        let same =
-            |p: &[String]| p[cm] == r[cm] && p[clr] == r[clr] && p[ck] == r[ck] && p[ce] == r[ce];
+        let same = |p: &[String]| point_cols.iter().all(|&c| p[c] == r[c]);
         match points.iter_mut().find(|(p, _)| same(p)) {
             Some((_, rows)) => rows.push(i),
             None => points.push((r, vec![i])),
@@ -140,6 +136,27 @@ pub fn selected_points(runs: &CsvFile) -> Result<BTreeMap<String, Vec<usize>>> {
         }
     }
     Ok(best.into_iter().map(|(m, (_, rows))| (m, rows)).collect())
+}
+
+/// The job key of a row of `runs.csv` (as [`super::Job::key`]): its method, lr, kappa, w_ent
+/// and seed cells, and the suffix of its schedule (none without a `schedule` column, the runs
+/// made before schedules existed, which were all joint).
+pub fn run_key(runs: &CsvFile, r: &[String]) -> Result<String> {
+    let cell = |name: &str| runs.col(name).map(|c| r[c].as_str());
+    let suffix = match runs.col("schedule") {
+        Ok(c) => Schedule::parse(&r[c])
+            .ok_or_else(|| Error::bad_input(&runs.path, format!("'{}' is not a schedule", r[c])))?
+            .key_suffix(),
+        Err(_) => "",
+    };
+    Ok(format!(
+        "{}_lr{}_k{}_e{}_s{}{suffix}",
+        cell("method")?,
+        cell("lr")?,
+        cell("kappa")?,
+        cell("w_ent")?,
+        cell("seed")?
+    ))
 }
 
 /// Where the weights of a training are.

@@ -14,7 +14,7 @@ mod files;
 
 pub use domain::*;
 use files::*;
-pub use files::{model_file, selected_points};
+pub use files::{model_file, run_key, selected_points};
 
 use rayon::prelude::*;
 use std::path::Path;
@@ -294,12 +294,14 @@ mod tests {
                 lr: 1e-4,
                 kappa: Some(1.0),
                 w_ent: Some(1e-4),
+                schedule: None,
             },
             LearningPoint {
                 method: "Vanilla".into(),
                 lr: 1e-3,
                 kappa: None,
                 w_ent: None,
+                schedule: None,
             },
         ];
         let some = jobs(&picked);
@@ -320,6 +322,66 @@ mod tests {
         assert_eq!(
             keys,
             ["PIETRA_lr1e-4_k1_e1e-4_s0", "PIETRA_lr1e-4_k1_e1e-4_s1"]
+        );
+    }
+
+    #[test]
+    fn schedules_multiply_the_evidential_jobs_and_keep_the_joint_keys() {
+        use crate::method::Schedule;
+        let joint = LearningConfig {
+            methods: vec!["PIETRA".into(), "PI".into()],
+            seeds: 2,
+            ..LearningConfig::default()
+        };
+        let mut swept = joint.clone();
+        swept.schedules = vec![
+            "joint".into(),
+            "heads_first".into(),
+            "heads_first_whitened".into(),
+        ];
+        let (a, b) = (jobs(&joint), jobs(&swept));
+        let of = |js: &[Job], m: Method| js.iter().filter(|j| j.method == m).count();
+        assert_eq!(of(&b, Method::Pietra), 3 * of(&a, Method::Pietra));
+        assert_eq!(
+            of(&b, Method::Pi),
+            of(&a, Method::Pi),
+            "PI has one schedule"
+        );
+        assert!(
+            b.iter()
+                .all(|j| j.method == Method::Pietra || j.schedule == Schedule::Joint)
+        );
+        // The joint jobs are the ones a run without schedules has, keys and all.
+        let joint_keys: Vec<String> = b
+            .iter()
+            .filter(|j| j.schedule == Schedule::Joint)
+            .map(Job::key)
+            .collect();
+        assert_eq!(joint_keys, a.iter().map(Job::key).collect::<Vec<_>>());
+        let whitened = b
+            .iter()
+            .find(|j| j.schedule == Schedule::HeadsFirstWhitened)
+            .unwrap();
+        assert_eq!(whitened.key(), "PIETRA_lr1e-4_k0.1_e1e-4_s0_hfw");
+        // A point that names its schedule trains that schedule only.
+        swept.points = vec![LearningPoint {
+            method: "PIETRA".into(),
+            lr: 1e-3,
+            kappa: Some(0.5),
+            w_ent: Some(1e-5),
+            schedule: Some("heads_first".into()),
+        }];
+        let keys: Vec<String> = jobs(&swept)
+            .iter()
+            .filter(|j| j.method == Method::Pietra)
+            .map(Job::key)
+            .collect();
+        assert_eq!(
+            keys,
+            [
+                "PIETRA_lr1e-3_k0.5_e1e-5_s0_hf",
+                "PIETRA_lr1e-3_k0.5_e1e-5_s1_hf"
+            ]
         );
     }
 }

@@ -12,7 +12,7 @@ use crate::storage::{Container, CsvFile, Data};
 use crate::train::{Method, Trained};
 
 use super::domain::MapSet;
-use crate::bench::learning::{method_by_name, model_file, selected_points};
+use crate::bench::learning::{method_by_name, model_file, run_key, selected_points};
 pub use crate::bench::trial::Trial;
 use crate::bench::trial::slug;
 
@@ -31,14 +31,7 @@ pub struct SelectedModel {
 /// validation error (the first on ties). Returns the run keys.
 pub fn selected_runs(out: &Path) -> Result<BTreeMap<Method, String>> {
     let runs = CsvFile::read(&out.join("learning").join("runs.csv"))?;
-    let (cm, clr, ck, ce, cs, cv) = (
-        runs.col("method")?,
-        runs.col("lr")?,
-        runs.col("kappa")?,
-        runs.col("w_ent")?,
-        runs.col("seed")?,
-        runs.col("val_error")?,
-    );
+    let cv = runs.col("val_error")?;
     let mut out = BTreeMap::new();
     for (name, rows) in selected_points(&runs)? {
         let Some(method) = method_by_name(&name) else {
@@ -52,9 +45,7 @@ pub fn selected_runs(out: &Path) -> Result<BTreeMap<Method, String>> {
                 best = (v, i);
             }
         }
-        let r = &runs.rows[best.1];
-        let key = format!("{}_lr{}_k{}_e{}_s{}", r[cm], r[clr], r[ck], r[ce], r[cs]);
-        out.insert(method, key);
+        out.insert(method, run_key(&runs, &runs.rows[best.1])?);
     }
     Ok(out)
 }
