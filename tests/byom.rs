@@ -564,6 +564,57 @@ fn a_broken_user_model_is_refused_naming_its_file() {
 }
 
 #[test]
+fn an_onnx_path_that_is_not_a_regular_file_is_refused_without_reading_it() {
+    // A FIFO blocked `learn` for ever (holding the run's lock) and /dev/zero read until memory
+    // ran out: both, and a folder, are refused at once, with one line naming the file.
+    let t = tempfile::tempdir().unwrap();
+    let out = t.path().join("run");
+    copy_run(&out);
+    let fifo = t.path().join("pipe.onnx");
+    let made = std::process::Command::new("mkfifo")
+        .arg(&fifo)
+        .status()
+        .unwrap();
+    assert!(made.success());
+    std::os::unix::fs::symlink("/dev/zero", t.path().join("zero.onnx")).unwrap();
+    std::fs::create_dir(t.path().join("folder.onnx")).unwrap();
+    for (file, needle) in [
+        ("pipe.onnx", "not a regular file"),
+        ("zero.onnx", "not a regular file"),
+        ("folder.onnx", "is a folder"),
+    ] {
+        let sc = scenario_with(
+            t.path(),
+            &format!("[[models]]\nname = \"Mine\"\nonnx = \"{file}\"\nkind = \"pmf\"\n"),
+            &["Vanilla"],
+        );
+        let mut child = std::process::Command::new(common::bin())
+            .args([
+                "learn",
+                "--scenario",
+                sc.to_str().unwrap(),
+                "--out",
+                out.to_str().unwrap(),
+            ])
+            .stderr(std::process::Stdio::piped())
+            .stdout(std::process::Stdio::null())
+            .spawn()
+            .unwrap();
+        let start = std::time::Instant::now();
+        while child.try_wait().unwrap().is_none() {
+            if start.elapsed() > std::time::Duration::from_secs(60) {
+                child.kill().unwrap();
+                panic!("{file}: learn still runs after 60 s");
+            }
+            std::thread::sleep(std::time::Duration::from_millis(50));
+        }
+        let o = child.wait_with_output().unwrap();
+        let err = expect_exit_2(&o, file);
+        assert!(err.contains(needle), "{file}: {err}");
+    }
+}
+
+#[test]
 fn a_user_models_name_and_navigation_use_are_checked_with_the_scenario() {
     let t = tempfile::tempdir().unwrap();
     let out = t.path().join("run");

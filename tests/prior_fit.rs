@@ -284,3 +284,42 @@ fn bad_prior_settings_exit_2_naming_the_key_and_write_nothing() {
         assert!(!out.exists(), "{key}: the run wrote {}", out.display());
     }
 }
+
+#[test]
+fn report_messages_name_the_changed_grid_value_the_missing_models_and_a_readable_bound() {
+    let t = tempfile::tempdir().unwrap();
+    let report = |b: &Path| {
+        run(&[
+            "report",
+            "--scenario",
+            "scenarios/smoke.toml",
+            "--out",
+            b.to_str().unwrap(),
+        ])
+    };
+    // One grid value changed: the line, the value and the grid's own value are named.
+    let b = t.path().join("B1");
+    copy_dir(reference(), &b);
+    let p = b.join("learning/prior_fit.csv");
+    let text = std::fs::read_to_string(&p).unwrap();
+    std::fs::write(&p, common::set_cell(&text, 4, "value", "5.5")).unwrap();
+    let err = expect_exit_2(&report(&b), "prior_fit.csv");
+    assert!(
+        err.contains("line 6") && err.contains("5.5 is not the scenario's grid value 5"),
+        "{err}"
+    );
+    // An external.csv in a run whose scenario has no [[models]].
+    let b = t.path().join("B2");
+    copy_dir(reference(), &b);
+    std::fs::write(b.join("learning/external.csv"), "method\nMyNet\n").unwrap();
+    let err = expect_exit_2(&report(&b), "external.csv");
+    assert!(err.contains("the scenario has no user models"), "{err}");
+    // A range whose end is f64::MAX prints it in exponent form, not as 309 digits.
+    let b = t.path().join("B3");
+    copy_dir(reference(), &b);
+    let p = b.join("learning/runs.csv");
+    let text = std::fs::read_to_string(&p).unwrap();
+    std::fs::write(&p, common::set_cell(&text, 0, "val_error", "-1")).unwrap();
+    let err = expect_exit_2(&report(&b), "runs.csv");
+    assert!(err.contains("outside [0, 1.7976931348623157e308]"), "{err}");
+}

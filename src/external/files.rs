@@ -14,19 +14,46 @@ pub struct LoadedModel {
     pub checksum: u64,
 }
 
-/// The bytes of model `i`'s ONNX file.
+/// The largest ONNX file: a protobuf message holds at most 2 GiB.
+pub const MAX_ONNX_BYTES: u64 = 2 << 30;
+
+/// The bytes of model `i`'s ONNX file. Only a regular file is opened (a FIFO would block the
+/// run for ever, a device such as `/dev/zero` never end), and no more than its size is read.
 fn read_onnx(sc: &Scenario, i: usize) -> Result<Vec<u8>> {
+    use std::io::Read;
     let cfg = &sc.models[i];
     let path = sc.resolve(&cfg.onnx);
-    std::fs::read(&path).map_err(|e| {
-        Error::bad_input(
+    let what = format!("the ONNX file of models[{i}] \"{}\"", cfg.name);
+    let fail = |e: std::io::Error| Error::bad_input(&path, format!("cannot read {what}: {e}"));
+    let meta = std::fs::metadata(&path).map_err(fail)?;
+    if !meta.is_file() {
+        let kind = if meta.is_dir() {
+            "a folder"
+        } else {
+            "not a regular file"
+        };
+        return Err(Error::bad_input(&path, format!("{what} is {kind}")));
+    }
+    if meta.len() > MAX_ONNX_BYTES {
+        return Err(Error::bad_input(
             &path,
             format!(
-                "cannot read the ONNX file of models[{i}] \"{}\": {e}",
-                cfg.name
+                "{what} has {} bytes, more than an ONNX file can hold (2 GiB)",
+                meta.len()
             ),
-        )
-    })
+        ));
+    }
+    let mut bytes = Vec::with_capacity(meta.len() as usize);
+    std::fs::File::open(&path)
+        .and_then(|f| f.take(meta.len() + 1).read_to_end(&mut bytes))
+        .map_err(fail)?;
+    if bytes.len() as u64 != meta.len() {
+        return Err(Error::bad_input(
+            &path,
+            format!("{what} changed while it was read"),
+        ));
+    }
+    Ok(bytes)
 }
 
 /// FNV-1a of model `i`'s ONNX file: what the files made with it (CVaR maps, trials) record.

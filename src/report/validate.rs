@@ -72,6 +72,16 @@ fn one_of<S: AsRef<str>>(v: &[S]) -> Kind {
     Kind::OneOf(v.iter().map(|s| s.as_ref().to_string()).collect())
 }
 
+/// A range's end as a person reads it: `f64::MAX` and other huge ends in exponent form, not
+/// 309 digits.
+fn bound(x: f64) -> String {
+    if x.abs() >= 1e15 {
+        format!("{x:e}")
+    } else {
+        format!("{x}")
+    }
+}
+
 /// The check of a schema column under scenario `sc` (the ranges it sets).
 fn kind(c: Col, sc: &Scenario) -> Kind {
     let (n, big) = (&sc.navigation, f64::MAX);
@@ -187,7 +197,8 @@ fn check_columns(csv: &CsvFile, spec: &[(&str, Kind)]) -> Result<()> {
                         continue;
                     }
                     if !x.is_finite() || x < *min || x > *max {
-                        return Err(at(csv, r, name, format!("{v} is outside [{min}, {max}]")));
+                        let range = format!("[{}, {}]", bound(*min), bound(*max));
+                        return Err(at(csv, r, name, format!("{v} is outside {range}")));
                     }
                     if *integer && x.fract() != 0.0 {
                         return Err(at(csv, r, name, format!("{v} is not a whole number")));
@@ -367,6 +378,12 @@ pub fn external_csv(sc: &Scenario, dir: &Path) -> Result<()> {
         ));
     }
     let csv = CsvFile::read(&path)?;
+    if want.is_empty() && !csv.rows.is_empty() {
+        return Err(Error::bad_input(
+            &path,
+            "has rows, but the scenario has no user models ([[models]])",
+        ));
+    }
     let err = || num_or_nan(0.0, f64::MAX);
     let spec = named(
         EXTERNAL_COLUMNS,
@@ -426,6 +443,25 @@ pub fn prior_fit_csv(sc: &Scenario, dir: &Path) -> Result<Vec<(Limit, f64)>> {
             .iter()
             .map(|&r| csv.num(&csv.rows[r][cv]))
             .collect::<Result<Vec<f64>>>()?;
+        let moved = (values.len() == grid.len())
+            .then(|| (0..grid.len()).find(|&k| values[k] != grid[k]))
+            .flatten();
+        if let Some(k) = moved {
+            let key = if limit == Limit::VegHeight {
+                "h_max_grid_m"
+            } else {
+                "s_max_grid_deg"
+            };
+            return Err(at(
+                &csv,
+                rows[k],
+                "value",
+                format!(
+                    "{} is not the scenario's grid value {} (prior.{key}[{k}])",
+                    csv.rows[rows[k]][cv], grid[k]
+                ),
+            ));
+        }
         if values != *grid {
             return Err(Error::bad_input(
                 &csv.path,

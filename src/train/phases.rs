@@ -213,8 +213,13 @@ pub fn warm_up(
 /// The budget offset (added to `log N`) that puts the median training sample's evidence at
 /// n_prior = `n_bins` when it starts above it: `min(0, ln(n_prior) - median)`.
 pub fn start_at_prior(median_log_n: f64, n_bins: usize) -> f64 {
+    offset_to(median_log_n, (n_bins as f64).ln()).min(0.0)
+}
+
+/// The budget offset that moves a median log evidence to `target` (0 when it is not finite).
+fn offset_to(median_log_n: f64, target: f64) -> f64 {
     if median_log_n.is_finite() {
-        ((n_bins as f64).ln() - median_log_n).min(0.0)
+        target - median_log_n
     } else {
         0.0
     }
@@ -225,11 +230,7 @@ pub fn start_at_prior(median_log_n: f64, n_bins: usize) -> f64 {
 /// normal latent gives `N q ~ 2^(D/2) e^(-|z|^2/2)`, far below n_prior, so a normalised
 /// latent would start every posterior at its prior.
 pub fn start_above_prior(median_log_n: f64, n_bins: usize) -> f64 {
-    if median_log_n.is_finite() {
-        1.0 + (n_bins as f64).ln() - median_log_n
-    } else {
-        0.0
-    }
+    offset_to(median_log_n, 1.0 + (n_bins as f64).ln())
 }
 
 /// [`super::heads`] with the trace's "heads" rows (the epoch's network as it stands).
