@@ -110,6 +110,9 @@ pub struct PriorValues {
     pub w_unif: f64,
 }
 
+/// The smallest prior limit, in its unit (degrees, metres): for the values and their grids.
+pub const MIN_LIMIT: f64 = 1e-3;
+
 impl PriorConfig {
     /// The prior's four numbers.
     pub fn values(&self) -> PriorValues {
@@ -174,10 +177,19 @@ impl super::Scenario {
     /// The `[prior]` checks.
     pub(super) fn validate_prior(&self, c: &Check) -> Result<()> {
         let p = &self.prior;
-        c.within("prior.s_max_linear_deg", p.s_max_linear_deg, 1e-3, 90.0)?;
-        c.within("prior.s_max_angular_deg", p.s_max_angular_deg, 1e-3, 90.0)?;
-        c.positive("prior.h_max_m", p.h_max_m)?;
-        c.within("prior.h_max_m", p.h_max_m, 0.0, bounds::H_MAX_M)?;
+        c.within(
+            "prior.s_max_linear_deg",
+            p.s_max_linear_deg,
+            MIN_LIMIT,
+            90.0,
+        )?;
+        c.within(
+            "prior.s_max_angular_deg",
+            p.s_max_angular_deg,
+            MIN_LIMIT,
+            90.0,
+        )?;
+        c.within("prior.h_max_m", p.h_max_m, MIN_LIMIT, bounds::H_MAX_M)?;
         c.within("prior.w_unif", p.w_unif, 0.0, 1.0)?;
         self.validate_prior_fit(c)?;
         Ok(())
@@ -209,15 +221,26 @@ impl super::Scenario {
                     ),
                 ));
             }
+            // The grids take the bounds of the values they fit.
             for (i, &v) in grid.iter().enumerate() {
-                if !(v > 0.0 && v <= hi) {
+                if !(v >= MIN_LIMIT && v <= hi) {
                     return Err(c.err(
                         &format!("{key}[{i}]"),
-                        format!("must be in (0, {hi}] {unit}, got {v}"),
+                        format!("must be in [{MIN_LIMIT}, {hi}] {unit}, got {v}"),
                     ));
                 }
             }
             c.distinct(key, grid)?;
+            if let Some(i) = grid.windows(2).position(|w| w[1] < w[0]) {
+                return Err(c.err(
+                    &format!("{key}[{}]", i + 1),
+                    format!(
+                        "the grid must be ascending: {} after {}",
+                        grid[i + 1],
+                        grid[i]
+                    ),
+                ));
+            }
         }
         Ok(())
     }

@@ -458,6 +458,19 @@ mod tests {
             ("[prior]\nfit = \"test\"\n", "prior.fit"),
             ("[prior]\ns_max_grid_deg = []\n", "prior.s_max_grid_deg"),
             (
+                "[prior]\ns_max_grid_deg = [20.0, 10.0]\n",
+                "prior.s_max_grid_deg[1]",
+            ),
+            (
+                "[prior]\ns_max_grid_deg = [1e-300]\n",
+                "prior.s_max_grid_deg[0]",
+            ),
+            (
+                "[prior]\nh_max_grid_m = [5e-324]\n",
+                "prior.h_max_grid_m[0]",
+            ),
+            ("[prior]\nh_max_m = 1e-9\n", "prior.h_max_m"),
+            (
                 "[prior]\ns_max_grid_deg = [0.0, 10.0]\n",
                 "prior.s_max_grid_deg[0]",
             ),
