@@ -453,7 +453,9 @@ fn two_processes_on_one_folder_never_fail_internally_or_corrupt_it() {
         let code = o.status.code();
         assert!(code == Some(0) || code == Some(2), "exit {code:?}: {err}");
         if code == Some(2) {
-            assert!(err.contains("run folder in use by process"), "{err}");
+            // "by process N", or "by another process" when the holder has created the lock
+            // but not yet written its pid into it (a race the three starts can hit).
+            assert!(err.contains("run folder in use by"), "{err}");
         }
         codes.push(code);
     }
