@@ -237,8 +237,9 @@ fn setup(
     if matches!(stage, Stage::Navigate | Stage::Run) {
         sc.check_navigation_models()?;
     }
-    if matches!(stage, Stage::Run) && sc.import.is_none() {
-        // The user models' files are checked before minutes of simulation, not after.
+    if matches!(stage, Stage::Learn | Stage::Navigate | Stage::Run) && sc.import.is_none() {
+        // The user models' files are checked, and run on a synthetic batch, before minutes of
+        // simulation and training, not after.
         let layout = crate::dataset::FeatureLayout::new(&sc.dataset, &sc.vehicle);
         let shape = crate::bench::learning::feature_shape_of(&layout, sc.dataset.n_bins);
         crate::external::files::load_user_models(&sc, shape)?;
@@ -465,6 +466,7 @@ fn run_report(sc: &Scenario, out: &Path) -> Result<()> {
     if out.join("arena/trials.csv").exists() {
         report::validate::arena_trials_csv(sc, &out.join("arena"))?;
     }
+    report::validate::timings_csv(out)?;
     let mut done = Vec::new();
     if out.join("dataset/unevenness_hist.csv").exists() {
         let tau = tau_from_summary(out)?;
@@ -930,7 +932,7 @@ fn record_generate(sc: &Scenario, out: &Path, d: &dataset::Dataset, path: &Path)
     } else {
         sc.rerun.maps.clone()
     };
-    let rec = report::rerun::Recorder::create(path, "pietra-generate")?;
+    let rec = report::rerun::Recorder::create(path, "pietra-generate", d.index.fingerprint)?;
     for id in maps {
         if id >= d.index.splits.len() {
             return Err(Error::config(

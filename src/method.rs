@@ -132,6 +132,13 @@ impl Method {
     }
 }
 
+/// The file-name form of a method's name (trials, CVaR maps, step logs, recordings): `+` and
+/// spaces become `-`. Two names whose stems are equal, ignoring case (a case-insensitive file
+/// system), would share files, so a user model may not take such a name.
+pub fn file_stem(name: &str) -> String {
+    name.replace(['+', ' '], "-")
+}
+
 /// The navigation methods, by the names summary.csv uses, in its order. The first six are the
 /// paper's and the default; "Uniform prior" (the same PMF everywhere: a terrain-blind planner)
 /// is an optional extra baseline.

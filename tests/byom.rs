@@ -639,6 +639,27 @@ fn a_user_models_name_and_navigation_use_are_checked_with_the_scenario() {
             vec!["M+avoid"],
             "navigation.methods[0]",
         ),
+        // Names whose files would collide with another method's (case-insensitively).
+        (
+            "[[models]]\nname = \"Physics-prior\"\nonnx = \"m.onnx\"\nkind = \"pmf\"\n",
+            vec!["Vanilla"],
+            "share its files with \"Physics prior\"",
+        ),
+        (
+            "[[models]]\nname = \"PIETRA-avoid\"\nonnx = \"m.onnx\"\nkind = \"pmf\"\n",
+            vec!["Vanilla"],
+            "share its files with \"PIETRA+avoid\"",
+        ),
+        (
+            "[[models]]\nname = \"pietra\"\nonnx = \"m.onnx\"\nkind = \"pmf\"\n",
+            vec!["Vanilla"],
+            "share its files with \"PIETRA\"",
+        ),
+        (
+            "[[models]]\nname = \"U\"\nonnx = \"m.onnx\"\nkind = \"evidential\"\n[[models]]\nname = \"U-avoid\"\nonnx = \"n.onnx\"\nkind = \"pmf\"\n",
+            vec!["Vanilla"],
+            "models[0].name: \"U+avoid\" would share its files with \"U-avoid\"",
+        ),
         (
             "[[models]]\nname = \"M\"\nonnx = \"m.onnx\"\nkind = \"logits\"\n",
             vec!["Vanilla"],
@@ -815,4 +836,181 @@ fn an_evidential_user_models_posterior_is_pietras() {
             / 4.0;
         assert!((*v as f64 - mean.clamp(-30.0, 30.0)).abs() < 1e-5);
     }
+}
+
+/// A linear PMF model over `f` features: `pmf = softmax(W x + c)` per parameter, with a batch
+/// of `batch` rows (None: symbolic). `batch_mean` adds a tenth of the batch's summed logits to every row (a
+/// model whose rows depend on their neighbours); `blow_up` routes the features through a
+/// `[N, f, 10^6]` tensor first (a shape that implies terabytes).
+fn linear_onnx(f: usize, b: usize, batch: Option<i64>, batch_mean: bool, blow_up: bool) -> Vec<u8> {
+    use onnx::*;
+    let w: Vec<f32> = (0..4 * b * f)
+        .map(|i| ((i * 7 % 11) as f32 - 5.0) * 0.01)
+        .collect();
+    let mut nodes = Vec::new();
+    let mut init = vec![
+        tensor("w", &[4 * b, f], w),
+        tensor("c", &[4 * b], vec![0.0; 4 * b]),
+        ints("shape", vec![-1, 4, b as i64]),
+    ];
+    let mut x = "features";
+    if blow_up {
+        init.push(ints("col", vec![-1, f as i64, 1]));
+        init.push(ints("wide", vec![1, 1, 1_000_000]));
+        init.push(ints("last", vec![2]));
+        nodes.push(node("Reshape", &["features", "col"], "x3", vec![]));
+        nodes.push(node("Expand", &["x3", "wide"], "huge", vec![]));
+        nodes.push(node(
+            "ReduceSum",
+            &["huge", "last"],
+            "x_back",
+            vec![("keepdims", 0)],
+        ));
+        x = "x_back";
+    }
+    nodes.push(node("Gemm", &[x, "w", "c"], "logits", vec![("transB", 1)]));
+    let mut logits = "logits";
+    if batch_mean {
+        init.push(ints("rows", vec![0]));
+        init.push(tensor("tenth", &[1], vec![0.1]));
+        nodes.push(node(
+            "ReduceSum",
+            &["logits", "rows"],
+            "sum",
+            vec![("keepdims", 1)],
+        ));
+        nodes.push(node("Mul", &["sum", "tenth"], "share", vec![]));
+        nodes.push(node("Add", &["logits", "share"], "shifted", vec![]));
+        logits = "shifted";
+    }
+    nodes.push(node("Reshape", &[logits, "shape"], "logits3", vec![]));
+    nodes.push(node("Softmax", &["logits3"], "pmf", vec![("axis", 2)]));
+    model(pb::GraphProto {
+        name: "linear".into(),
+        node: nodes,
+        initializer: init,
+        input: vec![value("features", &[batch, Some(f as i64)])],
+        output: vec![value("pmf", &[batch, Some(4), Some(b as i64)])],
+        ..Default::default()
+    })
+}
+
+#[test]
+fn a_model_too_large_batch_dependent_or_nan_is_refused_before_anything_is_simulated() {
+    // A fixed batch of 10^12 rows aborted the process allocating its padded input; a model
+    // whose rows move with their neighbours gave other test errors at every batch size; NaN
+    // outputs were found only after generate and every training. All three are refused on
+    // loading, before a map is made, with one line naming the file.
+    let t = tempfile::tempdir().unwrap();
+    let sc0 = pietra::Scenario::load(&root().join("scenarios/smoke.toml")).unwrap();
+    let f = pietra::dataset::FeatureLayout::new(&sc0.dataset, &sc0.vehicle).len();
+    let b = sc0.dataset.n_bins;
+    let files: [(&str, Vec<u8>, &str); 5] = [
+        (
+            "huge_batch.onnx",
+            linear_onnx(f, b, Some(1_000_000_000_000), false, false),
+            "fixed batch of 1000000000000 rows: at most 65536",
+        ),
+        (
+            "huge_tensor.onnx",
+            linear_onnx(f, b, None, false, true),
+            "more than 1 GiB",
+        ),
+        (
+            "batch_mean.onnx",
+            linear_onnx(f, b, None, true, false),
+            "must depend on that row alone",
+        ),
+        (
+            "batch_mean_fixed.onnx",
+            linear_onnx(f, b, Some(64), true, false),
+            "must depend on that row alone",
+        ),
+        (
+            "nan.onnx",
+            vanilla_onnx(onnx::Variant {
+                nan: true,
+                ..Default::default()
+            }),
+            "synthetic sample 0 (the batch run on loading), parameter 0 holds NaN",
+        ),
+    ];
+    for (file, bytes, needle) in files {
+        std::fs::write(t.path().join(file), bytes).unwrap();
+        let sc = scenario_with(
+            t.path(),
+            &format!("[[models]]\nname = \"Mine\"\nonnx = \"{file}\"\nkind = \"pmf\"\n"),
+            &["Vanilla"],
+        );
+        for s in ["learn", "run"] {
+            let fresh = t.path().join(format!("fresh_{s}"));
+            let err = expect_exit_2(&stage_on(s, &sc, &fresh), file);
+            assert!(err.contains(needle), "{file}: {err}");
+            assert!(!fresh.join("maps").exists() && !fresh.join("dataset").exists());
+        }
+    }
+    // The same linear model without the batch mean passes, with a symbolic and a fixed batch
+    // (of 1, where no row has a neighbour, too).
+    for batch in [None, Some(64), Some(1)] {
+        let m = pietra::external::UserModel::from_bytes(
+            Path::new("linear.onnx"),
+            &linear_onnx(f, b, batch, false, false),
+            pietra::config::ModelKind::Pmf,
+            pietra::bench::learning::feature_shape_of(
+                &pietra::dataset::FeatureLayout::new(&sc0.dataset, &sc0.vehicle),
+                b,
+            ),
+        );
+        assert!(m.is_ok(), "{batch:?}: {:?}", m.err());
+    }
+}
+
+#[test]
+fn report_checks_every_external_csv_cell_and_refuses_a_replaced_models_row() {
+    let t = tempfile::tempdir().unwrap();
+    let out = t.path().join("run");
+    copy_run(&out);
+    let onnx = t.path().join("vanilla.onnx");
+    std::fs::write(&onnx, vanilla_onnx(Default::default())).unwrap();
+    let sc = scenario_with(
+        t.path(),
+        "[[models]]\nname = \"MyVanilla\"\nonnx = \"vanilla.onnx\"\nkind = \"pmf\"\n",
+        &["Vanilla", "MyVanilla"],
+    );
+    for s in ["learn", "navigate", "report"] {
+        ok(&stage_on(s, &sc, &out));
+    }
+    let p = out.join("learning/external.csv");
+    let good = std::fs::read_to_string(&p).unwrap();
+    for (col, value, needle) in [
+        ("overall", "nan", "column 'overall'"),
+        ("kind", "evidential", "but models[0] is a pmf model"),
+        ("onnx_fnv1a64", "zzzz", "is not 16 hex digits"),
+        ("val_log_n_median", "1.5", "must be nan for a PMF model"),
+        // The smoke test split has no ID sample.
+        (
+            "id",
+            "0.5",
+            "must be nan: the test split has no such sample",
+        ),
+    ] {
+        std::fs::write(&p, common::set_cell(&good, 0, col, value)).unwrap();
+        let err = expect_exit_2(&stage_on("report", &sc, &out), "external.csv");
+        assert!(err.contains(needle), "{col} = {value}: {err}");
+    }
+    std::fs::write(&p, &good).unwrap();
+    // The model file replaced: navigate redoes its maps and trials, and report refuses the
+    // learning row of the old file until learn has run again.
+    let sc0 = pietra::Scenario::load(&root().join("scenarios/smoke.toml")).unwrap();
+    let layout = pietra::dataset::FeatureLayout::new(&sc0.dataset, &sc0.vehicle);
+    std::fs::write(
+        &onnx,
+        linear_onnx(layout.len(), sc0.dataset.n_bins, None, false, false),
+    )
+    .unwrap();
+    ok(&stage_on("navigate", &sc, &out));
+    let err = expect_exit_2(&stage_on("report", &sc, &out), "onnx_fnv1a64");
+    assert!(err.contains("run `pietra learn` again"), "{err}");
+    ok(&stage_on("learn", &sc, &out));
+    ok(&stage_on("report", &sc, &out));
 }

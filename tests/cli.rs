@@ -214,6 +214,22 @@ fn rerun_recording_is_written() {
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let bytes = std::fs::read(&rrd).unwrap();
     assert_eq!(&bytes[..4], b"RRF2", "not a Rerun file");
+    // The same recording to the byte from a second run (ids from the run, not the clock).
+    let again = tmp.path().join("again.rrd");
+    let o = run(&[
+        "generate",
+        "--scenario",
+        "scenarios/smoke.toml",
+        "--out",
+        out.to_str().unwrap(),
+        "--rerun",
+        again.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(
+        std::fs::read(&again).unwrap() == bytes,
+        "the recordings differ"
+    );
     // Three terrain meshes (about 2,400 vertices each) and nine trials.
     assert!(
         bytes.len() > 50_000,
@@ -607,7 +623,7 @@ fn navigate(out: &Path, threads: usize) -> Output {
     smoke_stage("navigate", out, threads)
 }
 
-/// The navigation outputs that must be byte-identical: CSVs, logs, figure.
+/// The navigation outputs that must be byte-identical: CSVs, logs, figure, recordings.
 fn nav_outputs(dir: &Path) -> BTreeMap<String, Vec<u8>> {
     let mut m = BTreeMap::new();
     for f in [
@@ -621,12 +637,14 @@ fn nav_outputs(dir: &Path) -> BTreeMap<String, Vec<u8>> {
             std::fs::read(dir.join("navigation").join(f)).unwrap(),
         );
     }
-    for e in std::fs::read_dir(dir.join("navigation/logs")).unwrap() {
-        let p = e.unwrap().path();
-        m.insert(
-            format!("logs/{}", p.file_name().unwrap().to_string_lossy()),
-            std::fs::read(&p).unwrap(),
-        );
+    for sub in ["logs", "recordings"] {
+        for e in std::fs::read_dir(dir.join("navigation").join(sub)).unwrap() {
+            let p = e.unwrap().path();
+            m.insert(
+                format!("{sub}/{}", p.file_name().unwrap().to_string_lossy()),
+                std::fs::read(&p).unwrap(),
+            );
+        }
     }
     m
 }
@@ -639,7 +657,11 @@ fn smoke_navigate_end_to_end_is_deterministic_resumable_and_names_its_methods() 
     navigate(&a, 1);
     navigate(&b, 2);
     let (na, nb) = (nav_outputs(&a), nav_outputs(&b));
-    assert_eq!(na.len(), 4 + 6, "four tables/figures and six trial logs");
+    assert_eq!(
+        na.len(),
+        4 + 6 + 12,
+        "four tables/figures, six trial logs, six recordings and their sidecars"
+    );
     for (k, v) in &na {
         assert!(nb[k] == *v, "{k} differs between 1 and 2 threads");
     }

@@ -54,7 +54,10 @@ fn fit_none_with_the_plateau_warm_up_reproduces_the_smoke_outputs_made_before_th
         s.replace("[learning]\n", "[learning]\nwarmup = \"plateau\"\n")
             + "\n[prior]\nfit = \"none\"\n"
     });
+    // Over a fitted run's folder: its fit's table and figure go with it.
     let out = t.path().join("out");
+    copy_dir(reference(), &out);
+    assert!(out.join("learning/prior_fit.csv").exists());
     ok(&run(&[
         "run",
         "--scenario",
@@ -63,6 +66,8 @@ fn fit_none_with_the_plateau_warm_up_reproduces_the_smoke_outputs_made_before_th
         out.to_str().unwrap(),
     ]));
     let now = outputs(&out);
+    assert!(!out.join("learning/prior_fit.csv").exists());
+    assert!(!out.join("learning/prior_fit.png").exists());
     let manifest = std::fs::read_to_string(root().join("tests/data/smoke_outputs.fnv")).unwrap();
     let mut before: BTreeMap<String, Option<(u64, String)>> = BTreeMap::new();
     for l in manifest.lines().filter(|l| !l.starts_with('#')) {
@@ -88,7 +93,11 @@ fn fit_none_with_the_plateau_warm_up_reproduces_the_smoke_outputs_made_before_th
             "{path} differs from the output made before the fit"
         );
     }
-    let added: Vec<&String> = now.keys().filter(|k| !before.contains_key(*k)).collect();
+    // (The recordings, reproducible now, were not in the manifest.)
+    let added: Vec<&String> = now
+        .keys()
+        .filter(|k| !before.contains_key(*k) && !k.starts_with("navigation/recordings/"))
+        .collect();
     assert_eq!(added, ["learning/prior_errors.csv"], "new files");
 }
 
@@ -322,4 +331,93 @@ fn report_messages_name_the_changed_grid_value_the_missing_models_and_a_readable
     std::fs::write(&p, common::set_cell(&text, 0, "val_error", "-1")).unwrap();
     let err = expect_exit_2(&report(&b), "runs.csv");
     assert!(err.contains("outside [0, 1.7976931348623157e308]"), "{err}");
+}
+
+#[test]
+fn report_checks_prior_errors_and_the_fits_counts_before_it_writes_anything() {
+    let t = tempfile::tempdir().unwrap();
+    let report = |b: &Path| {
+        run(&[
+            "report",
+            "--scenario",
+            "scenarios/smoke.toml",
+            "--out",
+            b.to_str().unwrap(),
+        ])
+    };
+    let pe = "learning/prior_errors.csv";
+    let text = std::fs::read_to_string(reference().join(pe)).unwrap();
+    let fit = std::fs::read_to_string(reference().join("learning/prior_fit.csv")).unwrap();
+    let lines: Vec<&str> = text.lines().collect();
+    let fitted = common::row_where(&text, "prior", "fitted");
+    // (file, its damaged text, what the one line names)
+    let cases: Vec<(&str, String, &str)> = vec![
+        (pe, common::set_cell(&text, 0, "psi1", "hello"), "'hello'"),
+        (
+            pe,
+            common::set_cell(&text, 0, "n_samples", "-7"),
+            "n_samples",
+        ),
+        (
+            pe,
+            common::set_cell(&text, 0, "mean", "nan"),
+            "column 'mean'",
+        ),
+        (
+            pe,
+            common::set_cell(&text, 0, "psi3", "nan"),
+            "column 'mean'",
+        ),
+        (
+            pe,
+            common::set_cell(&text, 0, "n_samples", "3"),
+            "n_samples",
+        ),
+        (
+            pe,
+            common::set_cell(&text, fitted, "s_max_linear_deg", "31"),
+            "the fitted limits have",
+        ),
+        (
+            pe,
+            lines[..lines.len() - 1].join("\n") + "\n",
+            "are missing",
+        ),
+        (pe, format!("{text}{}\n", lines[1]), "listed twice"),
+        (
+            "learning/prior_fit.csv",
+            common::set_cell(&fit, 0, "n_rows", "99999"),
+            "the train rows number",
+        ),
+        (
+            "learning/prior_fit.csv",
+            common::set_cell(&fit, 0, "source", "calibration"),
+            "fitted on 'train' rows",
+        ),
+        (pe, columns(&text, "drop=psi2"), "column 'psi2' is missing"),
+    ];
+    // What report redraws: none of it may be written when a check fails.
+    let drawn = [
+        "dataset/unevenness.png",
+        "learning/table1.md",
+        "learning/binned.png",
+        "navigation/summary.csv",
+        "navigation/navigation.png",
+        "results.md",
+    ];
+    for (i, (file, bad, needle)) in cases.into_iter().enumerate() {
+        let b = t.path().join(format!("B{i}"));
+        copy_dir(reference(), &b);
+        std::fs::write(b.join(file), &bad).unwrap();
+        for d in drawn {
+            std::fs::remove_file(b.join(d)).unwrap();
+        }
+        let err = expect_exit_2(&report(&b), file.rsplit('/').next().unwrap());
+        assert!(err.contains(needle), "case {i}: {err}");
+        let written: Vec<&str> = drawn.into_iter().filter(|d| b.join(d).exists()).collect();
+        assert!(
+            written.is_empty(),
+            "case {i}: {written:?} written before the check"
+        );
+    }
 }

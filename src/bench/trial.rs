@@ -9,10 +9,7 @@ use crate::plan::PlanStep;
 use crate::sim::EndReason;
 use crate::storage::{Container, Data};
 
-/// A file-name form of a method name.
-pub(crate) fn slug(name: &str) -> String {
-    name.replace(['+', ' '], "-")
-}
+pub(crate) use crate::method::file_stem as slug;
 
 /// One closed-loop trial.
 #[derive(Debug, Clone, PartialEq)]

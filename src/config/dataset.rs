@@ -242,6 +242,13 @@ impl super::Scenario {
                 ));
             }
         }
+        // Only an arena has vegetation to fit h_max_m to: a grid set elsewhere would be ignored.
+        if self.arena.is_none() && p.h_max_grid_m != PriorConfig::default().h_max_grid_m {
+            return Err(c.err(
+                "prior.h_max_grid_m",
+                "only an arena's prior fits h_max_m (to its vegetation calibration drive); this scenario has no [arena], so the grid would be ignored: remove it",
+            ));
+        }
         Ok(())
     }
 

@@ -485,6 +485,8 @@ mod tests {
             ("[prior]\nh_max_grid_m = []\n", "prior.h_max_grid_m"),
             ("[prior]\nh_max_grid_m = [-0.1]\n", "prior.h_max_grid_m[0]"),
             ("[prior]\nh_max_grid_m = [nan]\n", "prior.h_max_grid_m[0]"),
+            // A vegetation grid on rock maps would be ignored without a word.
+            ("[prior]\nh_max_grid_m = [0.1, 0.2]\n", "has no [arena]"),
         ] {
             let e = Scenario::parse(&format!("{MIN}{body}"), "x.toml").unwrap_err();
             assert!(e.to_string().contains(key), "{e} should name {key}");

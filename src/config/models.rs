@@ -48,8 +48,11 @@ pub const AVOID_SUFFIX: &str = "+avoid";
 fn reserved(name: &str) -> bool {
     crate::method::Method::parse(name).is_some()
         || crate::method::NAV_METHODS.contains(&name)
-        || ["PP+UPI", "Phys-if-OOD"].contains(&name)
+        || OTHER_ROWS.contains(&name)
 }
+
+/// The tables' rows that are neither a method nor a navigation method.
+const OTHER_ROWS: [&str; 2] = ["PP+UPI", "Phys-if-OOD"];
 
 impl super::Scenario {
     /// The `[[models]]` checks (the files themselves are checked when a stage loads them).
@@ -74,11 +77,50 @@ impl super::Scenario {
                     format!("\"{}\" is a built-in method's or row's name", m.name),
                 ));
             }
+            self.refuse_shared_stems(c, i)?;
             if m.onnx.trim().is_empty() {
                 return Err(c.err(&format!("models[{i}].onnx"), "must name an .onnx file"));
             }
         }
         Ok(())
+    }
+
+    /// Refuses model `i` when one of its methods' file stems (its name, and `NAME+avoid` for an
+    /// evidential model) equals, ignoring case, another method's or row's: the two would share
+    /// trial, CVaR-map, log and recording files.
+    fn refuse_shared_stems(&self, c: &Check, i: usize) -> Result<()> {
+        use crate::method::file_stem;
+        let mut others: Vec<String> = crate::method::Method::ALL
+            .iter()
+            .map(|m| m.name().to_string())
+            .chain(crate::method::NAV_METHODS.iter().map(|s| s.to_string()))
+            .chain(OTHER_ROWS.map(String::from))
+            .collect();
+        for j in (0..self.models.len()).filter(|j| *j != i) {
+            others.extend(self.model_methods(j));
+        }
+        for mine in self.model_methods(i) {
+            let stem = file_stem(&mine).to_lowercase();
+            if let Some(o) = others.iter().find(|o| file_stem(o).to_lowercase() == stem) {
+                return Err(c.err(
+                    &format!("models[{i}].name"),
+                    format!(
+                        "\"{mine}\" would share its files with \"{o}\" (file names turn '+' and ' ' into '-' and may ignore case)"
+                    ),
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    /// The navigation methods of model `i`: its name, and `NAME+avoid` for an evidential one.
+    fn model_methods(&self, i: usize) -> Vec<String> {
+        let m = &self.models[i];
+        let mut v = vec![m.name.clone()];
+        if m.kind == ModelKind::Evidential {
+            v.push(format!("{}{AVOID_SUFFIX}", m.name));
+        }
+        v
     }
 
     /// The `[[models]]` entry a navigation method plans with, and whether it avoids OOD cells
@@ -100,11 +142,8 @@ impl super::Scenario {
             .iter()
             .map(|s| s.to_string())
             .collect();
-        for m in &self.models {
-            v.push(m.name.clone());
-            if m.kind == ModelKind::Evidential {
-                v.push(format!("{}{AVOID_SUFFIX}", m.name));
-            }
+        for i in 0..self.models.len() {
+            v.extend(self.model_methods(i));
         }
         v
     }

@@ -12,6 +12,9 @@ use crate::error::{Error, Result};
 
 type Plan = Arc<TypedRunnableModel>;
 
+/// A run's `pmf` rows and, for an evidential model, its `log_evidence` rows.
+type Outputs = (Vec<f32>, Option<Vec<f32>>);
+
 /// A loaded, checked and optimised user model.
 pub struct UserModel {
     /// The file it came from (named in every error).
@@ -51,6 +54,20 @@ fn declared(v: &pb::ValueInfoProto) -> Option<(i32, Vec<Option<i64>>)> {
 
 /// ONNX's element type number of f32.
 const ONNX_FLOAT: i32 = 1;
+
+/// The largest fixed batch a model may declare (rows per run).
+pub const MAX_BATCH: usize = 65_536;
+
+/// The largest tensor a model's shapes may imply, in bytes (checked before it is optimised,
+/// so that a declared shape never becomes an allocation that aborts the process).
+pub const MAX_TENSOR_BYTES: usize = 1 << 30;
+
+/// Rows of the synthetic batch every model runs when it is loaded.
+const PROBE_ROWS: usize = 8;
+
+/// Largest difference of a row's `pmf` values (and relative difference of its `log_evidence`)
+/// between two runs with other neighbours before the model counts as batch-dependent.
+const ROW_TOLERANCE: f32 = 1e-4;
 
 fn dims_text(d: &[Option<i64>]) -> String {
     let v: Vec<String> = d
@@ -111,6 +128,14 @@ fn check_signature(
         ));
     };
     let batch = match dims[0] {
+        Some(n) if n > MAX_BATCH as i64 => {
+            return Err(bad(
+                path,
+                format!(
+                    "input \"features\" has a fixed batch of {n} rows: at most {MAX_BATCH} (or a symbolic batch)"
+                ),
+            ));
+        }
         Some(n) if n >= 1 => Some(n as usize),
         Some(n) => return Err(bad(path, format!("input \"features\" has batch size {n}"))),
         None => None,
@@ -165,27 +190,92 @@ impl UserModel {
             .map_err(|e| bad(path, format!("outputs: {e:#}")))?;
         let mut shape = vec![chunk];
         shape.extend(&input_dims);
-        let model = model
+        let cannot_run = |e: TractError| {
+            bad(
+                path,
+                format!("cannot run on input \"features\" {shape:?}: {e:#}"),
+            )
+        };
+        let typed = model
             .with_input_fact(0, f32::fact(&shape).into())
-            .and_then(|m| m.into_optimized())
-            .map_err(|e| {
-                bad(
-                    path,
-                    format!("cannot run on input \"features\" {shape:?}: {e:#}"),
-                )
-            })?;
+            .and_then(|m| m.into_typed())
+            .map_err(cannot_run)?;
+        check_tensor_sizes(path, &typed)?;
+        let model = typed.into_optimized().map_err(cannot_run)?;
         check_output_facts(path, &model, kind, chunk, s.n_bins)?;
         let plan = model
             .into_runnable()
             .map_err(|e| bad(path, format!("cannot be planned: {e:#}")))?;
-        Ok(UserModel {
+        let model = UserModel {
             path: path.to_path_buf(),
             kind,
             plan,
             chunk,
             input_dims,
             shape: s,
-        })
+        };
+        model.probe()?;
+        Ok(model)
+    }
+
+    /// Runs a synthetic batch (values in [0, 1) from a fixed stream) through the model, twice:
+    /// its outputs must pass the contract's checks, and each row's must not move when its
+    /// neighbours and the padding change (rows reversed, padding of other values), since the
+    /// benchmark pads the last chunk and a row's prediction may depend on that row alone.
+    fn probe(&self) -> Result<()> {
+        use rand::{RngExt, SeedableRng};
+        let f = self.shape.len();
+        let rows = PROBE_ROWS.min(self.chunk);
+        let mut rng = crate::rng::Rng::seed_from_u64(PROBE_ROWS as u64);
+        let x: Vec<f32> = (0..self.chunk * f).map(|_| rng.random()).collect();
+        let mut first = x[..rows * f].to_vec();
+        first.resize(self.chunk * f, 0.0);
+        let a = self.run_padded(first, rows)?;
+        let synthetic = |r: usize| format!("synthetic sample {r} (the batch run on loading)");
+        self.check_chunk(&a.0, a.1.as_deref(), &synthetic)?;
+        if rows < 2 {
+            return Ok(());
+        }
+        let (real, padding) = x.split_at(rows * f);
+        let reversed: Vec<f32> = real
+            .chunks(f)
+            .rev()
+            .flatten()
+            .chain(padding)
+            .copied()
+            .collect();
+        let b = self.run_padded(reversed, rows)?;
+        self.compare_rows(&a, &b, rows)
+    }
+
+    /// Refuses the model when row `r` of run `a` differs from row `rows - 1 - r` of run `b`.
+    fn compare_rows(&self, a: &Outputs, b: &Outputs, rows: usize) -> Result<()> {
+        let w = 4 * self.shape.n_bins;
+        for r in 0..rows {
+            let s = rows - 1 - r;
+            let (pa, pb) = (&a.0[r * w..(r + 1) * w], &b.0[s * w..(s + 1) * w]);
+            let pmf_moved = pa
+                .iter()
+                .zip(pb)
+                .find(|(u, v)| (*u - *v).abs() > ROW_TOLERANCE)
+                .map(|(u, v)| format!("\"pmf\" {u} became {v}"));
+            let ev_moved = a.1.as_ref().zip(b.1.as_ref()).and_then(|(la, lb)| {
+                la[r * 4..(r + 1) * 4]
+                    .iter()
+                    .zip(&lb[s * 4..(s + 1) * 4])
+                    .find(|(u, v)| (*u - *v).abs() > ROW_TOLERANCE * u.abs().max(1.0))
+                    .map(|(u, v)| format!("\"log_evidence\" {u} became {v}"))
+            });
+            if let Some(what) = pmf_moved.or(ev_moved) {
+                return Err(bad(
+                    &self.path,
+                    format!(
+                        "gives a row other outputs beside other rows (synthetic sample {r}: {what}): a row's outputs must depend on that row alone, not on the batch"
+                    ),
+                ));
+            }
+        }
+        Ok(())
     }
 
     /// Runs the model on `features` (`[n, F]`, raw) with the physics prior `prior` (`[n, 4,
@@ -201,7 +291,7 @@ impl UserModel {
             .map(|&start| {
                 let rows = self.chunk.min(n - start);
                 let (pmf, log_n) = self.run_chunk(&features[start * f..(start + rows) * f])?;
-                self.check_chunk(&pmf, log_n.as_deref(), start)?;
+                self.check_chunk(&pmf, log_n.as_deref(), &|r| format!("sample {}", start + r))?;
                 Ok(combine(
                     &pmf,
                     log_n.as_deref(),
@@ -223,11 +313,15 @@ impl UserModel {
 
     /// One padded run over `rows` samples: the `pmf` rows and the `log_evidence` rows of the
     /// real samples.
-    fn run_chunk(&self, x: &[f32]) -> Result<(Vec<f32>, Option<Vec<f32>>)> {
-        let f = self.shape.len();
-        let rows = x.len() / f;
+    fn run_chunk(&self, x: &[f32]) -> Result<Outputs> {
+        let rows = x.len() / self.shape.len();
         let mut padded = x.to_vec();
-        padded.resize(self.chunk * f, 0.0);
+        padded.resize(self.chunk * self.shape.len(), 0.0);
+        self.run_padded(padded, rows)
+    }
+
+    /// One run over a whole chunk `padded` (`[chunk, F]`): the outputs of its first `rows` rows.
+    fn run_padded(&self, padded: Vec<f32>, rows: usize) -> Result<Outputs> {
         let mut shape = vec![self.chunk];
         shape.extend(&self.input_dims);
         let input = Tensor::from_shape(&shape, &padded)
@@ -250,16 +344,21 @@ impl UserModel {
         Ok((pmf, log_n))
     }
 
-    /// The contract's checks of one chunk's outputs (`start`: its first sample's index).
-    fn check_chunk(&self, pmf: &[f32], log_n: Option<&[f32]>, start: usize) -> Result<()> {
+    /// The contract's checks of one chunk's outputs (`sample` names its row `r`).
+    fn check_chunk(
+        &self,
+        pmf: &[f32],
+        log_n: Option<&[f32]>,
+        sample: &dyn Fn(usize) -> String,
+    ) -> Result<()> {
         let b = self.shape.n_bins;
         for (r, row) in pmf.chunks(b).enumerate() {
-            let (i, k) = (start + r / 4, r % 4);
+            let (i, k) = (sample(r / 4), r % 4);
             if let Some(v) = row.iter().find(|v| !v.is_finite() || **v < 0.0) {
                 return Err(bad(
                     &self.path,
                     format!(
-                        "output \"pmf\" of sample {i}, parameter {k} holds {v}: every value must be finite and >= 0"
+                        "output \"pmf\" of {i}, parameter {k} holds {v}: every value must be finite and >= 0"
                     ),
                 ));
             }
@@ -268,7 +367,7 @@ impl UserModel {
                 return Err(bad(
                     &self.path,
                     format!(
-                        "output \"pmf\" of sample {i}, parameter {k} sums to {sum}, not 1 (within {SUM_TOLERANCE})"
+                        "output \"pmf\" of {i}, parameter {k} sums to {sum}, not 1 (within {SUM_TOLERANCE})"
                     ),
                 ));
             }
@@ -279,8 +378,8 @@ impl UserModel {
             return Err(bad(
                 &self.path,
                 format!(
-                    "output \"log_evidence\" of sample {}, parameter {} is {}: it must be finite",
-                    start + j / 4,
+                    "output \"log_evidence\" of {}, parameter {} is {}: it must be finite",
+                    sample(j / 4),
                     j % 4,
                     l[j]
                 ),
@@ -288,6 +387,33 @@ impl UserModel {
         }
         Ok(())
     }
+}
+
+/// Refuses a model one of whose tensors, as its shapes declare them for the run's batch,
+/// would hold more than [`MAX_TENSOR_BYTES`].
+fn check_tensor_sizes(path: &Path, model: &TypedModel) -> Result<()> {
+    for node in model.nodes() {
+        for o in &node.outputs {
+            let Some(dims) = o.fact.shape.as_concrete() else {
+                continue;
+            };
+            let bytes = dims
+                .iter()
+                .try_fold(o.fact.datum_type.size_of(), |a, &d| a.checked_mul(d));
+            if bytes.is_none_or(|b| b > MAX_TENSOR_BYTES) {
+                return Err(bad(
+                    path,
+                    format!(
+                        "node \"{}\" would make a tensor of shape {dims:?} ({}), more than {} GiB",
+                        node.name,
+                        bytes.map_or("over 2^64 bytes".into(), |b| format!("{b} bytes")),
+                        MAX_TENSOR_BYTES >> 30
+                    ),
+                ));
+            }
+        }
+    }
+    Ok(())
 }
 
 /// Checks the optimised model's output facts: `pmf` `[chunk, 4, B]` and `log_evidence`

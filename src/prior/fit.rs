@@ -269,6 +269,9 @@ pub fn fit_prior(sc: &Scenario, d: &Dataset) -> Result<PriorFit> {
     Ok(PriorFit { prior, curves })
 }
 
+/// The subsets [`prior_errors`] reports per split: all samples, the ID ones, the OOD ones.
+pub const SUBSETS: [&str; 3] = ["all", "id", "ood"];
+
 /// The physics prior's error on one subset of one split: mean EMD2 per parameter over the
 /// samples with a target (NaN where none has one).
 #[derive(Debug, Clone, PartialEq)]
@@ -319,7 +322,7 @@ pub fn prior_errors(prior: &PhysicsPrior, d: &Dataset) -> Vec<PriorError> {
         .collect();
     let mut out = Vec::new();
     for split in Split::ALL {
-        for subset in ["all", "id", "ood"] {
+        for subset in SUBSETS {
             let keep = |i: usize| {
                 d.split[i] == split
                     && match subset {

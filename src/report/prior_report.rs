@@ -26,9 +26,16 @@ pub const PRIOR_FIT_COLUMNS: [&str; 6] = [
     "n_rows",
 ];
 
-/// Writes `learning/prior_fit.csv` and its figure (nothing for a prior that was not fitted).
+/// Writes `learning/prior_fit.csv` and its figure; for a prior that was not fitted, none (an
+/// earlier run's are removed, so no fit is shown beside a prior that did not come from it).
 pub fn write_prior_fit(dir: &Path, fit: &PriorFit) -> Result<()> {
     if fit.curves.is_empty() {
+        for f in ["prior_fit.csv", "prior_fit.png"] {
+            let p = dir.join(f);
+            if p.exists() {
+                std::fs::remove_file(&p).map_err(|e| crate::error::Error::write(&p, e))?;
+            }
+        }
         return Ok(());
     }
     let mut t = Table::new(&PRIOR_FIT_COLUMNS);
@@ -108,16 +115,30 @@ pub fn prior_cells(p: &PriorConfig) -> Vec<String> {
 pub const PRIOR_VALUE_COLUMNS: [&str; 4] =
     ["s_max_linear_deg", "s_max_angular_deg", "h_max_m", "w_unif"];
 
+/// The columns of `learning/prior_errors.csv`.
+pub const PRIOR_ERRORS_COLUMNS: [&str; 13] = [
+    "prior",
+    "split",
+    "subset",
+    "n_samples",
+    PRIOR_VALUE_COLUMNS[0],
+    PRIOR_VALUE_COLUMNS[1],
+    PRIOR_VALUE_COLUMNS[2],
+    PRIOR_VALUE_COLUMNS[3],
+    "psi1",
+    "psi2",
+    "psi3",
+    "psi4",
+    "mean",
+];
+
 /// Writes `learning/prior_errors.csv`: per prior ("scenario" limits, "fitted" limits), split
 /// and subset (all, id, ood), the prior's mean EMD2 per parameter and their mean.
 pub fn write_prior_errors(
     dir: &Path,
     rows: &[(&'static str, PriorConfig, Vec<PriorError>)],
 ) -> Result<()> {
-    let mut head = vec!["prior", "split", "subset", "n_samples"];
-    head.extend(PRIOR_VALUE_COLUMNS);
-    head.extend(["psi1", "psi2", "psi3", "psi4", "mean"]);
-    let mut t = Table::new(&head);
+    let mut t = Table::new(&PRIOR_ERRORS_COLUMNS);
     for (name, p, errs) in rows {
         for e in errs {
             let mut cells = vec![

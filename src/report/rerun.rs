@@ -5,12 +5,14 @@
 //! coloured by linear traction (static); `world/map_NNN/trial_TT/car` the car on the
 //! `sim_time` timeline, coloured by the traction at that time.
 
-use re_sdk::{RecordingStream, RecordingStreamBuilder};
+use re_sdk::log::{Chunk, ChunkId, RowId};
+use re_sdk::{RecordingStream, RecordingStreamBuilder, SerializedComponentBatch, TimePoint};
 use re_sdk_types::archetypes::{
     Boxes3D, Image, LineStrips3D, Mesh3D, Points3D, TextDocument, ViewCoordinates,
 };
 use re_sdk_types::components::{Color, RotationQuat};
 use re_sdk_types::datatypes::Quaternion;
+use std::collections::BTreeMap;
 use std::path::Path;
 
 use crate::bench::trial::TrialResult;
@@ -22,11 +24,25 @@ use crate::terrain::Map;
 /// An open recording. It is built in memory and written by [`Recorder::finish`] in one atomic
 /// write with a checksum sidecar, so a kill or a full disk never leaves a partial `.rrd` that a
 /// later run would keep (and no file-writer thread can hang on a full disk).
+///
+/// Its bytes are reproducible: the recording id comes from what the recording shows (`seed`),
+/// the automatic `log_time` timeline is off, and every row and chunk id is a counter (with
+/// `seed`) instead of the SDK's clock-and-random ids; the rows are gathered per entity and sent
+/// as one chunk each, in entity order, when the recording is finished.
 pub struct Recorder {
     rec: RecordingStream,
     storage: re_sdk::sink::MemorySinkStorage,
     path: std::path::PathBuf,
+    seed: u64,
+    /// The ids handed out and the rows so far, per (entity, static).
+    rows: std::sync::Mutex<(u64, Rows)>,
 }
+
+/// The rows gathered per (entity, static).
+type Rows = BTreeMap<(String, bool), Vec<Row>>;
+
+/// One logged row: its id, time and components.
+type Row = (RowId, TimePoint, Vec<SerializedComponentBatch>);
 
 fn rr_err(path: &Path, e: impl std::fmt::Display) -> Error {
     Error::write(path, std::io::Error::other(e.to_string()))
@@ -51,18 +67,47 @@ fn height_colour(t: f64) -> Color {
 }
 
 impl Recorder {
-    /// Starts a recording that [`Recorder::finish`] writes to `path`.
-    pub fn create(path: &Path, app: &'static str) -> Result<Recorder> {
+    /// Starts a recording that [`Recorder::finish`] writes to `path`; `seed` identifies what it
+    /// shows (the same seed and the same logs give the same bytes).
+    pub fn create(path: &Path, app: &'static str, seed: u64) -> Result<Recorder> {
         let (rec, storage) = RecordingStreamBuilder::new(app)
+            .recording_id(format!("{app}-{seed:016x}"))
             .memory()
             .map_err(|e| rr_err(path, e))?;
-        rec.log_static("world", &ViewCoordinates::RIGHT_HAND_Z_UP())
-            .map_err(|e| rr_err(path, e))?;
-        Ok(Recorder {
+        rec.set_log_time_enabled(false);
+        rec.set_log_tick_enabled(false);
+        let r = Recorder {
             rec,
             storage,
             path: path.to_path_buf(),
-        })
+            seed,
+            rows: std::sync::Mutex::new((0, BTreeMap::new())),
+        };
+        r.log_static("world", &ViewCoordinates::RIGHT_HAND_Z_UP())?;
+        Ok(r)
+    }
+
+    /// Adds a row of `archetype` at `entity` (static, or at the thread's current time).
+    fn add(&self, entity: &str, archetype: &dyn re_sdk::AsComponents, is_static: bool) {
+        let time = if is_static {
+            TimePoint::default()
+        } else {
+            self.rec.now()
+        };
+        let mut rows = self.rows.lock().unwrap_or_else(|p| p.into_inner());
+        let (next, by_entity) = &mut *rows;
+        // Ids ordered by the counter (their time part), unique to the recording by its seed.
+        let id = ((*next as u128) << 64) | self.seed as u128;
+        *next += 1;
+        let row = (
+            RowId::from_u128(id),
+            time,
+            archetype.as_serialized_batches(),
+        );
+        by_entity
+            .entry((entity.to_string(), is_static))
+            .or_default()
+            .push(row);
     }
 
     /// The underlying stream, for stages that log more.
@@ -120,9 +165,7 @@ impl Recorder {
         let mesh = Mesh3D::new(pos)
             .with_vertex_colors(col)
             .with_triangle_indices(tris);
-        self.rec
-            .log_static(entity, &mesh)
-            .map_err(|e| rr_err(&self.path, e))
+        self.log_static(entity, &mesh)
     }
 
     /// Logs every trial of `map_id` from the dataset's samples, coloured by linear traction.
@@ -141,17 +184,13 @@ impl Recorder {
             let path = Points3D::new(ii.iter().map(|&i| p(i)))
                 .with_colors(ii.iter().map(|&i| c(i)))
                 .with_radii([0.12f32]);
-            self.rec
-                .log_static(format!("{ent}/path"), &path)
-                .map_err(|e| rr_err(&self.path, e))?;
+            self.log_static(&format!("{ent}/path"), &path)?;
             for &i in &ii {
                 self.rec.set_duration_secs("sim_time", s.t_s[i] as f64);
                 let car = Points3D::new([p(i)])
                     .with_colors([c(i)])
                     .with_radii([0.6f32]);
-                self.rec
-                    .log(format!("{ent}/car"), &car)
-                    .map_err(|e| rr_err(&self.path, e))?;
+                self.log(&format!("{ent}/car"), &car)?;
             }
         }
         Ok(())
@@ -159,30 +198,59 @@ impl Recorder {
 
     /// Logs `archetype` at `entity` on the current time.
     pub fn log(&self, entity: &str, archetype: &impl re_sdk::AsComponents) -> Result<()> {
-        self.rec
-            .log(entity, archetype)
-            .map_err(|e| rr_err(&self.path, e))
+        self.add(entity, archetype, false);
+        Ok(())
     }
 
     /// Logs `archetype` at `entity` as static.
     pub fn log_static(&self, entity: &str, archetype: &impl re_sdk::AsComponents) -> Result<()> {
-        self.rec
-            .log_static(entity, archetype)
-            .map_err(|e| rr_err(&self.path, e))
+        self.add(entity, archetype, true);
+        Ok(())
     }
 
-    /// Encodes the recording and writes it atomically with its checksum sidecar, tied to `tie`
-    /// (what it was made from; see [`crate::storage::verify_sidecar`]).
+    /// Sends the gathered rows (one chunk per entity), encodes the recording and writes it
+    /// atomically with its checksum sidecar, tied to `tie` (what it was made from; see
+    /// [`crate::storage::verify_sidecar`]).
     pub fn finish(self, tie: u64) -> Result<()> {
+        let (_, by_entity) = self.rows.into_inner().unwrap_or_else(|p| p.into_inner());
+        for ((entity, _), rows) in by_entity {
+            // The chunk's id: its first row's, marked in the top bit.
+            let first = rows.first().map_or(0, |r| r.0.as_u128());
+            let mut b = Chunk::builder_with_id(ChunkId::from_u128(first | 1 << 127), entity);
+            for (id, time, batches) in rows {
+                b = b.with_serialized_batches(id, time, batches);
+            }
+            self.rec
+                .send_chunk(b.build().map_err(|e| rr_err(&self.path, e))?);
+        }
         self.rec
             .flush_blocking()
             .map_err(|e| rr_err(&self.path, e))?;
-        let bytes = self
-            .storage
-            .drain_as_bytes()
-            .map_err(|e| rr_err(&self.path, e))?;
+        let bytes = encode(self.storage.take(), self.seed).map_err(|e| rr_err(&self.path, e))?;
         crate::storage::write_with_sidecar(&self.path, &bytes, tie)
     }
+}
+
+/// The `.rrd` bytes of `msgs`, reproducibly: the store-info message's id from `seed` (the SDK
+/// stamps it with the clock), and no footer (its index is built in hash-map order, which
+/// changes from one process to the next; the viewer reads a file without one).
+fn encode(
+    mut msgs: Vec<re_sdk::log::LogMsg>,
+    seed: u64,
+) -> std::result::Result<Vec<u8>, re_sdk::external::re_log_encoding::EncodeError> {
+    use re_sdk::external::re_log_types::external::re_tuid::Tuid;
+    for m in &mut msgs {
+        if let re_sdk::log::LogMsg::SetStoreInfo(info) = m {
+            info.row_id = Tuid::from_u128(seed as u128);
+        }
+    }
+    let mut e = re_sdk::external::re_log_encoding::Encoder::local()?;
+    e.do_not_emit_footer();
+    for m in &msgs {
+        e.append(m)?;
+    }
+    e.finish()?;
+    e.into_inner()
 }
 
 /// The quaternion `[x, y, z, w]` of ZYX Euler angles (roll, pitch, yaw).
@@ -247,7 +315,7 @@ pub fn record_navigation(
     goal_radius_m: f64,
     tie: u64,
 ) -> Result<()> {
-    let rec = Recorder::create(path, "pietra-navigate")?;
+    let rec = Recorder::create(path, "pietra-navigate", tie)?;
     // Arenas at their map resolution (bushes and the ramp are a few cells wide).
     let step = if terrain.has_vegetation() {
         terrain.cell_m

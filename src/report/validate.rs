@@ -15,8 +15,8 @@ use crate::report::learning_report::{
     BINNED_COLUMNS, EXTERNAL_COLUMNS, EXTERNAL_FILE, PRIORS_COLUMNS,
 };
 use crate::report::prior_report::{
-    PRIOR_FIT_COLUMNS, PRIOR_VALUE_COLUMNS, SLOPE_CALIBRATION_COLUMNS, VEG_CALIBRATION_COLUMNS,
-    prior_cells,
+    PRIOR_ERRORS_COLUMNS, PRIOR_FIT_COLUMNS, PRIOR_VALUE_COLUMNS, SLOPE_CALIBRATION_COLUMNS,
+    VEG_CALIBRATION_COLUMNS, prior_cells,
 };
 use crate::report::schema::{
     ARENA_TRIALS, Col, DATASET_SUMMARY, NAN_FOR_PLAIN, RUNS, TRIALS, UNEVENNESS_HIST,
@@ -331,12 +331,13 @@ fn check_evidence_nans(csv: &CsvFile) -> Result<()> {
 pub fn priors_csv(sc: &Scenario, dir: &Path) -> Result<()> {
     let csv = CsvFile::read(&dir.join("priors.csv"))?;
     let names = ["Physics prior", "Uniform prior"];
-    let err = || num_or_nan(0.0, f64::MAX);
-    // The method, then numbers (errors and the prior's values), `nan` where a split is empty.
-    let spec = named(
-        PRIORS_COLUMNS,
-        std::array::from_fn(|i| if i == 0 { one_of(&names) } else { err() }),
-    );
+    // The method and its errors, then the prior's values (`nan` for the uniform prior).
+    let errors = error_kinds(one_of(&names));
+    let values = PRIOR_VALUE_COLUMNS.map(|_| num_or_nan(0.0, f64::MAX));
+    let spec: Vec<(&str, Kind)> = PRIORS_COLUMNS
+        .into_iter()
+        .zip(errors.into_iter().chain(values))
+        .collect();
     check_columns(&csv, &spec)?;
     let cm = csv.col("method")?;
     let keys: Vec<String> = csv.rows.iter().map(|r| r[cm].clone()).collect();
@@ -348,6 +349,8 @@ pub fn priors_csv(sc: &Scenario, dir: &Path) -> Result<()> {
             expect = limit.set(&expect, v);
         }
     }
+    same_empty_splits(&csv, &csv)?;
+    prior_errors_csv(sc, dir, &expect)?;
     let r = keys.iter().position(|k| k == "Physics prior").unwrap_or(0);
     for (c, want) in PRIOR_VALUE_COLUMNS.iter().zip(prior_cells(&expect)) {
         let got = csv.num(&csv.rows[r][csv.col(c)?])?;
@@ -363,8 +366,54 @@ pub fn priors_csv(sc: &Scenario, dir: &Path) -> Result<()> {
     Ok(())
 }
 
-/// `learning/external.csv`: exactly the scenario's `[[models]]`, once each, with their kinds;
-/// no file when the scenario has none.
+/// The error columns' checks (`ERROR_COLUMNS` order: method, overall / ID / OOD, their sums,
+/// psi1..psi4): the overall ones always a number, the ID and OOD ones `nan` only where the test
+/// split has no such sample (checked against `priors.csv` by [`same_empty_splits`]).
+fn error_kinds(method: Kind) -> [Kind; 11] {
+    let (e, e_nan) = (|| num(0.0, f64::MAX), || num_or_nan(0.0, f64::MAX));
+    [
+        method,
+        e(),
+        e_nan(),
+        e_nan(),
+        e(),
+        e_nan(),
+        e_nan(),
+        e_nan(),
+        e_nan(),
+        e_nan(),
+        e_nan(),
+    ]
+}
+
+/// The ID and OOD columns of `csv` are `nan` exactly where `priors.csv`'s physics prior's are
+/// (where the test split has no ID or no OOD sample).
+fn same_empty_splits(csv: &CsvFile, priors: &CsvFile) -> Result<()> {
+    let prior_row = priors
+        .rows
+        .iter()
+        .find(|r| r[0] == "Physics prior")
+        .ok_or_else(|| Error::bad_input(&priors.path, "has no Physics prior row"))?;
+    for name in ["id", "ood", "id_sum", "ood_sum"] {
+        let (c, pc) = (csv.col(name)?, priors.col(name)?);
+        let empty = priors.num(&prior_row[pc])?.is_nan();
+        for (r, row) in csv.rows.iter().enumerate() {
+            if csv.num(&row[c])?.is_nan() != empty {
+                let why = if empty {
+                    "must be nan: the test split has no such sample (priors.csv)"
+                } else {
+                    "is nan, but the test split has such samples (priors.csv)"
+                };
+                return Err(at(csv, r, name, format!("{} {why}", row[c])));
+            }
+        }
+    }
+    Ok(())
+}
+
+/// `learning/external.csv`: exactly the scenario's `[[models]]`, once each, with their kinds
+/// and the checksums of their files as they are now (a row of a replaced file is of another
+/// model than the trials `navigate` made with the new one); no file when the scenario has none.
 pub fn external_csv(sc: &Scenario, dir: &Path) -> Result<()> {
     let path = dir.join(EXTERNAL_FILE);
     let want: Vec<String> = sc.models.iter().map(|m| m.name.clone()).collect();
@@ -384,21 +433,236 @@ pub fn external_csv(sc: &Scenario, dir: &Path) -> Result<()> {
             "has rows, but the scenario has no user models ([[models]])",
         ));
     }
-    let err = || num_or_nan(0.0, f64::MAX);
+    let [m, o, i, d, os, is, ds, p1, p2, p3, p4] = error_kinds(one_of(&want));
     let spec = named(
         EXTERNAL_COLUMNS,
-        std::array::from_fn(|i| match i {
-            0 => one_of(&want),
-            11 => one_of(&["pmf", "evidential"]),
-            12 => Kind::Any,
-            14 => num_or_nan(-f64::MAX, f64::MAX),
-            _ => err(),
-        }),
+        [
+            m,
+            o,
+            i,
+            d,
+            os,
+            is,
+            ds,
+            p1,
+            p2,
+            p3,
+            p4,
+            one_of(&["pmf", "evidential"]),
+            Kind::Any,
+            num(0.0, f64::MAX),
+            num_or_nan(-f64::MAX, f64::MAX),
+        ],
     );
     check_columns(&csv, &spec)?;
     let cm = csv.col("method")?;
     let keys: Vec<String> = csv.rows.iter().map(|r| r[cm].clone()).collect();
-    check_complete(&csv, &keys, &want, "model")
+    check_complete(&csv, &keys, &want, "model")?;
+    same_empty_splits(&csv, &CsvFile::read(&dir.join("priors.csv"))?)?;
+    for (r, row) in csv.rows.iter().enumerate() {
+        let k = sc
+            .models
+            .iter()
+            .position(|x| x.name == row[cm])
+            .unwrap_or(0);
+        external_row_matches(sc, &csv, r, k)?;
+    }
+    Ok(())
+}
+
+/// Row `r` of `external.csv` against model `k`: its kind, its log evidence (`nan` exactly for
+/// a PMF model) and the checksum of its file now.
+fn external_row_matches(sc: &Scenario, csv: &CsvFile, r: usize, k: usize) -> Result<()> {
+    let (row, cfg) = (&csv.rows[r], &sc.models[k]);
+    let kind = &row[csv.col("kind")?];
+    if kind != cfg.kind.name() {
+        return Err(at(
+            csv,
+            r,
+            "kind",
+            format!("{kind}, but models[{k}] is a {} model", cfg.kind.name()),
+        ));
+    }
+    let ev = csv.num(&row[csv.col("val_log_n_median")?])?;
+    if ev.is_nan() != (cfg.kind == crate::config::ModelKind::Pmf) {
+        let why = if ev.is_nan() {
+            "is nan for an evidential model"
+        } else {
+            "must be nan for a PMF model (it has no evidence)"
+        };
+        return Err(at(csv, r, "val_log_n_median", format!("{ev} {why}")));
+    }
+    let sum = &row[csv.col("onnx_fnv1a64")?];
+    let hex = sum.len() == 16
+        && sum
+            .bytes()
+            .all(|b| b.is_ascii_hexdigit() && !b.is_ascii_uppercase());
+    if !hex {
+        return Err(at(
+            csv,
+            r,
+            "onnx_fnv1a64",
+            format!("'{sum}' is not 16 hex digits"),
+        ));
+    }
+    let now = format!("{:016x}", crate::external::files::onnx_checksum(sc, k)?);
+    if *sum != now {
+        return Err(at(
+            csv,
+            r,
+            "onnx_fnv1a64",
+            format!(
+                "{sum} is not the checksum of {} now ({now}): the file was replaced after `pietra learn`, so these errors are of another model than its trials; run `pietra learn` again",
+                sc.resolve(&cfg.onnx).display()
+            ),
+        ));
+    }
+    Ok(())
+}
+
+/// `learning/prior_errors.csv`: every (prior, split, subset) once (the scenario's limits, and
+/// the fitted ones where fitted), each row with its prior's values (`expect`: the physics
+/// prior `priors.csv` has), `all` = `id` + `ood` samples, the errors `nan` only without samples.
+pub fn prior_errors_csv(
+    sc: &Scenario,
+    dir: &Path,
+    expect: &crate::config::PriorConfig,
+) -> Result<()> {
+    let csv = CsvFile::read(&dir.join("prior_errors.csv"))?;
+    let priors: &[&str] = if sc.prior.fitted() {
+        &["scenario", "fitted"]
+    } else {
+        &["scenario"]
+    };
+    let splits: Vec<&str> = Split::ALL.iter().map(|s| s.name()).collect();
+    let (e, v) = (|| num_or_nan(0.0, f64::MAX), || num(0.0, f64::MAX));
+    let kinds = [
+        one_of(priors),
+        one_of(&splits),
+        one_of(&crate::prior::fit::SUBSETS),
+        int(0.0, f64::MAX),
+        v(),
+        v(),
+        v(),
+        v(),
+        e(),
+        e(),
+        e(),
+        e(),
+        e(),
+    ];
+    check_columns(&csv, &named(PRIOR_ERRORS_COLUMNS, kinds))?;
+    let col = |n: &str| csv.col(n);
+    let (cp, cs, cu, cn) = (
+        col("prior")?,
+        col("split")?,
+        col("subset")?,
+        col("n_samples")?,
+    );
+    let key = |r: &Vec<String>| format!("{}/{}/{}", r[cp], r[cs], r[cu]);
+    let keys: Vec<String> = csv.rows.iter().map(key).collect();
+    let mut want = Vec::new();
+    for p in priors {
+        for s in &splits {
+            want.extend(crate::prior::fit::SUBSETS.map(|u| format!("{p}/{s}/{u}")));
+        }
+    }
+    check_complete(&csv, &keys, &want, "row")?;
+    let n_of = |k: &str| -> Result<f64> {
+        let r = keys.iter().position(|x| x == k).unwrap_or(0);
+        csv.num(&csv.rows[r][cn])
+    };
+    for (r, row) in csv.rows.iter().enumerate() {
+        let values = if row[cp] == "scenario" {
+            prior_cells(&sc.prior)
+        } else {
+            prior_cells(expect)
+        };
+        for (c, want) in PRIOR_VALUE_COLUMNS.iter().zip(values) {
+            let got = csv.num(&row[col(c)?])?;
+            if got.to_string() != want {
+                return Err(at(
+                    &csv,
+                    r,
+                    c,
+                    format!("{got}, but the {} limits have {want}", row[cp]),
+                ));
+            }
+        }
+        let n = csv.num(&row[cn])?;
+        if row[cu] == "all" {
+            let (p, s) = (&row[cp], &row[cs]);
+            let parts = n_of(&format!("{p}/{s}/id"))? + n_of(&format!("{p}/{s}/ood"))?;
+            if n != parts || n != n_of(&format!("scenario/{s}/all"))? {
+                return Err(at(
+                    &csv,
+                    r,
+                    "n_samples",
+                    format!(
+                        "{n} is not its split's ID + OOD samples ({parts}), nor the same for both priors"
+                    ),
+                ));
+            }
+        }
+        for k in ["psi1", "psi2", "psi3", "psi4", "mean"] {
+            let v = &row[col(k)?];
+            if n == 0.0 && v != "nan" {
+                return Err(at(
+                    &csv,
+                    r,
+                    k,
+                    format!("{v} for a subset without samples (must be nan)"),
+                ));
+            }
+        }
+        check_mean_of_psi(&csv, r)?;
+    }
+    Ok(())
+}
+
+/// Row `r`'s `mean` is the mean of its finite `psi1..psi4` (`nan` when none is), to the
+/// written precision.
+fn check_mean_of_psi(csv: &CsvFile, r: usize) -> Result<()> {
+    let row = &csv.rows[r];
+    let psi = ["psi1", "psi2", "psi3", "psi4"]
+        .iter()
+        .map(|k| csv.num(&row[csv.col(k)?]))
+        .collect::<Result<Vec<f64>>>()?;
+    let finite: Vec<f64> = psi.into_iter().filter(|x| x.is_finite()).collect();
+    let want = finite.iter().sum::<f64>() / finite.len() as f64;
+    let got = csv.num(&row[csv.col("mean")?])?;
+    let same = if finite.is_empty() {
+        got.is_nan()
+    } else {
+        (got - want).abs() <= 2e-5
+    };
+    if !same {
+        return Err(at(
+            csv,
+            r,
+            "mean",
+            format!("{got} is not the mean of its psi columns ({want:.5})"),
+        ));
+    }
+    Ok(())
+}
+
+/// `timings.csv` (the wall times `results.md` quotes): its columns, wall times non-negative.
+pub fn timings_csv(out: &Path) -> Result<()> {
+    let p = out.join("timings.csv");
+    if !p.exists() {
+        return Ok(());
+    }
+    let csv = CsvFile::read(&p)?;
+    check_columns(
+        &csv,
+        &[
+            ("stage", Kind::Any),
+            ("what", Kind::Any),
+            ("wall_s", num(0.0, f64::MAX)),
+            ("note", Kind::Any),
+        ],
+    )
 }
 
 /// `learning/prior_fit.csv`: for each limit the scenario fits, its grid in order, one row
@@ -430,6 +694,7 @@ pub fn prior_fit_csv(sc: &Scenario, dir: &Path) -> Result<Vec<(Limit, f64)>> {
         csv.col("train_emd2")?,
         csv.col("selected")?,
     );
+    fit_sources(sc, dir, &csv, &limits)?;
     let mut selected = Vec::new();
     for limit in limits {
         let grid = match limit {
@@ -507,6 +772,101 @@ pub fn prior_fit_csv(sc: &Scenario, dir: &Path) -> Result<Vec<(Limit, f64)>> {
         selected.push((limit, csv.num(&csv.rows[r][cv])?));
     }
     Ok(selected)
+}
+
+/// `prior_fit.csv`'s `source` and `n_rows`: the arena's calibration drive in an arena (as many
+/// rows as its calibration file has), else the training split's ID samples (at most as many as
+/// `prior_errors.csv` counts); one count per limit.
+fn fit_sources(sc: &Scenario, dir: &Path, csv: &CsvFile, limits: &[Limit]) -> Result<()> {
+    let (cp, cs, cn) = (
+        csv.col("parameter")?,
+        csv.col("source")?,
+        csv.col("n_rows")?,
+    );
+    let source = if sc.arena.is_some() {
+        "calibration"
+    } else {
+        "train"
+    };
+    for &limit in limits {
+        let rows: Vec<usize> = (0..csv.rows.len())
+            .filter(|&r| csv.rows[r][cp] == limit.key())
+            .collect();
+        let Some(&first) = rows.first() else { continue };
+        let n = csv.rows[first][cn].clone();
+        // The most rows the fit can have had (exactly that many from a calibration file).
+        let most = match (source, limit) {
+            ("train", _) => train_id_samples(dir)?,
+            (_, Limit::VegHeight) => calibration_rows(dir, "vehicle_calibration.csv")?,
+            _ => calibration_rows(dir, "slope_calibration.csv")?,
+        };
+        for &r in &rows {
+            let row = &csv.rows[r];
+            if row[cs] != source {
+                let what = if source == "train" {
+                    "a rock-map or imported"
+                } else {
+                    "an arena"
+                };
+                return Err(at(
+                    csv,
+                    r,
+                    "source",
+                    format!(
+                        "{}, but {what} scenario's prior is fitted on '{source}' rows",
+                        row[cs]
+                    ),
+                ));
+            }
+            if row[cn] != n {
+                return Err(at(
+                    csv,
+                    r,
+                    "n_rows",
+                    format!(
+                        "{}, but line {} of {} says {n}",
+                        row[cn],
+                        first + 2,
+                        limit.key()
+                    ),
+                ));
+            }
+            let x = csv.num(&row[cn])?;
+            if let Some(m) = most.filter(|&m| x > m || (source == "calibration" && x != m)) {
+                return Err(at(
+                    csv,
+                    r,
+                    "n_rows",
+                    format!("{x}, but the {source} rows number {m}"),
+                ));
+            }
+        }
+    }
+    Ok(())
+}
+
+/// The training split's ID samples per `prior_errors.csv` (None without the file or the row).
+fn train_id_samples(dir: &Path) -> Result<Option<f64>> {
+    let p = dir.join("prior_errors.csv");
+    if !p.exists() {
+        return Ok(None);
+    }
+    let e = CsvFile::read(&p)?;
+    let (cs, cu, cn) = (e.col("split")?, e.col("subset")?, e.col("n_samples")?);
+    e.rows
+        .iter()
+        .find(|r| r[cs] == "train" && r[cu] == "id")
+        .map(|r| e.num(&r[cn]))
+        .transpose()
+}
+
+/// The rows of an arena calibration file beside `learning/` (None without it).
+fn calibration_rows(dir: &Path, file: &str) -> Result<Option<f64>> {
+    let p = dir.with_file_name("arena").join(file);
+    if !p.exists() {
+        return Ok(None);
+    }
+    Ok(Some(CsvFile::read(&p)?.rows.len() as f64))
 }
 
 /// An arena's `vehicle_calibration.csv` and `slope_calibration.csv`: every (height or slope,

@@ -28,8 +28,8 @@ pub fn run(args: &[&str]) -> Output {
 }
 
 /// Every deterministic output file by relative path: all of them except wall-clock timings
-/// (`timings.csv` and `results.md`, whose last section quotes them), the lock, and the Rerun
-/// recordings (whose store ids and timestamps differ between runs).
+/// (`timings.csv` and `results.md`, whose last section quotes them) and the lock. The Rerun
+/// recordings are among them: their ids come from the run, not from the clock.
 pub fn outputs(dir: &Path) -> BTreeMap<String, Vec<u8>> {
     fn walk(base: &Path, d: &Path, m: &mut BTreeMap<String, Vec<u8>>) {
         for e in std::fs::read_dir(d).unwrap() {
@@ -37,12 +37,7 @@ pub fn outputs(dir: &Path) -> BTreeMap<String, Vec<u8>> {
             let rel = p.strip_prefix(base).unwrap().to_string_lossy().to_string();
             if p.is_dir() {
                 walk(base, &p, m);
-            } else if !(rel == "timings.csv"
-                || rel == "results.md"
-                || rel == ".lock"
-                || rel.ends_with(".rrd")
-                || rel.ends_with(".rrd.sum"))
-            {
+            } else if !(rel == "timings.csv" || rel == "results.md" || rel == ".lock") {
                 m.insert(rel, std::fs::read(&p).unwrap());
             }
         }
