@@ -88,6 +88,26 @@ struct GenerateArgs {
     shard: Option<String>,
 }
 
+/// Runs the command the arguments name (`args[0]` is the program's name), exactly as the
+/// `pietra` executable does but returning its error instead of printing it: what the Python
+/// package's `pietra.run` calls. A bad argument is bad input (exit code 2).
+pub fn run_args<I, T>(args: I) -> Result<()>
+where
+    I: IntoIterator<Item = T>,
+    T: Into<std::ffi::OsString> + Clone,
+{
+    let cli = Cli::try_parse_from(args).map_err(|e| {
+        let text = e.render().to_string();
+        let first = text
+            .lines()
+            .next()
+            .unwrap_or("")
+            .trim_start_matches("error: ");
+        Error::config("<arguments>", "arguments", first.to_string())
+    })?;
+    run(cli)
+}
+
 /// Parses the arguments, runs the command, prints errors; returns the process exit code.
 pub fn main() -> i32 {
     let cli = match Cli::try_parse() {
@@ -449,16 +469,17 @@ fn run_report(sc: &Scenario, out: &Path) -> Result<()> {
     {
         report::validate::dataset_csvs(sc, &out.join("dataset"))?;
     }
+    // The calibration drive before the learning tables (the prior's fit counts its rows).
+    let calibrated = sc.arena.is_some() && out.join("arena/vehicle_calibration.csv").exists();
+    if calibrated {
+        report::validate::calibration_csvs(sc, &out.join("arena"))?;
+    }
     if out.join("learning/runs.csv").exists() {
         let dir = out.join("learning");
         report::validate::runs_csv(sc, &dir)?;
         report::validate::priors_csv(sc, &dir)?;
         report::validate::external_csv(sc, &dir)?;
         report::validate::binned_csv(sc, &dir)?;
-    }
-    let calibrated = sc.arena.is_some() && out.join("arena/vehicle_calibration.csv").exists();
-    if calibrated {
-        report::validate::calibration_csvs(sc, &out.join("arena"))?;
     }
     if out.join("navigation/trials.csv").exists() {
         report::validate::trials_csv(sc, &out.join("navigation"))?;

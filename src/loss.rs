@@ -241,6 +241,38 @@ pub fn uemd2_checked(beta: &[f32], y: &[f32]) -> Result<f32> {
     Ok(uemd2(beta, y))
 }
 
+/// [`upi`] for data from outside (`kappa` finite and >= 0).
+pub fn upi_checked(beta: &[f32], y: &[f32], p_phys: &[f32], kappa: f32) -> Result<f32> {
+    check_len(beta, y)?;
+    check_len(beta, p_phys)?;
+    check_beta(beta)?;
+    check_pmf("target", y)?;
+    check_pmf("physics prior", p_phys)?;
+    check_kappa(kappa)?;
+    Ok(upi(beta, y, p_phys, kappa))
+}
+
+/// [`pi_loss`] for data from outside (`kappa` finite and >= 0).
+pub fn pi_loss_checked(p: &[f32], y: &[f32], p_phys: &[f32], kappa: f32) -> Result<f32> {
+    check_len(p, y)?;
+    check_len(p, p_phys)?;
+    check_pmf("prediction", p)?;
+    check_pmf("target", y)?;
+    check_pmf("physics prior", p_phys)?;
+    check_kappa(kappa)?;
+    Ok(pi_loss(p, y, p_phys, kappa))
+}
+
+fn check_kappa(kappa: f32) -> Result<()> {
+    if !(kappa.is_finite() && kappa >= 0.0) {
+        return Err(Error::InvalidInput {
+            what: "kappa".into(),
+            reason: format!("must be finite and >= 0, is {kappa}"),
+        });
+    }
+    Ok(())
+}
+
 /// [`dirichlet_entropy`] for data from outside.
 pub fn dirichlet_entropy_checked(beta: &[f32]) -> Result<f32> {
     check_beta(beta)?;

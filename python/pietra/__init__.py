@@ -1,0 +1,115 @@
+"""pietra from Python: the benchmark's math core on NumPy arrays and its stages.
+
+The functions call the Rust library (the native module ``pietra._pietra``); each takes float32
+arrays, works over the last axis (the bins) and raises ``ValueError`` with the library's
+one-line message for bad input.
+
+- ``emd2(p, y)``, ``uemd2(beta, y)``, ``upi(beta, y, p_phys, kappa)``,
+  ``pi_loss(p, y, p_phys, kappa)``, ``dirichlet_entropy(beta)``: the paper's losses per row.
+- ``cvar(pmf, values, alpha, tail="left")``: CVaR of binned PMFs (``"left"``: the low values,
+  traction; ``"right"``: the high ones, |roll| and |pitch|).
+- ``physics_prior(prior_inputs, scenario, limits=None)``: the physics prior's PMFs
+  ``[..., 4, B]`` of the dataset's ``prior_inputs`` ``[..., 18]``.
+- ``run(stage, scenario, out=None, threads=None, shard=None)``: a stage of the command line.
+"""
+
+from typing import Optional
+
+import numpy as np
+
+from . import _pietra
+
+__version__ = _pietra.__version__
+
+__all__ = [
+    "emd2",
+    "uemd2",
+    "upi",
+    "pi_loss",
+    "dirichlet_entropy",
+    "cvar",
+    "physics_prior",
+    "fitted_limits",
+    "run",
+]
+
+
+def _f32(a) -> np.ndarray:
+    return np.asarray(a, dtype=np.float32)
+
+
+def emd2(p, y) -> np.ndarray:
+    """Squared Earth Mover's distance between PMFs over the last axis (eq. emd2)."""
+    return _pietra.emd2(_f32(p), _f32(y))
+
+
+def uemd2(beta, y) -> np.ndarray:
+    """The expected EMD2 to ``y`` under Dirichlet(``beta``), in closed form (eq. uemd2_def)."""
+    return _pietra.uemd2(_f32(beta), _f32(y))
+
+
+def upi(beta, y, p_phys, kappa: float) -> np.ndarray:
+    """The UPI loss (eq. upi): ``UEMD2(beta, y) + kappa * UEMD2(beta, p_phys)``."""
+    return _pietra.upi(_f32(beta), _f32(y), _f32(p_phys), float(kappa))
+
+
+def pi_loss(p, y, p_phys, kappa: float) -> np.ndarray:
+    """The PI baseline's loss: ``EMD2(p, y) + kappa * EMD2(p, p_phys)``."""
+    return _pietra.pi_loss(_f32(p), _f32(y), _f32(p_phys), float(kappa))
+
+
+def dirichlet_entropy(beta) -> np.ndarray:
+    """The entropy of Dirichlet(``beta``) per row (NatPN's regulariser)."""
+    return _pietra.dirichlet_entropy(_f32(beta))
+
+
+def cvar(pmf, values, alpha: float, tail: str = "left") -> np.ndarray:
+    """CVaR at ``alpha`` of binned PMFs over the bin ``values`` (one per bin)."""
+    return _pietra.cvar(_f32(pmf), _f32(values), float(alpha), tail)
+
+
+def physics_prior(prior_inputs, scenario: str, limits: Optional[dict] = None) -> np.ndarray:
+    """The physics prior's PMFs ``[..., 4, B]`` of ``prior_inputs`` ``[..., 18]``.
+
+    The bins and the prior come from the scenario file; ``limits`` replaces any of its four
+    numbers (``s_max_linear_deg``, ``s_max_angular_deg``, ``h_max_m``, ``w_unif``), for
+    example with a run's fitted ones (``fitted_limits(out)``).
+    """
+    return _pietra.physics_prior(_f32(prior_inputs), str(scenario), limits)
+
+
+def fitted_limits(out: str) -> dict:
+    """The physics prior's four numbers a run used (``<out>/learning/priors.csv``)."""
+    import csv
+    import os
+
+    path = os.path.join(str(out), "learning", "priors.csv")
+    with open(path, newline="") as f:
+        for row in csv.DictReader(f):
+            if row["method"] == "Physics prior":
+                keys = ("s_max_linear_deg", "s_max_angular_deg", "h_max_m", "w_unif")
+                return {k: float(row[k]) for k in keys}
+    raise ValueError(f"{path}: has no Physics prior row")
+
+
+def run(
+    stage: str,
+    scenario: str,
+    out: Optional[str] = None,
+    threads: Optional[int] = None,
+    shard: Optional[str] = None,
+) -> None:
+    """Runs ``pietra <stage> --scenario <scenario> [--out <out>]`` as the command line does.
+
+    Progress goes to stderr and the files to ``out`` (default ``results/<scenario name>``);
+    bad input raises ``ValueError`` with the command's one-line message. ``threads`` applies
+    to the first call of a process (the thread pool is made once).
+    """
+    args = [stage, "--scenario", str(scenario)]
+    if out is not None:
+        args += ["--out", str(out)]
+    if threads is not None:
+        args += ["--threads", str(threads)]
+    if shard is not None:
+        args += ["--shard", str(shard)]
+    _pietra.run_args(args)

@@ -1,0 +1,272 @@
+//! `pietra._pietra`, the native module of the `pietra` Python package: the library's math core
+//! on NumPy arrays (the losses, the Dirichlet entropy, CVaR, the physics prior) and its stages
+//! (`run_args`, what `pietra.run` calls). Every function calls the library's public API, checks
+//! its input with the library's own checks, releases the GIL while it computes, and raises
+//! `ValueError` with the library's one-line message for bad input (exit code 2 on the command
+//! line), `RuntimeError` for anything else.
+
+use std::borrow::Cow;
+use std::collections::HashMap;
+
+use numpy::ndarray::{ArrayD, IxDyn};
+use numpy::{IntoPyArray, PyArrayDyn, PyReadonlyArrayDyn, PyUntypedArrayMethods};
+use pyo3::exceptions::{PyRuntimeError, PyValueError};
+use pyo3::prelude::*;
+
+use pietra::prior::{Limit, ParamBins, PhysicsPrior};
+
+/// The library's error as a Python exception: `ValueError` for bad input, else `RuntimeError`.
+fn py_err(e: pietra::Error) -> PyErr {
+    if e.exit_code() == 2 {
+        PyValueError::new_err(e.to_string())
+    } else {
+        PyRuntimeError::new_err(e.to_string())
+    }
+}
+
+fn value_error(msg: String) -> PyErr {
+    PyValueError::new_err(msg)
+}
+
+/// An array's shape and its values in C order (borrowed when it is contiguous).
+fn values<'a>(a: &'a PyReadonlyArrayDyn<'_, f32>) -> (Vec<usize>, Cow<'a, [f32]>) {
+    let shape = a.shape().to_vec();
+    let v = match a.as_slice() {
+        Ok(s) => Cow::Borrowed(s),
+        Err(_) => Cow::Owned(a.as_array().iter().copied().collect()),
+    };
+    (shape, v)
+}
+
+/// Applies `f` to every row (the last axis) of arrays of one shape; the result has the shape
+/// without its last axis. `names` name the arguments in errors.
+fn per_row<'py>(
+    py: Python<'py>,
+    arrays: &[&PyReadonlyArrayDyn<'py, f32>],
+    names: &[&str],
+    f: impl Fn(&[&[f32]]) -> pietra::Result<f32> + Send + Sync,
+) -> PyResult<Bound<'py, PyArrayDyn<f32>>> {
+    let data: Vec<(Vec<usize>, Cow<[f32]>)> = arrays.iter().map(|a| values(a)).collect();
+    let shape = data[0].0.clone();
+    let Some(&width) = shape.last().filter(|&&w| w > 0) else {
+        return Err(value_error(format!(
+            "{} must have a last axis of at least one bin, has shape {shape:?}",
+            names[0]
+        )));
+    };
+    for (i, (s, _)) in data.iter().enumerate().skip(1) {
+        if *s != shape {
+            return Err(value_error(format!(
+                "{} has shape {s:?}, {} has {shape:?}: they must be equal",
+                names[i], names[0]
+            )));
+        }
+    }
+    let n = data[0].1.len() / width;
+    let out = py
+        .detach(|| {
+            (0..n)
+                .map(|r| {
+                    let rows: Vec<&[f32]> = data
+                        .iter()
+                        .map(|(_, v)| &v[r * width..(r + 1) * width])
+                        .collect();
+                    f(&rows).map_err(|e| (r, e))
+                })
+                .collect::<Result<Vec<f32>, _>>()
+        })
+        .map_err(|(r, e)| value_error(format!("row {r}: {e}")))?;
+    let out_shape = &shape[..shape.len() - 1];
+    let arr = ArrayD::from_shape_vec(IxDyn(out_shape), out)
+        .map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
+    Ok(arr.into_pyarray(py))
+}
+
+/// Squared Earth Mover's distance (eq. emd2) between PMFs `p` and `y` over their last axis.
+#[pyfunction]
+fn emd2<'py>(
+    py: Python<'py>,
+    p: PyReadonlyArrayDyn<'py, f32>,
+    y: PyReadonlyArrayDyn<'py, f32>,
+) -> PyResult<Bound<'py, PyArrayDyn<f32>>> {
+    per_row(py, &[&p, &y], &["p", "y"], |r| {
+        pietra::loss::emd2_checked(r[0], r[1])
+    })
+}
+
+/// The expected EMD2 under the Dirichlet `beta` (eq. uemd2_def, closed form).
+#[pyfunction]
+fn uemd2<'py>(
+    py: Python<'py>,
+    beta: PyReadonlyArrayDyn<'py, f32>,
+    y: PyReadonlyArrayDyn<'py, f32>,
+) -> PyResult<Bound<'py, PyArrayDyn<f32>>> {
+    per_row(py, &[&beta, &y], &["beta", "y"], |r| {
+        pietra::loss::uemd2_checked(r[0], r[1])
+    })
+}
+
+/// The UPI loss (eq. upi): `UEMD2(beta, y) + kappa UEMD2(beta, p_phys)`.
+#[pyfunction]
+fn upi<'py>(
+    py: Python<'py>,
+    beta: PyReadonlyArrayDyn<'py, f32>,
+    y: PyReadonlyArrayDyn<'py, f32>,
+    p_phys: PyReadonlyArrayDyn<'py, f32>,
+    kappa: f32,
+) -> PyResult<Bound<'py, PyArrayDyn<f32>>> {
+    per_row(py, &[&beta, &y, &p_phys], &["beta", "y", "p_phys"], |r| {
+        pietra::loss::upi_checked(r[0], r[1], r[2], kappa)
+    })
+}
+
+/// The PI baseline's loss: `EMD2(p, y) + kappa EMD2(p, p_phys)`.
+#[pyfunction]
+fn pi_loss<'py>(
+    py: Python<'py>,
+    p: PyReadonlyArrayDyn<'py, f32>,
+    y: PyReadonlyArrayDyn<'py, f32>,
+    p_phys: PyReadonlyArrayDyn<'py, f32>,
+    kappa: f32,
+) -> PyResult<Bound<'py, PyArrayDyn<f32>>> {
+    per_row(py, &[&p, &y, &p_phys], &["p", "y", "p_phys"], |r| {
+        pietra::loss::pi_loss_checked(r[0], r[1], r[2], kappa)
+    })
+}
+
+/// The entropy of the Dirichlet with concentrations `beta` (NatPN's regulariser).
+#[pyfunction]
+fn dirichlet_entropy<'py>(
+    py: Python<'py>,
+    beta: PyReadonlyArrayDyn<'py, f32>,
+) -> PyResult<Bound<'py, PyArrayDyn<f32>>> {
+    per_row(py, &[&beta], &["beta"], |r| {
+        pietra::loss::dirichlet_entropy_checked(r[0])
+    })
+}
+
+/// CVaR at level `alpha` of binned PMFs `pmf` (last axis) over bin `values`: the mean of the
+/// worst `alpha` of the mass, the low values for `tail = "left"` (traction), the high ones for
+/// `tail = "right"` (|roll|, |pitch|).
+#[pyfunction]
+#[pyo3(signature = (pmf, values, alpha, tail = "left"))]
+fn cvar<'py>(
+    py: Python<'py>,
+    pmf: PyReadonlyArrayDyn<'py, f32>,
+    values: PyReadonlyArrayDyn<'py, f32>,
+    alpha: f32,
+    tail: &str,
+) -> PyResult<Bound<'py, PyArrayDyn<f32>>> {
+    let f = match tail {
+        "left" => pietra::risk::cvar_left_checked,
+        "right" => pietra::risk::cvar_right_checked,
+        _ => {
+            return Err(value_error(format!(
+                "tail must be \"left\" or \"right\", got \"{tail}\""
+            )));
+        }
+    };
+    let (vs, v) = self::values(&values);
+    if vs.len() != 1 || pmf.shape().last() != Some(&vs[0]) {
+        return Err(value_error(format!(
+            "values must be one value per bin: shape [{}], has {vs:?}",
+            pmf.shape().last().copied().unwrap_or(0)
+        )));
+    }
+    let v = v.into_owned();
+    per_row(py, &[&pmf], &["pmf"], move |r| f(r[0], &v, alpha))
+}
+
+/// The prior's limits of `scenario` with `limits` (a dict of `s_max_linear_deg`,
+/// `s_max_angular_deg`, `h_max_m`, `w_unif`) in their place.
+fn prior_config(
+    sc: &pietra::Scenario,
+    limits: Option<HashMap<String, f64>>,
+) -> PyResult<pietra::config::PriorConfig> {
+    let mut p = sc.prior.clone();
+    for (k, v) in limits.unwrap_or_default() {
+        let (limit, lo, hi) = match k.as_str() {
+            "s_max_linear_deg" => (Some(Limit::SlopeLinear), 1e-3, 90.0),
+            "s_max_angular_deg" => (Some(Limit::SlopeAngular), 1e-3, 90.0),
+            "h_max_m" => (Some(Limit::VegHeight), 1e-3, 100.0),
+            "w_unif" => (None, 0.0, 1.0),
+            _ => {
+                return Err(value_error(format!(
+                    "limits: unknown key \"{k}\" (s_max_linear_deg, s_max_angular_deg, h_max_m, w_unif)"
+                )));
+            }
+        };
+        if !(v >= lo && v <= hi) {
+            return Err(value_error(format!(
+                "limits: {k} must be in [{lo}, {hi}], got {v}"
+            )));
+        }
+        match limit {
+            Some(l) => p = l.set(&p, v),
+            None => p.w_unif = v,
+        }
+    }
+    Ok(p)
+}
+
+/// The physics prior's PMFs `[..., 4, B]` of `prior_inputs` `[..., 18]` (the dataset's
+/// `prior_inputs`), with the bins and `[prior]` of the scenario file `scenario` and any of its
+/// four numbers replaced by `limits` (for example a run's fitted ones, `learning/priors.csv`).
+#[pyfunction]
+#[pyo3(signature = (prior_inputs, scenario, limits = None))]
+fn physics_prior<'py>(
+    py: Python<'py>,
+    prior_inputs: PyReadonlyArrayDyn<'py, f32>,
+    scenario: &str,
+    limits: Option<HashMap<String, f64>>,
+) -> PyResult<Bound<'py, PyArrayDyn<f32>>> {
+    let sc = pietra::Scenario::load(std::path::Path::new(scenario)).map_err(py_err)?;
+    let cfg = prior_config(&sc, limits)?;
+    let (shape, x) = values(&prior_inputs);
+    let width = pietra::dataset::N_PRIOR_INPUTS;
+    if shape.last() != Some(&width) {
+        return Err(value_error(format!(
+            "prior_inputs must have a last axis of {width} (the dataset's prior inputs), has shape {shape:?}"
+        )));
+    }
+    if let Some(v) = x.iter().find(|v| !v.is_finite()) {
+        return Err(value_error(format!(
+            "prior_inputs holds {v}: every value must be finite"
+        )));
+    }
+    let prior = PhysicsPrior::new(&cfg, ParamBins::from_config(&sc.dataset));
+    let b = prior.n_bins();
+    let n = x.len() / width;
+    let out = py.detach(|| {
+        let mut out = vec![0.0f32; n * 4 * b];
+        prior.pmfs_batch(&x, &mut out);
+        out
+    });
+    let mut out_shape = shape[..shape.len() - 1].to_vec();
+    out_shape.extend([4, b]);
+    let arr = ArrayD::from_shape_vec(IxDyn(&out_shape), out)
+        .map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
+    Ok(arr.into_pyarray(py))
+}
+
+/// Runs the `pietra` command line `args` (without the program's name), as the executable does:
+/// progress on stderr, the same files.
+#[pyfunction]
+fn run_args(py: Python<'_>, args: Vec<String>) -> PyResult<()> {
+    let argv: Vec<String> = std::iter::once("pietra".to_string()).chain(args).collect();
+    py.detach(|| pietra::cli::run_args(argv)).map_err(py_err)
+}
+
+#[pymodule]
+fn _pietra(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_function(wrap_pyfunction!(emd2, m)?)?;
+    m.add_function(wrap_pyfunction!(uemd2, m)?)?;
+    m.add_function(wrap_pyfunction!(upi, m)?)?;
+    m.add_function(wrap_pyfunction!(pi_loss, m)?)?;
+    m.add_function(wrap_pyfunction!(dirichlet_entropy, m)?)?;
+    m.add_function(wrap_pyfunction!(cvar, m)?)?;
+    m.add_function(wrap_pyfunction!(physics_prior, m)?)?;
+    m.add_function(wrap_pyfunction!(run_args, m)?)?;
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    Ok(())
+}
