@@ -10,7 +10,10 @@ one-line message for bad input.
   traction; ``"right"``: the high ones, |roll| and |pitch|).
 - ``physics_prior(prior_inputs, scenario, limits=None)``: the physics prior's PMFs
   ``[..., 4, B]`` of the dataset's ``prior_inputs`` ``[..., 18]``.
+- ``features(scenario, map_id, poses)``: the features of a map at poses ``[n, 3]``.
 - ``run(stage, scenario, out=None, threads=None, shard=None)``: a stage of the command line.
+- ``TerrainEnv``: the simulator as a Gymnasium environment, registered as
+  ``pietra/RockMap-v0`` and ``pietra/Arena-v0`` (``pietra.env``).
 """
 
 from typing import Optional
@@ -18,10 +21,18 @@ from typing import Optional
 import numpy as np
 
 from . import _pietra
+from .env import TerrainEnv
+
+import gymnasium as _gym
+
+for _id, _kwargs in (("pietra/RockMap-v0", {}), ("pietra/Arena-v0", {"arena": True})):
+    if _id not in _gym.registry:
+        _gym.register(id=_id, entry_point="pietra.env:TerrainEnv", kwargs=_kwargs)
 
 __version__ = _pietra.__version__
 
 __all__ = [
+    "TerrainEnv",
     "emd2",
     "uemd2",
     "upi",
@@ -30,6 +41,7 @@ __all__ = [
     "cvar",
     "physics_prior",
     "fitted_limits",
+    "features",
     "run",
 ]
 
@@ -76,6 +88,15 @@ def physics_prior(prior_inputs, scenario: str, limits: Optional[dict] = None) ->
     example with a run's fitted ones (``fitted_limits(out)``).
     """
     return _pietra.physics_prior(_f32(prior_inputs), str(scenario), limits)
+
+
+def features(scenario: str, map_id: int, poses) -> np.ndarray:
+    """The features ``[n, 3, H, W]`` of generated map ``map_id`` at ``poses`` ``[n, 3]``.
+
+    A pose is (x m, y m, yaw rad); the features are computed as the dataset computes a
+    sample's (elevation relative to the footprint mean, vegetation flag, vegetation height).
+    """
+    return _pietra.features(str(scenario), int(map_id), np.asarray(poses, dtype=np.float64))
 
 
 def fitted_limits(out: str) -> dict:

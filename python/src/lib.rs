@@ -1,6 +1,7 @@
 //! `pietra._pietra`, the native module of the `pietra` Python package: the library's math core
 //! on NumPy arrays (the losses, the Dirichlet entropy, CVaR, the physics prior) and its stages
-//! (`run_args`, what `pietra.run` calls). Every function calls the library's public API, checks
+//! (`run_args`, what `pietra.run` calls), and the simulator stepped one control period at a
+//! time (`Simulator`, what `pietra.TerrainEnv` drives). Every function calls the library's public API, checks
 //! its input with the library's own checks, releases the GIL while it computes, and raises
 //! `ValueError` with the library's one-line message for bad input (exit code 2 on the command
 //! line), `RuntimeError` for anything else.
@@ -14,6 +15,8 @@ use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 
 use pietra::prior::{Limit, ParamBins, PhysicsPrior};
+
+mod env;
 
 /// The library's error as a Python exception: `ValueError` for bad input, else `RuntimeError`.
 fn py_err(e: pietra::Error) -> PyErr {
@@ -267,6 +270,8 @@ fn _pietra(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(cvar, m)?)?;
     m.add_function(wrap_pyfunction!(physics_prior, m)?)?;
     m.add_function(wrap_pyfunction!(run_args, m)?)?;
+    m.add_class::<env::Simulator>()?;
+    m.add_function(wrap_pyfunction!(env::features, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }

@@ -1,25 +1,12 @@
 """The Python package against the Rust library: the smoke run's exported dataset, the math
 functions' closed forms and invariants, and bad input raising ValueError."""
 
-import os
-import pathlib
-
 import numpy as np
 import pytest
 
 import pietra
 
-ROOT = pathlib.Path(__file__).resolve().parents[2]
-SMOKE = str(ROOT / "scenarios" / "smoke.toml")
-
-
-@pytest.fixture(scope="session")
-def smoke_run(tmp_path_factory):
-    """The smoke suite's generate + learn + export, run through pietra.run."""
-    out = tmp_path_factory.mktemp("smoke") / "run"
-    for stage in ("generate", "learn", "export"):
-        pietra.run(stage, SMOKE, str(out))
-    return out
+from conftest import SMOKE
 
 
 def test_physics_prior_equals_the_exported_datasets_to_the_bit(smoke_run):
@@ -32,6 +19,19 @@ def test_physics_prior_equals_the_exported_datasets_to_the_bit(smoke_run):
     # The scenario's own numbers are another prior (the fit moved the slope limits).
     own = pietra.physics_prior(d["prior_inputs"], SMOKE)
     assert not np.array_equal(own, d["prior_pmf"])
+
+
+def test_features_at_the_samples_poses_equal_the_exported_ones(smoke_run):
+    d = np.load(smoke_run / "export" / "dataset" / "train.npz")
+    rows = np.nonzero(d["map_id"] == 0)[0]
+    poses = d["pose"][rows][:, [0, 1, 5]].astype(np.float64)
+    got = pietra.features(SMOKE, 0, poses)
+    assert got.shape == d["features"][rows].shape
+    assert np.array_equal(got, d["features"][rows])
+    with pytest.raises(ValueError, match=r"\[n, 3\]"):
+        pietra.features(SMOKE, 0, np.zeros((2, 2)))
+    with pytest.raises(ValueError, match="map 99"):
+        pietra.features(SMOKE, 99, poses)
 
 
 def test_run_writes_the_clis_files_and_refuses_bad_input(smoke_run, tmp_path):

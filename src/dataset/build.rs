@@ -176,6 +176,35 @@ fn check_folder(sc: &Scenario, out: &Path, shard: Option<crate::shard::Shard>) -
     Ok(())
 }
 
+/// Generated map `id` of `sc` (a rock map, or an arena for `[arena]` scenarios; `id` below the
+/// generated maps' count): the map `generate` makes, from the scenario's seed alone.
+pub fn generated_map(sc: &Scenario, id: usize) -> Map {
+    match &sc.arena {
+        Some(a) => generate_arena(a, sc.scenario.seed, id, sc.split_of(id), sc.trials.per_map),
+        None => generate_map(
+            &sc.terrain,
+            sc.scenario.seed,
+            id,
+            sc.split_of(id),
+            sc.trials.per_map,
+        ),
+    }
+}
+
+/// The random stream of trial `trial` on map `map_id` (its driver's draws).
+fn trial_stream(sc: &Scenario, map_id: usize, trial: usize) -> rng::Rng {
+    rng::stream(
+        sc.scenario.seed,
+        Stage::Trial,
+        (map_id as u64) << 32 | trial as u64,
+    )
+}
+
+/// The sinusoidal drive of trial `trial` on rock map `map_id`: the one `generate` runs there.
+pub fn trial_sinusoid(sc: &Scenario, map_id: usize, trial: usize) -> SinusoidDriver {
+    SinusoidDriver::draw(&sc.trials, &mut trial_stream(sc, map_id, trial))
+}
+
 /// Maps `ids`, each loaded when its file verifies, else generated (or the user's) and written.
 fn made_maps(
     sc: &Scenario,
@@ -197,22 +226,7 @@ fn made_maps(
                         progress.note(&format!("{e}; making it again"));
                     }
                     let m = if id < n_gen {
-                        match &sc.arena {
-                            Some(a) => generate_arena(
-                                a,
-                                sc.scenario.seed,
-                                id,
-                                sc.split_of(id),
-                                sc.trials.per_map,
-                            ),
-                            None => generate_map(
-                                &sc.terrain,
-                                sc.scenario.seed,
-                                id,
-                                sc.split_of(id),
-                                sc.trials.per_map,
-                            ),
-                        }
+                        generated_map(sc, id)
                     } else {
                         user[id - n_gen].clone()
                     };
@@ -285,11 +299,7 @@ fn one_trial(
     trial: usize,
 ) -> (EpisodeRecord, crate::sim::Episode, Samples) {
     let layout = FeatureLayout::new(&sc.dataset, &sc.vehicle);
-    let mut r = rng::stream(
-        sc.scenario.seed,
-        Stage::Trial,
-        (map.id as u64) << 32 | trial as u64,
-    );
+    let mut r = trial_stream(sc, map.id, trial);
     // Rock maps: the paper's sinusoidal drives; arenas: "manual" waypoint
     // drives (recorded with NaN sinusoid parameters).
     let (mut sinusoid, mut waypoints);

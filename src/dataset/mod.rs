@@ -11,7 +11,7 @@ pub(crate) mod store;
 
 pub use build::{
     GenerateSummary, Progress, STAGE as GENERATE_STAGE, ShardSummary, Silent, generate,
-    generate_shard, map_done, missing_maps,
+    generate_shard, generated_map, map_done, missing_maps, trial_sinusoid,
 };
 pub use calibration::{
     Calibration, SlopeRow, VegRow, command_speeds, run_calibration, slope_drives, vegetation_drives,

@@ -273,6 +273,180 @@ impl Driver for WaypointDriver {
     }
 }
 
+/// An episode advanced one physics step at a time by its caller: what [`run_episode`] drives
+/// with a [`Driver`], and what an environment (the Python package's `TerrainEnv`) drives with
+/// its actions. The same commands give the same states to the bit either way.
+pub struct Stepper {
+    world: SimWorld,
+    car: Car,
+    state: CarState,
+    log: Vec<StepLog>,
+    stuck_since: Option<f64>,
+    max_steps: usize,
+    vegetation: bool,
+    half: (f64, f64),
+    rollover_rad: f64,
+    end: Option<EndReason>,
+}
+
+impl Stepper {
+    /// The car placed at `spawn` on `map`, at time 0.
+    pub fn new(
+        map: &Map,
+        vehicle: &VehicleConfig,
+        sim: &SimConfig,
+        trials: &TrialConfig,
+        spawn: SpawnPose,
+    ) -> Stepper {
+        let vegetation = map.has_vegetation();
+        // The ground carries the largest tyre friction of its surfaces; the car's colliders
+        // combine by `Min` and carry the friction of the surface under each wheel (`Car::spawn`,
+        // `Car::apply_vegetation`).
+        let ground_friction = match vehicle.vegetation_friction {
+            Some(mu) if vegetation => vehicle.friction.max(mu),
+            _ => vehicle.friction,
+        };
+        let mut world = SimWorld::new(map, sim, ground_friction);
+        let car = Car::spawn(
+            &mut world,
+            vehicle,
+            spawn.x_m,
+            spawn.y_m,
+            spawn.yaw_rad,
+            |x, y| map.height_at(x, y),
+        );
+        let max_steps = (trials.time_limit_s / world.dt_s()).round() as usize;
+        let state = car.state(&world);
+        Stepper {
+            world,
+            car,
+            state,
+            log: Vec::with_capacity(max_steps),
+            stuck_since: None,
+            max_steps,
+            vegetation,
+            half: (
+                vehicle.footprint_length_m / 2.0,
+                vehicle.footprint_width_m / 2.0,
+            ),
+            rollover_rad: trials.rollover_deg.to_radians(),
+            end: None,
+        }
+    }
+
+    /// The car's state now.
+    pub fn state(&self) -> &CarState {
+        &self.state
+    }
+
+    /// The simulated time now (s).
+    pub fn time_s(&self) -> f64 {
+        self.world.time_s
+    }
+
+    /// The physics step (s): one control period.
+    pub fn dt_s(&self) -> f64 {
+        self.world.dt_s()
+    }
+
+    /// The log of the steps so far.
+    pub fn log(&self) -> &[StepLog] {
+        &self.log
+    }
+
+    /// Why the episode ended, once it has.
+    pub fn end(&self) -> Option<EndReason> {
+        self.end
+    }
+
+    /// Applies `cmd` for one physics step and checks the endings in [`run_episode`]'s order
+    /// (`driver` answers whether its task is done or a limit broken); returns the ending, if
+    /// this step ended the episode (the time limit included). A finished episode stays finished.
+    pub fn step(
+        &mut self,
+        map: &Map,
+        sim: &SimConfig,
+        trials: &TrialConfig,
+        cmd: Command,
+        driver: &dyn Driver,
+    ) -> Option<EndReason> {
+        if self.end.is_some() {
+            return self.end;
+        }
+        if self.log.len() >= self.max_steps {
+            self.end = Some(EndReason::TimeLimit);
+            return self.end;
+        }
+        let dt = self.world.dt_s();
+        self.car.apply(&mut self.world, cmd, dt);
+        if self.vegetation {
+            self.car
+                .apply_vegetation(&mut self.world, map, &sim.vegetation);
+        }
+        self.world.step();
+        self.state = self.car.state(&self.world);
+        self.end = self.check(map, trials, cmd, driver);
+        if self.end.is_none() && self.log.len() >= self.max_steps {
+            self.end = Some(EndReason::TimeLimit);
+        }
+        self.end
+    }
+
+    /// The endings after a step, in order: non-finite, rollover, the driver's limit, off the
+    /// map, the driver's goal, stuck.
+    fn check(
+        &mut self,
+        map: &Map,
+        trials: &TrialConfig,
+        cmd: Command,
+        driver: &dyn Driver,
+    ) -> Option<EndReason> {
+        let (state, t) = (&self.state, self.world.time_s);
+        if !state.is_finite() {
+            return Some(EndReason::NonFinite);
+        }
+        self.log.push(StepLog::new(state, cmd, t));
+        if state.tilt_rad > self.rollover_rad {
+            return Some(EndReason::Rollover);
+        }
+        if driver.violated(state) {
+            return Some(EndReason::AttitudeLimit);
+        }
+        if footprint_off_map(state, self.half, trials.edge_margin_m, map) {
+            return Some(EndReason::LeftMap);
+        }
+        if driver.done(state) {
+            return Some(EndReason::Goal);
+        }
+        if state.vel_body_mps[0] < trials.stuck_speed_mps && cmd.speed_mps > trials.stuck_speed_mps
+        {
+            let since = *self.stuck_since.get_or_insert(t);
+            if t - since >= trials.stuck_time_s {
+                return Some(EndReason::Stuck);
+            }
+        } else {
+            self.stuck_since = None;
+        }
+        None
+    }
+
+    /// The finished episode (an unfinished one as ended by the time limit).
+    pub fn finish(self) -> Episode {
+        let end = self.end.unwrap_or(EndReason::TimeLimit);
+        let duration_s = self.log.last().map_or(0.0, |s| s.t_s as f64);
+        Episode {
+            end,
+            duration_s,
+            log: self.log,
+            stuck_since_s: if end == EndReason::Stuck {
+                self.stuck_since
+            } else {
+                None
+            },
+        }
+    }
+}
+
 /// Runs one episode of `driver` from `spawn` on `map`. Never panics on bad physics: a
 /// non-finite state ends the episode with [`EndReason::NonFinite`].
 pub fn run_episode(
@@ -283,86 +457,12 @@ pub fn run_episode(
     spawn: SpawnPose,
     driver: &mut dyn Driver,
 ) -> Episode {
-    let vegetation = map.has_vegetation();
-    // The ground carries the largest tyre friction of its surfaces; the car's colliders
-    // combine by `Min` and carry the friction of the surface under each wheel (`Car::spawn`,
-    // `Car::apply_vegetation`).
-    let ground_friction = match vehicle.vegetation_friction {
-        Some(mu) if vegetation => vehicle.friction.max(mu),
-        _ => vehicle.friction,
-    };
-    let mut world = SimWorld::new(map, sim, ground_friction);
-    let mut car = Car::spawn(
-        &mut world,
-        vehicle,
-        spawn.x_m,
-        spawn.y_m,
-        spawn.yaw_rad,
-        |x, y| map.height_at(x, y),
-    );
-    let dt = world.dt_s();
-    let max_steps = (trials.time_limit_s / dt).round() as usize;
-    let mut log = Vec::with_capacity(max_steps);
-    let mut state = car.state(&world);
-    let mut stuck_since: Option<f64> = None;
-    let (half_l, half_w) = (
-        vehicle.footprint_length_m / 2.0,
-        vehicle.footprint_width_m / 2.0,
-    );
-    let rollover = trials.rollover_deg.to_radians();
-    let mut end = EndReason::TimeLimit;
-    for _ in 0..max_steps {
-        let cmd = driver.command(world.time_s, &state);
-        car.apply(&mut world, cmd, dt);
-        if vegetation {
-            car.apply_vegetation(&mut world, map, &sim.vegetation);
+    let mut s = Stepper::new(map, vehicle, sim, trials, spawn);
+    loop {
+        let cmd = driver.command(s.time_s(), s.state());
+        if s.step(map, sim, trials, cmd, driver).is_some() {
+            return s.finish();
         }
-        world.step();
-        state = car.state(&world);
-        let t = world.time_s;
-        if !state.is_finite() {
-            end = EndReason::NonFinite;
-            break;
-        }
-        log.push(StepLog::new(&state, cmd, t));
-        if state.tilt_rad > rollover {
-            end = EndReason::Rollover;
-            break;
-        }
-        if driver.violated(&state) {
-            end = EndReason::AttitudeLimit;
-            break;
-        }
-        let off_map = footprint_off_map(&state, (half_l, half_w), trials.edge_margin_m, map);
-        if off_map {
-            end = EndReason::LeftMap;
-            break;
-        }
-        if driver.done(&state) {
-            end = EndReason::Goal;
-            break;
-        }
-        if state.vel_body_mps[0] < trials.stuck_speed_mps && cmd.speed_mps > trials.stuck_speed_mps
-        {
-            let since = *stuck_since.get_or_insert(t);
-            if t - since >= trials.stuck_time_s {
-                end = EndReason::Stuck;
-                break;
-            }
-        } else {
-            stuck_since = None;
-        }
-    }
-    let duration_s = log.last().map_or(0.0, |s| s.t_s as f64);
-    Episode {
-        end,
-        duration_s,
-        log,
-        stuck_since_s: if end == EndReason::Stuck {
-            stuck_since
-        } else {
-            None
-        },
     }
 }
 

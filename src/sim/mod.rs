@@ -9,6 +9,6 @@ mod world;
 
 pub use car::{Car, CarState, Command, wheel_offsets};
 pub use episode::{
-    Driver, EndReason, Episode, SinusoidDriver, StepLog, WaypointDriver, run_episode,
+    Driver, EndReason, Episode, SinusoidDriver, StepLog, Stepper, WaypointDriver, run_episode,
 };
 pub use world::SimWorld;
