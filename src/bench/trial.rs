@@ -14,7 +14,7 @@ pub(crate) use crate::method::file_stem as slug;
 /// One closed-loop trial.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Trial {
-    /// Navigation method (one of [`NAV_METHODS`]).
+    /// Navigation method (one of [`crate::method::NAV_METHODS`]).
     pub method: String,
     /// Risk tolerance.
     pub alpha: f64,

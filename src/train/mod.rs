@@ -367,7 +367,7 @@ fn loss(
 /// The training objective of `method` given the network's outputs for a batch, with the
 /// targets and the physics prior (`[n, 4, B]`) and the target mask (`[n, 4]`): the method's
 /// per-sample loss (EMD2 / UEMD2, the physics term, the entropy term) as a masked mean over
-/// samples and parameters. [`loss`] is this on the network's forward pass; the tests
+/// samples and parameters. `loss` is this on the network's forward pass; the tests
 /// differentiate it with respect to the outputs (head logits, evidence scales, log q) directly.
 pub fn objective(
     method: Method,

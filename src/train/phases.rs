@@ -73,7 +73,7 @@ pub struct EpochTrace {
     pub log_scale_median: [f64; 4],
     /// Per loss term ([`super::LOSS_TERMS`]): the gradient's L2 norm in each parameter group
     /// ([`crate::model::PARAM_GROUPS`]) and the term's value, on the first
-    /// [`DIAGNOSTIC_SAMPLES`] training samples as one batch.
+    /// `DIAGNOSTIC_SAMPLES` training samples as one batch.
     pub grads: [([f64; 4], f64); 3],
 }
 

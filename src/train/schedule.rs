@@ -129,7 +129,7 @@ pub(super) fn heads_objective(
     (per * m.clone()).sum() / m.sum().clamp_min(1.0)
 }
 
-/// The heads' phase: the encoder and the four heads train on [`heads_objective`] with a fresh
+/// The heads' phase: the encoder and the four heads train on `heads_objective` with a fresh
 /// Adam at the method's learning rate, at most `max_epochs`, stopping after `patience` epochs
 /// without a better validation EMD2 of the heads; the best epoch is kept. The flow and the
 /// evidence scaler are not used, so they keep their initial weights. `on_epoch` sees each

@@ -6,7 +6,7 @@
 //! Resumable: each finished training writes `learning/runs/<key>.bin` (its results) and
 //! `learning/models/<key>.bin` (its weights) atomically; a re-run skips them.
 //!
-//! The stage lives here (sharding, resume, rayon, progress); [`domain`] computes and [`files`]
+//! The stage lives here (sharding, resume, rayon, progress); `domain` computes and `files`
 //! persists.
 
 mod domain;
