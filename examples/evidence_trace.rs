@@ -80,7 +80,7 @@ fn main() {
                 }
                 println!("{row}");
             };
-            let mut r = job_rng(&sc, &job);
+            let mut r = job_rng(sc.scenario.seed, &job);
             let t = train_traced(job.method, &cfg, &net_cfg, &data, &mut r, Some(&mut print));
             eprintln!(
                 "{key}: validation {:.5}, warm-up {} epochs (median log n after it {:.2}), budget offset {:.2}",

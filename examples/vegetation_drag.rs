@@ -15,7 +15,7 @@ use std::path::Path;
 
 use pietra::Scenario;
 use pietra::config::VegetationConfig;
-use pietra::dataset::vegetation_drives;
+use pietra::dataset::{Rig, vegetation_drives};
 
 /// The height at which the car must stall, and the speed ratio that counts as stalled.
 const STALL_HEIGHT_M: f64 = 0.2;
@@ -41,7 +41,8 @@ fn with(sc: &Scenario, heights: &[f64], c: f64) -> Scenario {
 
 fn print_curve(sc: &Scenario, c: f64) {
     let a = sc.arena.as_ref().expect("an arena scenario");
-    let rows = vegetation_drives(&with(sc, &a.calibration.heights_m, c), a);
+    let s = with(sc, &a.calibration.heights_m, c);
+    let rows = vegetation_drives(&Rig::of(&s).expect("an arena scenario"));
     println!("height_m,command_m_s,psi1 (drag x {c:.4})");
     for r in rows {
         println!("{},{},{:.4}", r.height_m, r.command_m_s, r.psi1);
@@ -73,8 +74,7 @@ fn main() {
     // that stalls, then bisection between it and the one before.
     let stalls = |c: f64| {
         let s = with(&sc, &[STALL_HEIGHT_M], c);
-        let a = s.arena.as_ref().expect("checked above");
-        let rows = vegetation_drives(&s, a);
+        let rows = vegetation_drives(&Rig::of(&s).expect("checked above"));
         println!(
             "factor {c:.5}: psi1 at {STALL_HEIGHT_M} m {:?}",
             rows.iter()

@@ -98,6 +98,33 @@ impl Error {
 /// The library's result type.
 pub type Result<T, E = Error> = std::result::Result<T, E>;
 
+/// A scenario setting that domain code refuses without knowing which file it came from (it is
+/// handed the typed part, not the scenario): whoever read the file names it with
+/// [`Setting::in_file`], giving the same [`Error::InvalidConfig`] line.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("{key}: {reason}")]
+pub struct Setting {
+    /// The dotted key at fault, e.g. `navigation.pair_margin_m`.
+    pub key: String,
+    /// Why the value is refused.
+    pub reason: String,
+}
+
+impl Setting {
+    /// A refused setting `key`.
+    pub fn new(key: impl Into<String>, reason: impl Into<String>) -> Self {
+        Setting {
+            key: key.into(),
+            reason: reason.into(),
+        }
+    }
+
+    /// The error of this setting in the scenario file `file`.
+    pub fn in_file(self, file: &Path) -> Error {
+        Error::config(file.display().to_string(), self.key, self.reason)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -140,6 +140,62 @@ fn imports_go_one_way() {
 }
 
 #[test]
+fn the_domain_code_takes_typed_parts_not_the_scenario() {
+    // The computing layers take the parts of a scenario they read (the vehicle, the planner's
+    // settings, the prior's limits...); only the constructors of those parts (`Drive::of`,
+    // `Collection::of`, `Rig::of`) and the prior fit's adapter see a whole `Scenario`.
+    let domain = |p: &str| {
+        ["sim/", "plan/", "train/", "model/", "prior/", "terrain/"]
+            .iter()
+            .any(|d| p.starts_with(d))
+            && p != "terrain/import.rs"
+            || ["loss.rs", "risk.rs", "method.rs", "rng.rs"].contains(&p)
+            || p.ends_with("/domain.rs")
+            || [
+                "dataset/collect.rs",
+                "dataset/calibration.rs",
+                "dataset/features.rs",
+                "dataset/samples.rs",
+                "dataset/stats.rs",
+            ]
+            .contains(&p)
+    };
+    let allowed = [
+        "pub fn of(sc: &'a Scenario)",
+        "pub fn fit_prior(sc: &Scenario, d: &Dataset)",
+    ];
+    let mut bad = Vec::new();
+    let mut seen = 0;
+    for (path, code) in sources().into_iter().filter(|(p, _)| domain(p)) {
+        seen += 1;
+        let mut in_use = false;
+        for (i, line) in code.lines().enumerate() {
+            let t = line.trim_start();
+            // `use` declarations (over several lines too) only name the type.
+            if t.starts_with("use ") || t.starts_with("pub use ") {
+                in_use = true;
+            }
+            if in_use {
+                in_use = !line.contains(';');
+                continue;
+            }
+            if t.starts_with("//") || !line.contains("Scenario") {
+                continue;
+            }
+            if !allowed.iter().any(|a| line.contains(a)) {
+                bad.push(format!("{path}:{}: {}", i + 1, line.trim()));
+            }
+        }
+    }
+    assert!(seen > 30, "the domain files were found ({seen})");
+    assert!(
+        bad.is_empty(),
+        "domain code reading a whole Scenario:\n{}",
+        bad.join("\n")
+    );
+}
+
+#[test]
 fn only_the_cli_reads_the_clock() {
     let cli = |p: &str| p == "cli.rs" || p == "main.rs";
     for needle in [

@@ -11,6 +11,9 @@ one-line message for bad input.
 - ``physics_prior(prior_inputs, scenario, limits=None)``: the physics prior's PMFs
   ``[..., 4, B]`` of the dataset's ``prior_inputs`` ``[..., 18]``.
 - ``features(scenario, map_id, poses)``: the features of a map at poses ``[n, 3]``.
+- ``navigation_pairs(scenario, map_id, tau_m)`` and ``navigate(scenario, map_id, start, goal,
+  alpha, method="Physics prior", pair=0, limits=None)``: the navigation stage's start-goal
+  pairs and one of its closed-loop MPPI trials on a prior's CVaR map.
 - ``run(stage, scenario, out=None, threads=None, shard=None)``: a stage of the command line.
 - ``TerrainEnv``: the simulator as a Gymnasium environment, registered as
   ``pietra/RockMap-v0`` and ``pietra/Arena-v0`` (``pietra.env``).
@@ -42,6 +45,8 @@ __all__ = [
     "physics_prior",
     "fitted_limits",
     "features",
+    "navigation_pairs",
+    "navigate",
     "run",
 ]
 
@@ -91,12 +96,49 @@ def physics_prior(prior_inputs, scenario: str, limits: Optional[dict] = None) ->
 
 
 def features(scenario: str, map_id: int, poses) -> np.ndarray:
-    """The features ``[n, 3, H, W]`` of generated map ``map_id`` at ``poses`` ``[n, 3]``.
+    """The features ``[n, 3, H, W]`` of map ``map_id`` (generated or a user map) at ``poses`` ``[n, 3]``.
 
     A pose is (x m, y m, yaw rad); the features are computed as the dataset computes a
     sample's (elevation relative to the footprint mean, vegetation flag, vegetation height).
     """
     return _pietra.features(str(scenario), int(map_id), np.asarray(poses, dtype=np.float64))
+
+
+def navigation_pairs(scenario: str, map_id: int, tau_m: float) -> np.ndarray:
+    """The start-goal pairs ``[pairs_per_map, 2, 2]`` (start, goal; x, y in m) of map ``map_id``.
+
+    They are the pairs ``pietra navigate`` draws there; ``tau_m`` is the run's ID threshold
+    (``tau_unevenness_m`` in ``<out>/dataset/index.json``), which bounds how uneven an end may be.
+    """
+    return _pietra.navigation_pairs(str(scenario), int(map_id), float(tau_m))
+
+
+def navigate(
+    scenario: str,
+    map_id: int,
+    start,
+    goal,
+    alpha: float,
+    method: str = "Physics prior",
+    pair: int = 0,
+    limits: Optional[dict] = None,
+) -> dict:
+    """One closed-loop trial of the navigation stage, planned on a prior's CVaR map.
+
+    MPPI drives the car from ``start`` to ``goal`` (x, y in m) on map ``map_id`` with the CVaR
+    map of ``method`` (``"Physics prior"`` or ``"Uniform prior"``) at risk level ``alpha``;
+    ``pair`` picks the planner's noise stream as the stage's pair index does, and ``limits``
+    replaces the prior's numbers (``fitted_limits(out)``: a run's fitted ones). Returns
+    ``end``, ``success``, ``duration_s``, ``path_length_m``, ``max_roll_deg``,
+    ``max_pitch_deg``, ``final_distance_m`` and ``log`` ``[steps, 10]`` (t, x, y, z, roll,
+    pitch, yaw, speed, commanded speed, commanded steering), as the stage's trial of the same
+    map, pair, alpha and method.
+    """
+    sx, sy = (float(v) for v in start)
+    gx, gy = (float(v) for v in goal)
+    return _pietra.navigate(
+        str(scenario), int(map_id), (sx, sy), (gx, gy), float(alpha), str(method), int(pair), limits
+    )
 
 
 def fitted_limits(out: str) -> dict:

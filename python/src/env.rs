@@ -79,10 +79,11 @@ impl Simulator {
         })
     }
 
-    /// The generated maps (train, val, test, in that order of ids).
+    /// The scenario's maps: the generated ones (train, val, test, in that order of ids), then
+    /// its user maps (`[[user_map]]`).
     #[getter]
     fn n_maps(&self) -> usize {
-        self.sc.terrain.n_train + self.sc.terrain.n_val + self.sc.terrain.n_test
+        self.sc.n_maps()
     }
 
     /// Spawn poses per map (the trials `generate` drives).
@@ -127,7 +128,8 @@ impl Simulator {
                 "an arena's trials are waypoint drives, not sinusoids",
             ));
         }
-        let d = pietra::dataset::trial_sinusoid(&self.sc, map_id, trial);
+        let c = pietra::dataset::Collection::of(&self.sc);
+        let d = pietra::dataset::trial_sinusoid(&c, map_id, trial);
         Ok((d.speed_mps, d.amplitude_rad, d.period_s, d.phase_rad))
     }
 
@@ -135,7 +137,7 @@ impl Simulator {
     fn reset(&mut self, py: Python<'_>, map_id: usize, trial: usize) -> PyResult<()> {
         if map_id >= self.n_maps() {
             return Err(PyValueError::new_err(format!(
-                "map {map_id} does not exist (the scenario generates {})",
+                "map {map_id} does not exist (the scenario has {} maps)",
                 self.n_maps()
             )));
         }
@@ -147,7 +149,8 @@ impl Simulator {
         }
         let sc = &self.sc;
         if let std::collections::hash_map::Entry::Vacant(e) = self.maps.entry(map_id) {
-            e.insert(py.detach(|| pietra::dataset::generated_map(sc, map_id)));
+            let map = py.detach(|| pietra::dataset::scenario_map(sc, map_id));
+            e.insert(map.map_err(super::py_err)?);
         }
         self.map_id = map_id;
         let map = &self.maps[&map_id];
@@ -235,7 +238,7 @@ impl Simulator {
     }
 }
 
-/// The features `[n, C, H, W]` of generated map `map_id` of the scenario file `scenario` at
+/// The features `[n, C, H, W]` of map `map_id` (generated, or a user map) of the scenario file `scenario` at
 /// `poses` `[n, 3]` (x m, y m, yaw rad), computed as the dataset computes a sample's.
 #[pyfunction]
 pub fn features<'py>(
@@ -245,12 +248,6 @@ pub fn features<'py>(
     poses: numpy::PyReadonlyArray2<'py, f64>,
 ) -> PyResult<Bound<'py, numpy::PyArray4<f32>>> {
     let sc = load_scenario(Some(scenario), false)?;
-    let n_gen = sc.terrain.n_train + sc.terrain.n_val + sc.terrain.n_test;
-    if map_id >= n_gen {
-        return Err(PyValueError::new_err(format!(
-            "map {map_id} does not exist (the scenario generates {n_gen})"
-        )));
-    }
     let p = poses.as_array();
     if p.ncols() != 3 {
         return Err(PyValueError::new_err(format!(
@@ -263,14 +260,15 @@ pub fn features<'py>(
     }
     let rows: Vec<[f64; 3]> = p.rows().into_iter().map(|r| [r[0], r[1], r[2]]).collect();
     let layout = FeatureLayout::new(&sc.dataset, &sc.vehicle);
-    let out = py.detach(|| {
-        let map = pietra::dataset::generated_map(&sc, map_id);
+    let out = py.detach(|| -> pietra::Result<Vec<f32>> {
+        let map = pietra::dataset::scenario_map(&sc, map_id)?;
         let mut out = vec![0.0f32; rows.len() * layout.len()];
         for (r, o) in rows.iter().zip(out.chunks_exact_mut(layout.len().max(1))) {
             pietra::dataset::extract_patch(&map, &layout, r[0], r[1], r[2], o);
         }
-        out
+        Ok(out)
     });
+    let out = out.map_err(super::py_err)?;
     let shape = (
         rows.len(),
         pietra::dataset::N_CHANNELS,

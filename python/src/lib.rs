@@ -17,6 +17,7 @@ use pyo3::prelude::*;
 use pietra::prior::{Limit, ParamBins, PhysicsPrior};
 
 mod env;
+mod nav;
 
 /// The library's error as a Python exception: `ValueError` for bad input, else `RuntimeError`.
 fn py_err(e: pietra::Error) -> PyErr {
@@ -272,6 +273,8 @@ fn _pietra(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(run_args, m)?)?;
     m.add_class::<env::Simulator>()?;
     m.add_function(wrap_pyfunction!(env::features, m)?)?;
+    m.add_function(wrap_pyfunction!(nav::navigation_pairs, m)?)?;
+    m.add_function(wrap_pyfunction!(nav::navigate, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }

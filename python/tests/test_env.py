@@ -118,3 +118,32 @@ def test_the_collection_example_runs():
     o = subprocess.run([sys.executable, str(example), SMOKE], capture_output=True, text=True)
     assert o.returncode == 0, o.stderr
     assert "steps collected" in o.stdout, o.stdout
+
+
+def test_a_scenarios_user_map_is_driven_and_featured_from_its_file(tmp_path):
+    # A 20 m tilted plane with a ripple, as a CSV grid (first row: the northern edge).
+    n, cell = 101, 0.2
+    x = np.arange(n) * cell
+    grid = 0.05 * x[None, :] + 0.1 * np.sin(x[:, None])
+    np.savetxt(tmp_path / "mine.csv", grid[::-1], delimiter=",", fmt="%.6f")
+    scenario = tmp_path / "user.toml"
+    scenario.write_text(
+        open(SMOKE).read()
+        + '\n[[user_map]]\npath = "mine.csv"\ncell_m = 0.2\nheight_scale_m = 1.0\nsplit = "test"\n'
+    )
+    env = pietra.TerrainEnv(str(scenario))
+    assert env.sim.n_maps == 4 and env.sim.split(3) == "test"
+    obs, info = env.reset(seed=1, options={"map": 3, "trial": 0})
+    heights, got_cell = env.sim.heights()
+    assert got_cell == cell
+    expected = np.loadtxt(tmp_path / "mine.csv", delimiter=",")[::-1].astype(np.float32)
+    assert np.array_equal(heights, expected)
+    for _ in range(20):
+        obs, *_ = env.step([1.0, 0.1])
+    x, y, _, _, _, yaw = np.asarray(obs["pose"], dtype=np.float32).astype(np.float64)
+    patch = pietra.features(str(scenario), 3, np.array([[x, y, yaw]]))[0]
+    assert np.array_equal(patch, obs["patch"])
+    # A user map that does not load is the library's one-line error.
+    (tmp_path / "mine.csv").unlink()
+    with pytest.raises(ValueError, match="mine.csv"):
+        pietra.TerrainEnv(str(scenario)).reset(options={"map": 3})

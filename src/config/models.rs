@@ -43,6 +43,17 @@ pub struct ModelConfig {
 /// flags as OOD.
 pub const AVOID_SUFFIX: &str = "+avoid";
 
+/// The entry of `models` a navigation method plans with, and whether it avoids OOD cells
+/// (`NAME+avoid`, evidential models only); None for any other name.
+pub fn user_nav_method(models: &[ModelConfig], method: &str) -> Option<(usize, bool)> {
+    let (base, avoid) = match method.strip_suffix(AVOID_SUFFIX) {
+        Some(b) => (b, true),
+        None => (method, false),
+    };
+    let i = models.iter().position(|m| m.name == base)?;
+    (!avoid || models[i].kind == ModelKind::Evidential).then_some((i, avoid))
+}
+
 /// Names a user model may not take: the built-in methods', the navigation methods' and the
 /// tables' other rows.
 fn reserved(name: &str) -> bool {
@@ -126,12 +137,7 @@ impl super::Scenario {
     /// The `[[models]]` entry a navigation method plans with, and whether it avoids OOD cells
     /// (`NAME+avoid`, evidential models only); None for any other name.
     pub fn user_nav_method(&self, method: &str) -> Option<(usize, bool)> {
-        let (base, avoid) = match method.strip_suffix(AVOID_SUFFIX) {
-            Some(b) => (b, true),
-            None => (method, false),
-        };
-        let i = self.models.iter().position(|m| m.name == base)?;
-        (!avoid || self.models[i].kind == ModelKind::Evidential).then_some((i, avoid))
+        user_nav_method(&self.models, method)
     }
 
     /// Every navigation method this scenario knows, in the order of the trials and the

@@ -4,9 +4,10 @@
 use rayon::prelude::*;
 use std::path::Path;
 
-use super::calibration::{Calibration, run_calibration};
+use super::calibration::{Calibration, Rig, run_calibration};
+use super::collect::{Collection, collect_trial, generated_map};
 use super::features::FeatureLayout;
-use super::samples::{Samples, episode_samples};
+use super::samples::Samples;
 use super::stats::percentile;
 use super::store::{
     DATASET_VERSION, Dataset, EpisodeRecord, Index, calibration_path, load_calibration, load_map,
@@ -14,9 +15,7 @@ use super::store::{
 };
 use crate::config::{Scenario, Split};
 use crate::error::{Error, Result};
-use crate::rng::{self, Stage};
-use crate::sim::{Driver, SinusoidDriver, WaypointDriver, run_episode};
-use crate::terrain::{Map, generate_arena, generate_map, load_user_map};
+use crate::terrain::{Map, load_user_map};
 
 /// Progress reporting, implemented by the CLI (progress bars); the library never reads the
 /// clock, so timing lives there too.
@@ -176,33 +175,26 @@ fn check_folder(sc: &Scenario, out: &Path, shard: Option<crate::shard::Shard>) -
     Ok(())
 }
 
-/// Generated map `id` of `sc` (a rock map, or an arena for `[arena]` scenarios; `id` below the
-/// generated maps' count): the map `generate` makes, from the scenario's seed alone.
-pub fn generated_map(sc: &Scenario, id: usize) -> Map {
-    match &sc.arena {
-        Some(a) => generate_arena(a, sc.scenario.seed, id, sc.split_of(id), sc.trials.per_map),
-        None => generate_map(
-            &sc.terrain,
-            sc.scenario.seed,
-            id,
-            sc.split_of(id),
-            sc.trials.per_map,
-        ),
+/// Map `id` of `sc` as `generate` makes it: a generated map, or the user's map (`[[user_map]]`,
+/// read and checked) for the ids after them.
+pub fn scenario_map(sc: &Scenario, id: usize) -> Result<Map> {
+    let c = Collection::of(sc);
+    if let Some(m) = generated_map(&c, id) {
+        return Ok(m);
     }
-}
-
-/// The random stream of trial `trial` on map `map_id` (its driver's draws).
-fn trial_stream(sc: &Scenario, map_id: usize, trial: usize) -> rng::Rng {
-    rng::stream(
-        sc.scenario.seed,
-        Stage::Trial,
-        (map_id as u64) << 32 | trial as u64,
-    )
-}
-
-/// The sinusoidal drive of trial `trial` on rock map `map_id`: the one `generate` runs there.
-pub fn trial_sinusoid(sc: &Scenario, map_id: usize, trial: usize) -> SinusoidDriver {
-    SinusoidDriver::draw(&sc.trials, &mut trial_stream(sc, map_id, trial))
+    let i = id - c.n_generated();
+    if i >= sc.user_maps.len() {
+        return Err(Error::bad_input(
+            &sc.source,
+            format!(
+                "map {id} does not exist (the scenario has {} maps: {} generated, {} user maps)",
+                sc.n_maps(),
+                c.n_generated(),
+                sc.user_maps.len()
+            ),
+        ));
+    }
+    load_user_map(sc, i, id)
 }
 
 /// Maps `ids`, each loaded when its file verifies, else generated (or the user's) and written.
@@ -225,11 +217,8 @@ fn made_maps(
                     if crate::dataset::store::map_path(out, id).exists() {
                         progress.note(&format!("{e}; making it again"));
                     }
-                    let m = if id < n_gen {
-                        generated_map(sc, id)
-                    } else {
-                        user[id - n_gen].clone()
-                    };
+                    let m = generated_map(&Collection::of(sc), id)
+                        .unwrap_or_else(|| user[id - n_gen].clone());
                     save_map(&m, out, fp)?;
                     (m, true)
                 }
@@ -271,7 +260,11 @@ fn map_trials(
     }
     let runs: Vec<_> = (0..sc.trials.per_map)
         .into_par_iter()
-        .map(|trial| one_trial(sc, progress, map, trial))
+        .map(|trial| {
+            let t = collect_trial(&Collection::of(sc), map, trial);
+            progress.advance("trials", 1);
+            t
+        })
         .collect();
     let mut samples = Samples::default();
     let mut eps = Vec::with_capacity(runs.len());
@@ -290,65 +283,6 @@ fn map_trials(
     ))
 }
 
-/// Trial `trial` of `map`: its drive (the paper's sinusoid on rock maps, the "manual" waypoint
-/// drive on arenas), its episode record and its samples.
-fn one_trial(
-    sc: &Scenario,
-    progress: &dyn Progress,
-    map: &Map,
-    trial: usize,
-) -> (EpisodeRecord, crate::sim::Episode, Samples) {
-    let layout = FeatureLayout::new(&sc.dataset, &sc.vehicle);
-    let mut r = trial_stream(sc, map.id, trial);
-    // Rock maps: the paper's sinusoidal drives; arenas: "manual" waypoint
-    // drives (recorded with NaN sinusoid parameters).
-    let (mut sinusoid, mut waypoints);
-    let (driver, drawn): (&mut dyn Driver, SinusoidDriver) = match &sc.arena {
-        None => {
-            sinusoid = SinusoidDriver::draw(&sc.trials, &mut r);
-            let drawn = sinusoid;
-            (&mut sinusoid, drawn)
-        }
-        Some(a) => {
-            waypoints = WaypointDriver::new(
-                [a.size_x_m, a.size_y_m],
-                a.drive_margin_m,
-                a.drive_speed_mps,
-                sc.vehicle.max_steer_deg,
-                r,
-            );
-            let none = SinusoidDriver {
-                speed_mps: f64::NAN,
-                amplitude_rad: f64::NAN,
-                period_s: f64::NAN,
-                phase_rad: f64::NAN,
-            };
-            (&mut waypoints, none)
-        }
-    };
-    let ep = run_episode(
-        map,
-        &sc.vehicle,
-        &sc.sim,
-        &sc.trials,
-        map.spawns[trial],
-        driver,
-    );
-    let s = episode_samples(map, trial as u32, &ep, &layout, &sc.dataset, &sc.vehicle);
-    let rec = EpisodeRecord {
-        map: map.id,
-        split: map.split,
-        trial,
-        end: ep.end,
-        duration_s: ep.duration_s,
-        steps: ep.log.len(),
-        driver: drawn,
-        n_samples: s.len(),
-    };
-    progress.advance("trials", 1);
-    (rec, ep, s)
-}
-
 /// An arena's vehicle calibration drives: the file in `out` when it verifies, else driven now
 /// and written. None for rock maps.
 fn calibration(sc: &Scenario, out: &Path, progress: &dyn Progress) -> Result<Option<Calibration>> {
@@ -364,7 +298,8 @@ fn calibration(sc: &Scenario, out: &Path, progress: &dyn Progress) -> Result<Opt
         Err(_) => {}
     }
     progress.begin("calibration", 1);
-    let cal = run_calibration(sc).expect("an arena scenario");
+    let rig = Rig::of(sc).expect("an arena scenario");
+    let cal = run_calibration(&rig);
     save_calibration(out, &cal, fp)?;
     progress.end("calibration");
     Ok(Some(cal))

@@ -25,7 +25,7 @@
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
-use crate::config::{ArenaConfig, Scenario, Split, TrialConfig};
+use crate::config::{ArenaConfig, Scenario, SimConfig, Split, TrialConfig, VehicleConfig};
 use crate::sim::{CarState, Command, Driver, Episode, run_episode};
 use crate::terrain::{Map, Semantic, SpawnPose};
 
@@ -69,6 +69,36 @@ pub struct Calibration {
     pub slope: Vec<SlopeRow>,
 }
 
+/// What the calibration drives read of an arena scenario: the car, its physics, the trials'
+/// endings (the drives set their own time and stuck limits), the samples' warm-up (the start
+/// of each measuring window) and the arena (its calibration grids and command speeds).
+#[derive(Debug, Clone, Copy)]
+pub struct Rig<'a> {
+    /// The car.
+    pub vehicle: &'a VehicleConfig,
+    /// Physics stepping.
+    pub sim: &'a SimConfig,
+    /// The trials' endings.
+    pub trials: &'a TrialConfig,
+    /// `dataset.warmup_s`: where each measuring window starts.
+    pub warmup_s: f64,
+    /// The arena.
+    pub arena: &'a ArenaConfig,
+}
+
+impl<'a> Rig<'a> {
+    /// The parts of scenario `sc` (None for a rock-map scenario).
+    pub fn of(sc: &'a Scenario) -> Option<Rig<'a>> {
+        Some(Rig {
+            vehicle: &sc.vehicle,
+            sim: &sc.sim,
+            trials: &sc.trials,
+            warmup_s: sc.dataset.warmup_s,
+            arena: sc.arena.as_ref()?,
+        })
+    }
+}
+
 /// The command speeds of the calibration: the lowest, middle and highest speed of the arena's
 /// manual drives.
 pub fn command_speeds(a: &ArenaConfig) -> Vec<f64> {
@@ -89,17 +119,17 @@ impl Driver for Constant {
 }
 
 /// The radius of the turning drive's circle, `L / tan(delta)`.
-fn turn_radius_m(sc: &Scenario, a: &ArenaConfig) -> f64 {
-    sc.vehicle.wheelbase_m / a.calibration.steer_deg.to_radians().tan().max(1e-3)
+fn turn_radius_m(rig: &Rig) -> f64 {
+    rig.vehicle.wheelbase_m / rig.arena.calibration.steer_deg.to_radians().tan().max(1e-3)
 }
 
 /// A test piece (a plane rising along +x at `slope_deg`, vegetation `(height, density)` on
 /// every cell or none) long enough for the fastest drive and wide enough for the turning
 /// drive's circle; the car starts one circle radius plus 1 m from the western edge.
-fn piece(sc: &Scenario, a: &ArenaConfig, slope_deg: f64, veg: Option<(f64, f64)>) -> Map {
-    let cell = 0.05;
+fn piece(rig: &Rig, slope_deg: f64, veg: Option<(f64, f64)>) -> Map {
+    let (cell, a) = (0.05, rig.arena);
     let v_max = a.drive_speed_mps[1].max(a.drive_speed_mps[0]);
-    let r = turn_radius_m(sc, a);
+    let r = turn_radius_m(rig);
     let len = r + 1.0 + v_max * a.calibration.duration_s + 2.0;
     let width = 4.0 * r + 2.0;
     let (nx, ny) = (
@@ -122,15 +152,15 @@ fn piece(sc: &Scenario, a: &ArenaConfig, slope_deg: f64, veg: Option<(f64, f64)>
     m
 }
 
-fn drive(sc: &Scenario, a: &ArenaConfig, map: &Map, speed: f64, steer_rad: f64) -> Episode {
+fn drive(rig: &Rig, map: &Map, speed: f64, steer_rad: f64) -> Episode {
     let trials = TrialConfig {
-        time_limit_s: a.calibration.duration_s,
+        time_limit_s: rig.arena.calibration.duration_s,
         // The drive runs its whole length: a stalled car is what it measures.
         stuck_time_s: f64::INFINITY,
-        ..sc.trials.clone()
+        ..rig.trials.clone()
     };
     let spawn = SpawnPose {
-        x_m: turn_radius_m(sc, a) + 1.0,
+        x_m: turn_radius_m(rig) + 1.0,
         y_m: 0.5 * (map.ny - 1) as f64 * map.cell_m,
         yaw_rad: 0.0,
     };
@@ -138,7 +168,7 @@ fn drive(sc: &Scenario, a: &ArenaConfig, map: &Map, speed: f64, steer_rad: f64) 
         speed_mps: speed,
         steer_rad,
     });
-    run_episode(map, &sc.vehicle, &sc.sim, &trials, spawn, &mut d)
+    run_episode(map, rig.vehicle, rig.sim, &trials, spawn, &mut d)
 }
 
 /// The log entries of the measuring window, from `t0` on (none when the drive ended before).
@@ -179,30 +209,28 @@ fn turning_ratio(e: &Episode, t0: f64, duration: f64, commanded_rps: f64) -> f64
     unit_ratio(turned / (commanded_rps * (duration - t0)))
 }
 
-fn veg_row(sc: &Scenario, a: &ArenaConfig, height_m: f64, speed: f64) -> VegRow {
-    let density = a.bush_stem_density;
-    let map = piece(sc, a, 0.0, Some((height_m, density)));
-    let e = drive(sc, a, &map, speed, 0.0);
-    let (t0, t1) = (sc.dataset.warmup_s, a.calibration.duration_s);
+fn veg_row(rig: &Rig, height_m: f64, speed: f64) -> VegRow {
+    let density = rig.arena.bush_stem_density;
+    let map = piece(rig, 0.0, Some((height_m, density)));
+    let e = drive(rig, &map, speed, 0.0);
+    let (t0, t1) = (rig.warmup_s, rig.arena.calibration.duration_s);
+    let v = rig.vehicle;
     VegRow {
         height_m,
         density,
-        friction: sc
-            .vehicle
-            .vegetation_friction
-            .unwrap_or(sc.vehicle.friction),
+        friction: v.vegetation_friction.unwrap_or(v.friction),
         command_m_s: speed,
         psi1: progress_ratio(&e, t0, t1, speed, 0.0),
     }
 }
 
-fn slope_row(sc: &Scenario, a: &ArenaConfig, slope_deg: f64, speed: f64) -> SlopeRow {
-    let map = piece(sc, a, slope_deg, None);
-    let (t0, t1) = (sc.dataset.warmup_s, a.calibration.duration_s);
-    let straight = drive(sc, a, &map, speed, 0.0);
-    let delta = a.calibration.steer_deg.to_radians();
-    let turning = drive(sc, a, &map, speed, delta);
-    let commanded = speed * delta.tan() / sc.vehicle.wheelbase_m;
+fn slope_row(rig: &Rig, slope_deg: f64, speed: f64) -> SlopeRow {
+    let map = piece(rig, slope_deg, None);
+    let (t0, t1) = (rig.warmup_s, rig.arena.calibration.duration_s);
+    let straight = drive(rig, &map, speed, 0.0);
+    let delta = rig.arena.calibration.steer_deg.to_radians();
+    let turning = drive(rig, &map, speed, delta);
+    let commanded = speed * delta.tan() / rig.vehicle.wheelbase_m;
     let k = slope_deg.to_radians().tan();
     // The plane rises along +x: along a heading yaw its slope is atan(k |cos yaw|).
     let w = window(&turning, t0);
@@ -231,28 +259,29 @@ fn grid(xs: &[f64], speeds: &[f64]) -> Vec<(f64, f64)> {
         .collect()
 }
 
-/// The vegetation drives of the arena scenario `sc` (every height at every command speed), in
-/// parallel, one drive per task.
-pub fn vegetation_drives(sc: &Scenario, a: &ArenaConfig) -> Vec<VegRow> {
+/// The vegetation drives of `rig` (every height at every command speed), in parallel, one
+/// drive per task.
+pub fn vegetation_drives(rig: &Rig) -> Vec<VegRow> {
+    let a = rig.arena;
     grid(&a.calibration.heights_m, &command_speeds(a))
         .into_par_iter()
-        .map(|(h, v)| veg_row(sc, a, h, v))
+        .map(|(h, v)| veg_row(rig, h, v))
         .collect()
 }
 
-/// The ramp drives of the arena scenario `sc` (every slope at every command speed).
-pub fn slope_drives(sc: &Scenario, a: &ArenaConfig) -> Vec<SlopeRow> {
+/// The ramp drives of `rig` (every slope at every command speed).
+pub fn slope_drives(rig: &Rig) -> Vec<SlopeRow> {
+    let a = rig.arena;
     grid(&a.calibration.slopes_deg, &command_speeds(a))
         .into_par_iter()
-        .map(|(s, v)| slope_row(sc, a, s, v))
+        .map(|(s, v)| slope_row(rig, s, v))
         .collect()
 }
 
-/// Runs the calibration drives of the arena scenario `sc` (None for a rock-map scenario).
-pub fn run_calibration(sc: &Scenario) -> Option<Calibration> {
-    let a = sc.arena.as_ref()?;
-    Some(Calibration {
-        veg: vegetation_drives(sc, a),
-        slope: slope_drives(sc, a),
-    })
+/// Runs the calibration drives of `rig`.
+pub fn run_calibration(rig: &Rig) -> Calibration {
+    Calibration {
+        veg: vegetation_drives(rig),
+        slope: slope_drives(rig),
+    }
 }

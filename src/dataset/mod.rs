@@ -3,6 +3,7 @@
 
 mod build;
 mod calibration;
+mod collect;
 mod features;
 mod import;
 mod samples;
@@ -11,11 +12,13 @@ pub(crate) mod store;
 
 pub use build::{
     GenerateSummary, Progress, STAGE as GENERATE_STAGE, ShardSummary, Silent, generate,
-    generate_shard, generated_map, map_done, missing_maps, trial_sinusoid,
+    generate_shard, map_done, missing_maps, scenario_map,
 };
 pub use calibration::{
-    Calibration, SlopeRow, VegRow, command_speeds, run_calibration, slope_drives, vegetation_drives,
+    Calibration, Rig, SlopeRow, VegRow, command_speeds, run_calibration, slope_drives,
+    vegetation_drives,
 };
+pub use collect::{Collection, collect_trial, generated_map, trial_sinusoid};
 pub use features::{
     FeatureLayout, N_CHANNELS, N_PRIOR_INPUTS, PriorInputs, extract_patch, prior_inputs,
 };

@@ -16,7 +16,7 @@ use super::bins::ParamBins;
 use super::physics::PhysicsPrior;
 use crate::config::{PriorConfig, Scenario, Split};
 use crate::dataset::{Calibration, Dataset, N_PRIOR_INPUTS, PriorInputs};
-use crate::error::{Error, Result};
+use crate::error::{Result, Setting};
 use crate::loss::emd2;
 
 /// A prior limit that [`fit_curve`] can fit.
@@ -214,27 +214,37 @@ pub fn calibration_rows(cal: &Calibration, limit: Limit) -> Vec<FitRow> {
 /// is fitted with the ones before it in place (slopes first; a parameter's prior depends on
 /// its own limits only, so on the shipped data the order does not matter).
 pub fn fit_prior(sc: &Scenario, d: &Dataset) -> Result<PriorFit> {
-    let base = &sc.prior;
+    let bins = ParamBins::from_config(&sc.dataset);
+    fit_limits(&sc.prior, bins, sc.arena.is_some(), d).map_err(|e| e.in_file(&sc.source))
+}
+
+/// [`fit_prior`] on the typed parts: the scenario's `[prior]` (`base`), the bins, whether the
+/// scenario is an arena's (its limits are fitted to its calibration drive, which `d` must
+/// hold) and the dataset.
+pub fn fit_limits(
+    base: &PriorConfig,
+    bins: ParamBins,
+    arena: bool,
+    d: &Dataset,
+) -> Result<PriorFit, Setting> {
     if !base.fitted() {
         return Ok(PriorFit {
             prior: base.clone(),
             curves: Vec::new(),
         });
     }
-    let bins = ParamBins::from_config(&sc.dataset);
-    let plan: Vec<(Limit, Vec<FitRow>, &'static str)> = match (&d.calibration, &sc.arena) {
+    let plan: Vec<(Limit, Vec<FitRow>, &'static str)> = match (&d.calibration, arena) {
         (Some(cal), _) => [Limit::SlopeLinear, Limit::SlopeAngular, Limit::VegHeight]
             .into_iter()
             .map(|l| (l, calibration_rows(cal, l), "calibration"))
             .collect(),
-        (None, Some(_)) => {
-            return Err(Error::config(
-                sc.source.display().to_string(),
+        (None, true) => {
+            return Err(Setting::new(
                 "prior.fit",
                 "an arena's limits are fitted to its calibration drive, which this dataset lacks (run `pietra generate`)",
             ));
         }
-        (None, None) => [Limit::SlopeLinear, Limit::SlopeAngular]
+        (None, false) => [Limit::SlopeLinear, Limit::SlopeAngular]
             .into_iter()
             .map(|l| (l, training_rows(d, l.param()), "train"))
             .collect(),
@@ -243,8 +253,7 @@ pub fn fit_prior(sc: &Scenario, d: &Dataset) -> Result<PriorFit> {
     let mut curves = Vec::new();
     for (limit, rows, source) in plan {
         if rows.is_empty() {
-            return Err(Error::config(
-                sc.source.display().to_string(),
+            return Err(Setting::new(
                 "prior.fit",
                 format!(
                     "no {} row has a psi{} value to fit {} to (set fit = \"none\")",

@@ -6,5 +6,5 @@ pub mod fit;
 mod physics;
 
 pub use bins::{Bins, ParamBins};
-pub use fit::{FitCurve, Limit, PriorFit, fit_prior};
+pub use fit::{FitCurve, Limit, PriorFit, fit_limits, fit_prior};
 pub use physics::{PhysicsPrior, uniform_pmf};

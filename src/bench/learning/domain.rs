@@ -2,7 +2,7 @@
 //! errors, evidence, tail coverage), the "learned" rule, the priors' errors and the stage's
 //! fingerprint. No file access: the stage (`learning`) reads and writes through `files`.
 
-use crate::config::{LearningConfig, ModelKind, PriorConfig, Scenario};
+use crate::config::{LearningConfig, ModelKind, PriorConfig};
 use crate::dataset::Dataset;
 use crate::error::Result;
 use crate::external::files::LoadedModel;
@@ -11,7 +11,7 @@ use crate::loss::emd2;
 use crate::method::Schedule;
 use crate::model::NetConfig;
 use crate::prior::fit::{PriorError, prior_errors};
-use crate::prior::{ParamBins, PhysicsPrior, PriorFit, fit_prior, uniform_pmf};
+use crate::prior::{ParamBins, PhysicsPrior, PriorFit, uniform_pmf};
 use crate::rng::{self, Stage};
 use crate::train::{
     LatentNorm, Method, Prediction, Prepared, TrainConfig, Trained, head_errors, log_evidence,
@@ -372,18 +372,21 @@ pub fn train_config(l: &LearningConfig, job: &Job) -> TrainConfig {
 /// enter it: a seed starts from the same initial weights and draws the same stream under every
 /// schedule, so schedules are compared seed for seed (and a joint job's stream is the one it
 /// had before schedules existed).
-pub fn job_rng(sc: &Scenario, job: &Job) -> rng::Rng {
+pub fn job_rng(seed: u64, job: &Job) -> rng::Rng {
     let joint = Job {
         schedule: Schedule::Joint,
         ..job.clone()
     };
     let key_hash = crate::config::fnv1a64(joint.key().as_bytes());
-    rng::stream(sc.scenario.seed, Stage::Train, key_hash)
+    rng::stream(seed, Stage::Train, key_hash)
 }
 
-/// What every training of a stage shares: the prepared data, the network sizes, which test
-/// samples are ID, and the validation error of each prior (physics, uniform).
+/// What every training of a stage shares: the `[learning]` settings and the scenario's seed,
+/// the prepared data, the network sizes, which test samples are ID, and the validation error
+/// of each prior (physics, uniform).
 pub(super) struct Context<'a> {
+    pub(super) learning: &'a LearningConfig,
+    pub(super) seed: u64,
     pub(super) data: &'a Prepared,
     pub(super) net_cfg: &'a NetConfig,
     pub(super) test_is_id: &'a [bool],
@@ -398,10 +401,10 @@ pub(super) struct Evaluated {
 }
 
 /// Trains one job and evaluates it on the test split.
-pub(super) fn train_and_evaluate(job: &Job, sc: &Scenario, ctx: &Context) -> Evaluated {
+pub(super) fn train_and_evaluate(job: &Job, ctx: &Context) -> Evaluated {
     let data = ctx.data;
-    let cfg = train_config(&sc.learning, job);
-    let mut r = job_rng(sc, job);
+    let cfg = train_config(ctx.learning, job);
+    let mut r = job_rng(ctx.seed, job);
     let t = train(job.method, &cfg, ctx.net_cfg, data, &mut r);
     let pred = predict(&t, data, &data.test);
     let evidence = evidence_stats(&t, job, ctx);
@@ -540,16 +543,16 @@ fn phys_if_ood_errors(t: &Trained, pred: &Prediction, data: &Prepared) -> Vec<f3
 }
 
 /// The fingerprint of the learning stage's files: the dataset (settings and content),
-/// `[learning]` and the physics prior the trainings use (`prior`: the fitted one, see
+/// `[learning]` (`learning`) and the physics prior the trainings use (`prior`: the fitted one, see
 /// [`crate::prior::fit_prior`]; only its four numbers enter, so a prior fitted to the values a
 /// `fit = "none"` scenario names shares that scenario's trainings).
-pub fn fingerprint_with(sc: &Scenario, d: &Dataset, prior: &PriorConfig) -> u64 {
+pub fn fingerprint_with(learning: &LearningConfig, d: &Dataset, prior: &PriorConfig) -> u64 {
     // The index checksum ties every training to the dataset's content (its samples files and
     // tau), not only to the settings that made it.
     d.index.fingerprint
         ^ d.index.checksum.rotate_left(17)
         ^ crate::config::fnv1a64(
-            serde_json::to_string(&sc.learning)
+            serde_json::to_string(learning)
                 .unwrap_or_default()
                 .as_bytes(),
         )
@@ -558,11 +561,6 @@ pub fn fingerprint_with(sc: &Scenario, d: &Dataset, prior: &PriorConfig) -> u64 
                 .unwrap_or_default()
                 .as_bytes(),
         )
-}
-
-/// [`fingerprint_with`] the prior fitted for `sc` on `d`.
-pub fn fingerprint(sc: &Scenario, d: &Dataset) -> Result<u64> {
-    Ok(fingerprint_with(sc, d, &fit_prior(sc, d)?.prior))
 }
 
 /// Per-sample EMD2 of the physics prior (`physics`) or the uniform prior on samples `idx`.
@@ -579,15 +577,15 @@ pub(super) fn prior_errors_on(data: &Prepared, idx: &[usize], physics: bool) -> 
     pmf_errors(&pmf, data, idx)
 }
 
-/// The physics prior's error on every split with the scenario's limits ("scenario") and, where
-/// they were fitted, with the fitted limits ("fitted").
+/// The physics prior's error on every split with the scenario's limits `prior` ("scenario")
+/// and, where they were fitted, with the fitted limits ("fitted").
 pub(super) fn prior_error_table(
-    sc: &Scenario,
+    prior: &PriorConfig,
+    bins: ParamBins,
     d: &Dataset,
     fit: &PriorFit,
 ) -> Vec<(&'static str, PriorConfig, Vec<PriorError>)> {
-    let bins = ParamBins::from_config(&sc.dataset);
-    let mut rows = vec![("scenario", sc.prior.clone())];
+    let mut rows = vec![("scenario", prior.clone())];
     if !fit.curves.is_empty() {
         rows.push(("fitted", fit.prior.clone()));
     }

@@ -26,12 +26,17 @@ use crate::prior::fit::PriorError;
 use crate::prior::{ParamBins, PhysicsPrior, PriorFit, fit_prior};
 use crate::train::Prepared;
 
+/// [`fingerprint_with`] the prior fitted for `sc` on `d`.
+pub fn fingerprint(sc: &Scenario, d: &Dataset) -> Result<u64> {
+    Ok(fingerprint_with(&sc.learning, d, &fit_prior(sc, d)?.prior))
+}
+
 /// The stage's name in `<out>/stages/`.
 pub const STAGE: &str = "learn";
 
 /// Trains and evaluates one job and writes its model and run files.
-fn run_job(job: &Job, sc: &Scenario, ctx: &Context, out: &Path, fp: u64) -> Result<RunResult> {
-    let e = train_and_evaluate(job, sc, ctx);
+fn run_job(job: &Job, ctx: &Context, out: &Path, fp: u64) -> Result<RunResult> {
+    let e = train_and_evaluate(job, ctx);
     crate::model::save_model(
         &model_path(out, job),
         &e.trained.net,
@@ -147,7 +152,7 @@ pub fn learn(
             data.test.len()
         )));
     }
-    let fp = fingerprint_with(sc, d, &prior_fit.prior);
+    let fp = fingerprint_with(&sc.learning, d, &prior_fit.prior);
     // User models are checked before anything is trained (a shard does not evaluate them).
     let user_models = match shard {
         None => crate::external::files::load_user_models(sc, feature_shape(d, data.n_bins))?,
@@ -156,6 +161,8 @@ pub fn learn(
     let net_cfg = net_config(&sc.learning, &data);
     let test_is_id: Vec<bool> = data.test.iter().map(|&i| d.is_id(i)).collect();
     let ctx = Context {
+        learning: &sc.learning,
+        seed: sc.scenario.seed,
         data: &data,
         net_cfg: &net_cfg,
         test_is_id: &test_is_id,
@@ -185,7 +192,7 @@ pub fn learn(
                     if run_path(out, job).exists() || model_path(out, job).exists() {
                         progress.note(&format!("redone: {e}; training {} again", job.key()));
                     }
-                    (run_job(job, sc, &ctx, out, fp)?, true)
+                    (run_job(job, &ctx, out, fp)?, true)
                 }
             };
             progress.advance("trainings", 1);
@@ -207,7 +214,7 @@ pub fn learn(
         test_unevenness: data.test.iter().map(|&i| d.samples.unevenness[i]).collect(),
         tau: d.index.tau_unevenness_m,
         n_bins: data.n_bins,
-        prior_errors: prior_error_table(sc, d, &prior_fit),
+        prior_errors: prior_error_table(&sc.prior, bins, d, &prior_fit),
         prior_fit,
         external,
     })

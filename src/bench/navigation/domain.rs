@@ -1,11 +1,16 @@
 //! The navigation benchmark's domain: where each method's CVaR maps come from, the seeded
 //! start-goal pairs, the trials of a scenario, one closed-loop trial under MPPI and what the
 //! CVaR maps say. No file access: the stage (`navigation`) reads and writes through `files`.
+//! Nothing here reads a [`Scenario`]: each function takes the typed parts it needs, the trial
+//! ones gathered in a [`Drive`].
 
-use crate::config::{RecordSpec, Scenario, Split, TrialConfig, fnv1a64};
+use crate::config::{
+    ArenaConfig, ModelConfig, NavigationConfig, RecordSpec, Scenario, SimConfig, Split,
+    TrialConfig, VehicleConfig, fnv1a64, user_nav_method,
+};
 use crate::dataset::N_PRIOR_INPUTS;
 use crate::dataset::{Dataset, FeatureLayout, extract_patch};
-use crate::error::{Error, Result};
+use crate::error::{Result, Setting};
 use crate::external::UserModel;
 use crate::plan::{CvarMap, Mppi, MppiConfig, MppiDriver, PlanTrace};
 use crate::prior::PhysicsPrior;
@@ -30,24 +35,55 @@ pub enum Source {
 }
 
 impl Source {
-    /// Name in cvar_maps.csv (a user model's is its `[[models]]` name).
-    pub fn label(self, sc: &Scenario) -> String {
+    /// Name in cvar_maps.csv (a user model's is its name in `models`, the scenario's
+    /// `[[models]]`).
+    pub fn label(self, models: &[ModelConfig]) -> String {
         match self {
             Source::Model(m) => m.name().to_string(),
             Source::Physics => "Physics prior".to_string(),
             Source::Uniform => "Uniform prior".to_string(),
-            Source::User(i) => sc.models[i].name.clone(),
+            Source::User(i) => models[i].name.clone(),
         }
     }
 }
 
-/// [`nav_method`], with the scenario's user models (`NAME`, and `NAME+avoid` for an evidential
+/// [`nav_method`], with the user models `models` (`NAME`, and `NAME+avoid` for an evidential
 /// one) as well.
-pub fn nav_source(sc: &Scenario, name: &str) -> Option<(Source, bool)> {
-    nav_method(name).or_else(|| {
-        sc.user_nav_method(name)
-            .map(|(i, avoid)| (Source::User(i), avoid))
-    })
+pub fn nav_source(models: &[ModelConfig], name: &str) -> Option<(Source, bool)> {
+    nav_method(name).or_else(|| user_nav_method(models, name).map(|(i, a)| (Source::User(i), a)))
+}
+
+/// What a closed-loop trial reads of a scenario: the car and its physics, the planner's and
+/// the trials' settings, an arena's fixed task and the seed of the random streams.
+/// [`Drive::of`] takes them from a scenario; a caller without one fills them in itself.
+#[derive(Debug, Clone, Copy)]
+pub struct Drive<'a> {
+    /// The car.
+    pub vehicle: &'a VehicleConfig,
+    /// Physics stepping.
+    pub sim: &'a SimConfig,
+    /// The planner, the pairs and the trials' limits.
+    pub navigation: &'a NavigationConfig,
+    /// The episode endings besides the navigation's time and stuck limits.
+    pub trials: &'a TrialConfig,
+    /// An arena's fixed start, goal and start heading (None: seeded pairs on rock maps).
+    pub arena: Option<&'a ArenaConfig>,
+    /// The scenario's seed.
+    pub seed: u64,
+}
+
+impl<'a> Drive<'a> {
+    /// The parts of scenario `sc`.
+    pub fn of(sc: &'a Scenario) -> Drive<'a> {
+        Drive {
+            vehicle: &sc.vehicle,
+            sim: &sc.sim,
+            navigation: &sc.navigation,
+            trials: &sc.trials,
+            arena: sc.arena.as_ref(),
+            seed: sc.scenario.seed,
+        }
+    }
 }
 
 /// The OOD threshold of an evidential user model, as EVORA's: the lowest log evidence it gives
@@ -96,23 +132,27 @@ pub fn nav_method(name: &str) -> Option<(Source, bool)> {
 /// ends at least `pair_margin_m` inside the map and on ground whose footprint unevenness (facing
 /// the other end) is at most `pair_unevenness_factor` x the ID threshold `tau_m`, so that no trial
 /// starts high-centred on a boulder or aims at a goal on one.
-pub fn pairs(sc: &Scenario, map: &Map, layout: &FeatureLayout, tau_m: f64) -> Result<Vec<Pair>> {
+pub fn pairs(
+    drive: &Drive,
+    map: &Map,
+    layout: &FeatureLayout,
+    tau_m: f64,
+) -> Result<Vec<Pair>, Setting> {
     use rand::RngExt;
-    let n = &sc.navigation;
+    let n = drive.navigation;
     // An arena's task is its fixed start and goal (pair 0); more pairs repeat it.
-    if let Some(a) = &sc.arena {
+    if let Some(a) = drive.arena {
         let p = Pair {
             start: a.start_m,
             goal: a.goal_m,
         };
         return Ok(vec![p; n.pairs_per_map]);
     }
-    let mut r = rng::stream(sc.scenario.seed, Stage::NavPairs, map.id as u64);
+    let mut r = rng::stream(drive.seed, Stage::NavPairs, map.id as u64);
     let (m, d) = (n.pair_margin_m, n.pair_distance_m);
     let (w, h) = (map.size_x_m(), map.size_y_m());
     if w <= 2.0 * m || h <= 2.0 * m {
-        return Err(Error::config(
-            sc.source.display().to_string(),
+        return Err(Setting::new(
             "navigation.pair_margin_m",
             format!("leaves no room on map {} ({w:.1} m x {h:.1} m)", map.id),
         ));
@@ -135,8 +175,7 @@ pub fn pairs(sc: &Scenario, map: &Map, layout: &FeatureLayout, tau_m: f64) -> Re
             }
         }
         out.push(found.ok_or_else(|| {
-            Error::config(
-                sc.source.display().to_string(),
+            Setting::new(
                 "navigation.pair_distance_m",
                 format!(
                     "no start-goal pair {d} m apart fits on map {} ({w:.1} m x {h:.1} m, {m} m margins, ends at most {max_u:.3} m uneven; see also navigation.pair_unevenness_factor)",
@@ -209,8 +248,8 @@ pub(super) fn map_stats(
         .collect()
 }
 
-/// The test maps the benchmark uses: the first `navigation.maps` of the test split.
-pub fn nav_maps(sc: &Scenario, d: &Dataset) -> Result<Vec<usize>> {
+/// The test maps the benchmark uses: the first `n_maps` (`navigation.maps`) of the test split.
+pub fn nav_maps(n_maps: usize, d: &Dataset) -> Result<Vec<usize>, Setting> {
     let ids: Vec<usize> = d
         .index
         .splits
@@ -218,11 +257,10 @@ pub fn nav_maps(sc: &Scenario, d: &Dataset) -> Result<Vec<usize>> {
         .enumerate()
         .filter(|(_, s)| **s == Split::Test)
         .map(|(i, _)| i)
-        .take(sc.navigation.maps)
+        .take(n_maps)
         .collect();
     if ids.is_empty() {
-        return Err(Error::config(
-            sc.source.display().to_string(),
+        return Err(Setting::new(
             "terrain.n_test",
             "navigation needs at least one test map",
         ));
@@ -230,10 +268,10 @@ pub fn nav_maps(sc: &Scenario, d: &Dataset) -> Result<Vec<usize>> {
     Ok(ids)
 }
 
-/// All trials of the scenario, in a fixed order (map, pair, alpha, method).
-pub fn trials(sc: &Scenario, maps: &[usize]) -> Vec<Trial> {
-    let n = &sc.navigation;
-    let known = sc.known_nav_methods();
+/// All trials of the navigation settings `n` on `maps`, in a fixed order (map, pair, alpha,
+/// method; methods in the order of `known`, the scenario's
+/// [`Scenario::known_nav_methods`]).
+pub fn trials(n: &NavigationConfig, known: &[String], maps: &[usize]) -> Vec<Trial> {
     let mut out = Vec::new();
     for &map_id in maps {
         for pair in 0..n.pairs_per_map {
@@ -253,33 +291,51 @@ pub fn trials(sc: &Scenario, maps: &[usize]) -> Vec<Trial> {
 }
 
 /// The stage's fingerprint: the learning stage's (`learn_fp`, which holds the physics prior)
-/// and `[navigation]` (recordings aside, and the user models among the methods: adding one
-/// keeps every other trial; its own are tied to its file's checksum).
-pub fn fingerprint(sc: &Scenario, learn_fp: u64) -> u64 {
-    let mut n = sc.navigation.clone();
+/// and `[navigation]` `n` (recordings aside, and the user models `models` among the methods:
+/// adding one keeps every other trial; its own are tied to its file's checksum).
+pub fn fingerprint(n: &NavigationConfig, models: &[ModelConfig], learn_fp: u64) -> u64 {
+    let mut n = n.clone();
     n.record = None;
     n.record_rollouts = 0;
-    n.methods.retain(|m| sc.user_nav_method(m).is_none());
+    n.methods.retain(|m| user_nav_method(models, m).is_none());
     learn_fp ^ fnv1a64(serde_json::to_string(&n).unwrap_or_default().as_bytes()).rotate_left(1)
 }
 
-/// Runs one trial on `terrain` with the CVaR map `cmap`; `trace` sampled rollouts per step are
-/// kept for recordings (0: none).
-pub fn run_trial(
-    sc: &Scenario,
-    terrain: &Map,
-    cmap: &CvarMap,
-    trial: &Trial,
-    pair: Pair,
-    model_key: &str,
-    trace: usize,
-) -> (TrialResult, Vec<PlanTrace>) {
-    let n = &sc.navigation;
-    let (_, avoid) = nav_source(sc, &trial.method).unwrap_or((Source::Physics, false));
-    let cfg = MppiConfig::from_scenario(n, &sc.vehicle, avoid);
+/// One closed-loop trial's task: the trial, the terrain it drives on, the CVaR map it plans
+/// on, its start and goal, whether the planner avoids OOD cells, and the model key its result
+/// records.
+#[derive(Debug, Clone, Copy)]
+pub struct TrialTask<'a> {
+    /// The trial (method, alpha, map, pair).
+    pub trial: &'a Trial,
+    /// The terrain.
+    pub terrain: &'a Map,
+    /// The CVaR map of the trial's method at its alpha.
+    pub cmap: &'a CvarMap,
+    /// Its start and goal.
+    pub pair: Pair,
+    /// Whether the planner avoids the map's OOD cells (EVORA, `+avoid` methods).
+    pub avoid: bool,
+    /// The model the CVaR map came from (its run key), recorded in the result.
+    pub model_key: &'a str,
+}
+
+/// Runs one trial of `task` as `drive` says; `trace` sampled rollouts per step are kept for
+/// recordings (0: none).
+pub fn run_trial(drive: &Drive, task: &TrialTask, trace: usize) -> (TrialResult, Vec<PlanTrace>) {
+    let n = drive.navigation;
+    let TrialTask {
+        trial,
+        terrain,
+        cmap,
+        pair,
+        avoid,
+        model_key,
+    } = *task;
+    let cfg = MppiConfig::from_scenario(n, drive.vehicle, avoid);
     // Common random numbers: the noise depends on the task (map, pair), not on the method.
     let seed = rng::child_seed(
-        sc.scenario.seed,
+        drive.seed,
         Stage::Navigate,
         (trial.map_id as u64) << 32 | trial.pair as u64,
     );
@@ -293,18 +349,25 @@ pub fn run_trial(
     let limits = TrialConfig {
         time_limit_s: n.time_limit_s,
         stuck_time_s: n.stuck_time_s,
-        ..sc.trials.clone()
+        ..drive.trials.clone()
     };
     let spawn = SpawnPose {
         x_m: pair.start[0],
         y_m: pair.start[1],
         // The car starts facing the goal (an arena: at its start heading).
-        yaw_rad: match &sc.arena {
+        yaw_rad: match drive.arena {
             Some(a) => a.start_yaw_deg.to_radians(),
             None => (pair.goal[1] - pair.start[1]).atan2(pair.goal[0] - pair.start[0]),
         },
     };
-    let ep = run_episode(terrain, &sc.vehicle, &sc.sim, &limits, spawn, &mut driver);
+    let ep = run_episode(
+        terrain,
+        drive.vehicle,
+        drive.sim,
+        &limits,
+        spawn,
+        &mut driver,
+    );
     let mut length = 0.0f64;
     let (mut max_roll, mut max_pitch) = (0.0f32, 0.0f32);
     let mut prev = [pair.start[0] as f32, pair.start[1] as f32];
@@ -343,15 +406,13 @@ pub fn run_trial(
     (res, driver.traces().to_vec())
 }
 
-/// The trials to record: the scenario's list, or by default the first pair of the first map at
-/// the first alpha for every method.
-pub fn record_specs(sc: &Scenario, maps: &[usize]) -> Vec<RecordSpec> {
-    let n = &sc.navigation;
+/// The trials to record: `n.record`, or by default the first pair of the first map at the first
+/// alpha for every method (in the order of `known`, as [`trials`]).
+pub fn record_specs(n: &NavigationConfig, known: &[String], maps: &[usize]) -> Vec<RecordSpec> {
     match &n.record {
         Some(r) => r.clone(),
-        None => sc
-            .known_nav_methods()
-            .into_iter()
+        None => known
+            .iter()
             .filter(|m| n.methods.contains(m))
             .map(|m| RecordSpec {
                 method: m.to_string(),

@@ -17,8 +17,8 @@ mod files;
 
 use domain::*;
 pub use domain::{
-    MapStat, Source, fingerprint, nav_maps, nav_method, nav_source, pairs, record_specs, run_trial,
-    trials, user_ood_threshold,
+    Drive, MapStat, Source, TrialTask, fingerprint, nav_maps, nav_method, nav_source, pairs,
+    record_specs, run_trial, trials, user_ood_threshold,
 };
 use files::*;
 pub use files::{SelectedModel, load_selected, recording_path, selected_runs};
@@ -27,7 +27,7 @@ use rayon::prelude::*;
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
 
-use crate::config::{PriorConfig, RecordSpec, Scenario};
+use crate::config::{NavigationConfig, PriorConfig, RecordSpec, Scenario};
 use crate::dataset::{Dataset, FeatureLayout, Progress, load_map};
 use crate::error::{Error, Result};
 use crate::plan::{CvarMap, MapModel, PlanTrace, cvar_maps, map_inputs, maps_from_pmfs};
@@ -66,15 +66,24 @@ pub fn maps_and_pairs(
     out: &Path,
     d: &Dataset,
 ) -> Result<(BTreeMap<usize, Map>, BTreeMap<usize, Vec<Pair>>)> {
-    let terrains: BTreeMap<usize, Map> = nav_maps(sc, d)?
+    let terrains: BTreeMap<usize, Map> = scenario_nav_maps(sc, d)?
         .iter()
         .map(|&id| Ok((id, load_map(out, id, Some(d.index.fingerprint))?)))
         .collect::<Result<_>>()?;
+    let drive = Drive::of(sc);
     let pair_sets = terrains
         .iter()
-        .map(|(&id, m)| Ok((id, pairs(sc, m, &d.index.layout, d.index.tau_unevenness_m)?)))
+        .map(|(&id, m)| {
+            let p = pairs(&drive, m, &d.index.layout, d.index.tau_unevenness_m);
+            Ok((id, p.map_err(|e| e.in_file(&sc.source))?))
+        })
         .collect::<Result<_>>()?;
     Ok((terrains, pair_sets))
+}
+
+/// The navigation maps of `sc` on `d` ([`nav_maps`]).
+fn scenario_nav_maps(sc: &Scenario, d: &Dataset) -> Result<Vec<usize>> {
+    nav_maps(sc.navigation.maps, d).map_err(|e| e.in_file(&sc.source))
 }
 
 /// Which model each CVaR-map source plans with (its run key) and the fingerprint of its files:
@@ -95,7 +104,7 @@ fn source_keys(
     let sources: BTreeSet<Source> = n
         .methods
         .iter()
-        .filter_map(|m| nav_source(sc, m).map(|x| x.0))
+        .filter_map(|m| nav_source(&sc.models, m).map(|x| x.0))
         .collect();
     let runs = if sources.iter().any(|s| matches!(s, Source::Model(_))) {
         selected_runs(out)?
@@ -171,7 +180,7 @@ fn cvar_map_sets(
     let cached: Vec<Option<MapSet>> = combos
         .par_iter()
         .map(|&(s, m)| {
-            let path = cvar_path(out, &s.label(sc), m);
+            let path = cvar_path(out, &s.label(&sc.models), m);
             match load_mapset(&path, &keys[&s], n.alphas.len(), n.cell_m, fps[&s]) {
                 Ok(set) => Some(set),
                 Err(e) => {
@@ -199,9 +208,9 @@ fn cvar_map_sets(
             if let Some(c) = c {
                 return Ok(c);
             }
-            let set = builder.build(sc, s, &terrains[&m], &alphas32)?;
+            let set = builder.build(s, &terrains[&m], &alphas32)?;
             save_mapset(
-                &cvar_path(out, &s.label(sc), m),
+                &cvar_path(out, &s.label(&sc.models), m),
                 &set,
                 &keys[&s],
                 &n.alphas,
@@ -218,6 +227,8 @@ fn cvar_map_sets(
 /// What the CVaR-map sets still to build need: the selected models of the learned methods,
 /// the user models (with their OOD thresholds) and the physics prior.
 struct SetBuilder<'a> {
+    vehicle: &'a crate::config::VehicleConfig,
+    grid: (f64, usize),
     models: BTreeMap<Method, SelectedModel>,
     users: BTreeMap<usize, (crate::external::files::LoadedModel, Option<f64>)>,
     phys: &'a PhysicsPrior,
@@ -227,7 +238,7 @@ struct SetBuilder<'a> {
 
 impl<'a> SetBuilder<'a> {
     fn new(
-        sc: &Scenario,
+        sc: &'a Scenario,
         out: &Path,
         d: &'a Dataset,
         need: &BTreeSet<Source>,
@@ -236,6 +247,8 @@ impl<'a> SetBuilder<'a> {
     ) -> Result<SetBuilder<'a>> {
         let layout = &d.index.layout;
         let mut b = SetBuilder {
+            vehicle: &sc.vehicle,
+            grid: (sc.navigation.cell_m, sc.navigation.n_yaw),
             models: BTreeMap::new(),
             users: BTreeMap::new(),
             phys,
@@ -265,16 +278,15 @@ impl<'a> SetBuilder<'a> {
     }
 
     /// The CVaR maps of source `s` on `terrain`, one per risk level.
-    fn build(&self, sc: &Scenario, s: Source, terrain: &Map, alphas: &[f32]) -> Result<MapSet> {
-        let n = &sc.navigation;
+    fn build(&self, s: Source, terrain: &Map, alphas: &[f32]) -> Result<MapSet> {
         if let Source::User(i) = s {
             let (m, th) = &self.users[&i];
             let inputs = map_inputs(
                 terrain,
                 self.layout,
-                &sc.vehicle,
+                self.vehicle,
                 self.phys,
-                (n.cell_m, n.n_yaw),
+                self.grid,
                 &self.identity,
             );
             let p = m.model.predict(&inputs.x, &inputs.prior)?;
@@ -300,10 +312,10 @@ impl<'a> SetBuilder<'a> {
                 terrain,
                 &mm,
                 self.layout,
-                &sc.vehicle,
+                self.vehicle,
                 self.phys,
-                n.cell_m,
-                n.n_yaw,
+                self.grid.0,
+                self.grid.1,
                 alphas,
             ),
         })
@@ -336,17 +348,18 @@ pub fn navigate(
     recorder: Option<&dyn TrialRecorder>,
 ) -> Result<NavOutcome> {
     let n = &sc.navigation;
-    let maps = nav_maps(sc, d)?;
+    let maps = scenario_nav_maps(sc, d)?;
     // The physics prior of the learning stage (fitted where `[prior] fit` fits), for the
     // physics-prior source and the posteriors of the physics-prior models.
     let prior = fit_prior(sc, d)?.prior;
-    let learn_fp = learning::fingerprint_with(sc, d, &prior);
-    let fp = fingerprint(sc, learn_fp);
-    let specs = record_specs(sc, &maps);
+    let learn_fp = learning::fingerprint_with(&sc.learning, d, &prior);
+    let fp = fingerprint(n, &sc.models, learn_fp);
+    let known = sc.known_nav_methods();
+    let specs = record_specs(n, &known, &maps);
     check_record_maps(sc, &specs, &maps)?;
     let (sources, keys, fps) = source_keys(sc, out, fp)?;
     let src = Sources::new(sc, (&keys, &fps), &sources, &maps);
-    let all: Vec<Trial> = trials(sc, &maps)
+    let all: Vec<Trial> = trials(n, &known, &maps)
         .into_iter()
         .filter(|t| shard.is_none_or(|s| s.owns(src.unit_of(t))))
         .collect();
@@ -384,9 +397,10 @@ pub fn navigate(
         combos: &combos,
         sets: &sets,
     };
-    let job_of = |i: usize| world.record_job(sc, &to_record[i], &src);
+    let drive = Drive::of(sc);
+    let job_of = |i: usize| world.record_job(n, &to_record[i], &src);
     let (fresh, physics_steps) = run_todo(
-        sc,
+        &drive,
         out,
         (&all, &todo),
         (&to_record, recorder),
@@ -408,7 +422,7 @@ pub fn navigate(
         .map(job_of)
         .collect();
     if let Some(rec) = recorder {
-        record_trials(sc, out, &jobs, &results, rec)?;
+        record_trials(&drive, out, &jobs, &results, rec)?;
     }
     let recordings = to_record.iter().map(|t| recording_path(out, t)).collect();
 
@@ -419,7 +433,7 @@ pub fn navigate(
         map_stats: stats,
         recordings,
         physics_steps,
-        methods: sc.known_nav_methods(),
+        methods: known,
     })
 }
 
@@ -430,13 +444,13 @@ fn all_map_stats(sc: &Scenario, combos: &[(Source, usize)], sets: &[MapSet]) -> 
     combos
         .iter()
         .zip(sets)
-        .flat_map(|((s, m), set)| map_stats(s.label(sc), *m, set, &n.alphas, limit))
+        .flat_map(|((s, m), set)| map_stats(s.label(&sc.models), *m, set, &n.alphas, limit))
         .collect()
 }
 
 /// Which CVaR-map source, model key and fingerprint each trial has, and the stage's units.
 struct Sources<'a> {
-    sc: &'a Scenario,
+    models: &'a [crate::config::ModelConfig],
     keys: &'a BTreeMap<Source, String>,
     fps: &'a BTreeMap<Source, u64>,
     units: Vec<(Source, usize)>,
@@ -450,14 +464,18 @@ impl<'a> Sources<'a> {
         maps: &[usize],
     ) -> Sources<'a> {
         Sources {
-            sc,
+            models: &sc.models,
             keys,
             fps,
             units: set_units(sources, maps),
         }
     }
     fn source_of(&self, t: &Trial) -> Source {
-        nav_source(self.sc, &t.method).map_or(Source::Physics, |x| x.0)
+        self.nav_of(t).0
+    }
+    /// The trial's CVaR-map source and whether its planner avoids OOD cells.
+    fn nav_of(&self, t: &Trial) -> (Source, bool) {
+        nav_source(self.models, &t.method).unwrap_or((Source::Physics, false))
     }
     fn key_of(&self, t: &Trial) -> &str {
         &self.keys[&self.source_of(t)]
@@ -497,15 +515,29 @@ impl World<'_> {
         &self.sets[i].maps[a]
     }
 
-    /// What a recording of trial `t` needs.
-    fn record_job<'b>(&'b self, sc: &Scenario, t: &'b Trial, src: &'b Sources) -> RecordJob<'b> {
-        RecordJob {
+    /// Trial `t`'s task under the navigation settings `n`.
+    fn task<'b>(&'b self, n: &NavigationConfig, t: &'b Trial, src: &'b Sources) -> TrialTask<'b> {
+        let (source, avoid) = src.nav_of(t);
+        TrialTask {
             trial: t,
             terrain: &self.terrains[&t.map_id],
-            cmap: self.cvar_map(&sc.navigation.alphas, src.source_of(t), t),
+            cmap: self.cvar_map(&n.alphas, source, t),
             pair: self.pair_sets[&t.map_id][t.pair],
+            avoid,
             model_key: src.key_of(t),
-            tie: recording_tie(t, src.fp_of(t), sc.navigation.record_rollouts),
+        }
+    }
+
+    /// What a recording of trial `t` needs.
+    fn record_job<'b>(
+        &'b self,
+        n: &NavigationConfig,
+        t: &'b Trial,
+        src: &'b Sources,
+    ) -> RecordJob<'b> {
+        RecordJob {
+            task: self.task(n, t, src),
+            tie: recording_tie(t, src.fp_of(t), n.record_rollouts),
         }
     }
 }
@@ -619,7 +651,7 @@ fn recordings_to_make(
 /// record is traced and recorded as it runs (tracing only observes). Returns the new results by
 /// index and the physics steps they took.
 fn run_todo(
-    sc: &Scenario,
+    drive: &Drive,
     out: &Path,
     (all, todo): (&[Trial], &[usize]),
     (to_record, recorder): (&[Trial], Option<&dyn TrialRecorder>),
@@ -627,35 +659,26 @@ fn run_todo(
     src: &Sources,
     progress: &dyn Progress,
 ) -> Result<(Vec<(usize, TrialResult)>, u64)> {
-    let n = &sc.navigation;
+    let n = drive.navigation;
     progress.begin("trials", todo.len() as u64);
     let fresh: Vec<(usize, TrialResult, u64)> = todo
         .par_iter()
         .map(|&i| -> Result<(usize, TrialResult, u64)> {
             let t = &all[i];
-            let pair = world.pair_sets[&t.map_id][t.pair];
             let record = to_record.iter().position(|r| r == t);
             let trace = if record.is_some() {
                 n.record_rollouts
             } else {
                 0
             };
-            let (r, traces) = run_trial(
-                sc,
-                &world.terrains[&t.map_id],
-                world.cvar_map(&n.alphas, src.source_of(t), t),
-                t,
-                pair,
-                src.key_of(t),
-                trace,
-            );
+            let (r, traces) = run_trial(drive, &world.task(n, t, src), trace);
             save_trial(&trial_path(out, t), &r, src.fp_of(t))?;
             if let (Some(k), Some(rec)) = (record, recorder) {
-                let job = world.record_job(sc, &to_record[k], src);
-                write_job(sc, out, &job, &r, &traces, rec)?;
+                let job = world.record_job(n, &to_record[k], src);
+                write_job(n, out, &job, &r, &traces, rec)?;
             }
             progress.advance("trials", 1);
-            let steps = (r.duration_s as f64 / sc.sim.dt_s).round() as u64;
+            let steps = (r.duration_s as f64 / drive.sim.dt_s).round() as u64;
             Ok((i, r, steps))
         })
         .collect::<Result<_>>()?;
@@ -666,36 +689,24 @@ fn run_todo(
 
 /// One trial to record: everything its re-run needs.
 struct RecordJob<'a> {
-    trial: &'a Trial,
-    terrain: &'a Map,
-    cmap: &'a CvarMap,
-    pair: Pair,
-    model_key: &'a str,
+    task: TrialTask<'a>,
     tie: u64,
 }
 
 /// Runs each job's trial again with tracing, checks it against its stored result (a trial is
 /// deterministic), and writes its recording.
 fn record_trials(
-    sc: &Scenario,
+    drive: &Drive,
     out: &Path,
     jobs: &[RecordJob<'_>],
     results: &[TrialResult],
     recorder: &dyn TrialRecorder,
 ) -> Result<()> {
-    let n = &sc.navigation;
+    let n = drive.navigation;
     jobs.par_iter()
         .map(|j| -> Result<()> {
-            let t = j.trial;
-            let (r, traces) = run_trial(
-                sc,
-                j.terrain,
-                j.cmap,
-                t,
-                j.pair,
-                j.model_key,
-                n.record_rollouts,
-            );
+            let t = j.task.trial;
+            let (r, traces) = run_trial(drive, &j.task, n.record_rollouts);
             let stored = results.iter().find(|x| x.trial == *t);
             if stored.is_some_and(|s| s.end != r.end || s.log != r.log) {
                 return Err(Error::Internal(format!(
@@ -703,14 +714,14 @@ fn record_trials(
                     t.key()
                 )));
             }
-            write_job(sc, out, j, &r, &traces, recorder)
+            write_job(n, out, j, &r, &traces, recorder)
         })
         .collect()
 }
 
 /// Writes job `j`'s recording (at [`recording_path`]) from its trial's result and traces.
 fn write_job(
-    sc: &Scenario,
+    n: &NavigationConfig,
     out: &Path,
     j: &RecordJob<'_>,
     r: &TrialResult,
@@ -718,14 +729,14 @@ fn write_job(
     recorder: &dyn TrialRecorder,
 ) -> Result<()> {
     let rec = Recording {
-        terrain: j.terrain,
-        cmap: j.cmap,
+        terrain: j.task.terrain,
+        cmap: j.task.cmap,
         result: r,
         traces,
-        goal_radius_m: sc.navigation.goal_radius_m,
+        goal_radius_m: n.goal_radius_m,
         tie: j.tie,
     };
-    recorder.record(&recording_path(out, j.trial), &rec)
+    recorder.record(&recording_path(out, j.task.trial), &rec)
 }
 
 /// What a trial's recording shows.
@@ -770,7 +781,8 @@ mod tests {
         let sc = scenario("");
         let map = Map::flat(4, Split::Test, 251, 251, 0.2); // 50 m
         let layout = FeatureLayout::new(&sc.dataset, &sc.vehicle);
-        let p = pairs(&sc, &map, &layout, 0.05).unwrap();
+        let drive = Drive::of(&sc);
+        let p = pairs(&drive, &map, &layout, 0.05).unwrap();
         assert_eq!(p.len(), 10);
         for q in &p {
             let d = (q.goal[0] - q.start[0]).hypot(q.goal[1] - q.start[1]);
@@ -779,15 +791,17 @@ mod tests {
                 assert!(v.iter().all(|&c| (5.0..=45.0).contains(&c)), "{v:?}");
             }
         }
-        assert_eq!(p, pairs(&sc, &map, &layout, 0.05).unwrap());
+        assert_eq!(p, pairs(&drive, &map, &layout, 0.05).unwrap());
         let other = Map {
             id: 5,
             ..map.clone()
         };
-        assert_ne!(p, pairs(&sc, &other, &layout, 0.05).unwrap());
+        assert_ne!(p, pairs(&drive, &other, &layout, 0.05).unwrap());
         // A map too small for 40 m pairs is a clear configuration error.
         let small = Map::flat(4, Split::Test, 101, 101, 0.2); // 20 m
-        let e = pairs(&sc, &small, &layout, 0.05).unwrap_err().to_string();
+        let e = pairs(&drive, &small, &layout, 0.05)
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("navigation.pair_distance_m"), "{e}");
         // Ends avoid rough ground: 1 m blocks of 0.3 m everywhere except a band y = 20..30 m.
         let mut rough = map.clone();
@@ -800,7 +814,7 @@ mod tests {
                 }
             }
         }
-        for q in pairs(&sc, &rough, &layout, 0.05).unwrap() {
+        for q in pairs(&drive, &rough, &layout, 0.05).unwrap() {
             for v in [q.start, q.goal] {
                 assert!(
                     (20.0..=30.0).contains(&v[1]),
@@ -825,8 +839,17 @@ mod tests {
             map_id: 0,
             pair: 0,
         };
-        let (a, traces) = run_trial(&sc, &terrain, &cmap, &t, pair, "physics-prior", 4);
-        let (b, _) = run_trial(&sc, &terrain, &cmap, &t, pair, "physics-prior", 0);
+        let task = TrialTask {
+            trial: &t,
+            terrain: &terrain,
+            cmap: &cmap,
+            pair,
+            avoid: false,
+            model_key: "physics-prior",
+        };
+        let drive = Drive::of(&sc);
+        let (a, traces) = run_trial(&drive, &task, 4);
+        let (b, _) = run_trial(&drive, &task, 0);
         assert_eq!(a, b, "tracing or a second run changed the trial");
         assert_eq!(a.end, EndReason::Goal, "{a:?}");
         assert!(a.final_distance_m <= 2.0 + 0.1);
@@ -847,7 +870,7 @@ mod tests {
             pair: 1,
             ..t.clone()
         };
-        let (c, _) = run_trial(&sc, &terrain, &cmap, &t2, pair, "physics-prior", 0);
+        let (c, _) = run_trial(&drive, &TrialTask { trial: &t2, ..task }, 0);
         assert_ne!(a.log, c.log);
 
         let dir = tempfile::tempdir().unwrap();
