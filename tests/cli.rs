@@ -236,6 +236,33 @@ fn rerun_recording_is_written() {
         "recording is only {} bytes",
         bytes.len()
     );
+    // Rerun's own decoder (the one its viewer loads files with) reads the footer-less file to
+    // its end: the recording's info first, then one chunk per entity.
+    use re_sdk::external::re_log_types::LogMsg;
+    let msgs: Vec<LogMsg> = re_log_encoding::DecoderApp::decode_eager(bytes.as_slice())
+        .expect("an RRD stream")
+        .collect::<Result<_, _>>()
+        .expect("every message decodes");
+    assert!(
+        matches!(msgs.first(), Some(LogMsg::SetStoreInfo(_))),
+        "{msgs:?}"
+    );
+    let chunks = msgs
+        .iter()
+        .filter(|m| matches!(m, LogMsg::ArrowMsg(..)))
+        .count();
+    assert!(chunks >= 3 + 9, "{chunks} chunks");
+    assert!(msgs.iter().all(|m| m.store_id() == msgs[0].store_id()));
+    // A damaged file is refused by the same decoder: the check above can fail.
+    let mut bad = bytes.clone();
+    let mid = bad.len() / 2;
+    bad.truncate(mid);
+    let read = re_log_encoding::DecoderApp::decode_eager(bad.as_slice())
+        .map(|it| it.collect::<Result<Vec<LogMsg>, _>>());
+    assert!(
+        !matches!(read, Ok(Ok(ref m)) if m.len() == msgs.len()),
+        "a truncated recording decoded whole"
+    );
 }
 
 fn learn(out: &Path, threads: usize) -> Output {
