@@ -11,9 +11,10 @@ one-line message for bad input.
 - ``physics_prior(prior_inputs, scenario, limits=None)``: the physics prior's PMFs
   ``[..., 4, B]`` of the dataset's ``prior_inputs`` ``[..., 18]``.
 - ``features(scenario, map_id, poses)``: the features of a map at poses ``[n, 3]``.
-- ``navigation_pairs(scenario, map_id, tau_m)`` and ``navigate(scenario, map_id, start, goal,
-  alpha, method="Physics prior", pair=0, limits=None)``: the navigation stage's start-goal
-  pairs and one of its closed-loop MPPI trials on a prior's CVaR map.
+- ``navigation_pairs(scenario, map_id, tau_m)``, ``cvar_map(scenario, map_id, alpha, method,
+  out=None, limits=None)`` and ``navigate(scenario, map_id, start, goal, alpha, method, pair=0,
+  limits=None, out=None)``: the navigation stage's start-goal pairs, a method's CVaR map and one
+  of its closed-loop MPPI trials (a learned method's from a run folder ``out``).
 - ``run(stage, scenario, out=None, threads=None, shard=None)``: a stage of the command line.
 - ``TerrainEnv``: the simulator as a Gymnasium environment, registered as
   ``pietra/RockMap-v0`` and ``pietra/Arena-v0`` (``pietra.env``).
@@ -46,6 +47,7 @@ __all__ = [
     "fitted_limits",
     "features",
     "navigation_pairs",
+    "cvar_map",
     "navigate",
     "run",
 ]
@@ -113,6 +115,29 @@ def navigation_pairs(scenario: str, map_id: int, tau_m: float) -> np.ndarray:
     return _pietra.navigation_pairs(str(scenario), int(map_id), float(tau_m))
 
 
+def cvar_map(
+    scenario: str,
+    map_id: int,
+    alpha: float,
+    method: str = "Physics prior",
+    out: Optional[str] = None,
+    limits: Optional[dict] = None,
+) -> dict:
+    """The CVaR map of a navigation method on map ``map_id`` at risk level ``alpha``.
+
+    With ``out`` (a run folder of the scenario) any of its navigation methods (``"PIETRA"``,
+    ``"EVORA"``, a user model's name, ...), built as ``pietra navigate`` builds it there (the
+    run's map, fitted prior and selected models); without, ``"Physics prior"`` (``limits``
+    replacing its numbers) or ``"Uniform prior"``. Returns ``values`` ``[ny, nx, n_yaw, 4]``
+    float32 (CVaR of psi1, psi2, abs roll, abs pitch; angles in rad), ``ood`` ``[ny, nx,
+    n_yaw]`` bool, ``cell_m`` and ``avoid`` (whether the method's planner avoids OOD cells).
+    """
+    return _pietra.cvar_map(
+        str(scenario), int(map_id), float(alpha), str(method),
+        None if out is None else str(out), limits,
+    )
+
+
 def navigate(
     scenario: str,
     map_id: int,
@@ -122,22 +147,24 @@ def navigate(
     method: str = "Physics prior",
     pair: int = 0,
     limits: Optional[dict] = None,
+    out: Optional[str] = None,
 ) -> dict:
-    """One closed-loop trial of the navigation stage, planned on a prior's CVaR map.
+    """One closed-loop trial of the navigation stage.
 
     MPPI drives the car from ``start`` to ``goal`` (x, y in m) on map ``map_id`` with the CVaR
-    map of ``method`` (``"Physics prior"`` or ``"Uniform prior"``) at risk level ``alpha``;
-    ``pair`` picks the planner's noise stream as the stage's pair index does, and ``limits``
-    replaces the prior's numbers (``fitted_limits(out)``: a run's fitted ones). Returns
-    ``end``, ``success``, ``duration_s``, ``path_length_m``, ``max_roll_deg``,
-    ``max_pitch_deg``, ``final_distance_m`` and ``log`` ``[steps, 10]`` (t, x, y, z, roll,
+    map of ``method`` at risk level ``alpha`` (``cvar_map``'s: with a run folder ``out`` any of
+    the scenario's navigation methods, without it a prior with ``limits``); ``pair`` picks the
+    planner's noise stream as the stage's pair index does. Returns ``end``, ``success``,
+    ``duration_s``, ``path_length_m``, ``max_roll_deg``, ``max_pitch_deg``,
+    ``final_distance_m``, ``ood_fraction`` and ``log`` ``[steps, 10]`` (t, x, y, z, roll,
     pitch, yaw, speed, commanded speed, commanded steering), as the stage's trial of the same
     map, pair, alpha and method.
     """
     sx, sy = (float(v) for v in start)
     gx, gy = (float(v) for v in goal)
     return _pietra.navigate(
-        str(scenario), int(map_id), (sx, sy), (gx, gy), float(alpha), str(method), int(pair), limits
+        str(scenario), int(map_id), (sx, sy), (gx, gy), float(alpha), str(method), int(pair),
+        limits, None if out is None else str(out),
     )
 
 

@@ -275,6 +275,7 @@ fn _pietra(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(env::features, m)?)?;
     m.add_function(wrap_pyfunction!(nav::navigation_pairs, m)?)?;
     m.add_function(wrap_pyfunction!(nav::navigate, m)?)?;
+    m.add_function(wrap_pyfunction!(nav::cvar_map, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }

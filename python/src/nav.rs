@@ -1,19 +1,25 @@
-//! Closed-loop navigation from Python: the navigation stage's seeded start-goal pairs and one
-//! MPPI trial planned on a prior's CVaR map, on the library's typed parts
-//! (`bench::navigation::{Drive, TrialTask, pairs, run_trial}`, `plan::cvar_maps`), so a trial
-//! run here is the stage's trial of the same map, pair, risk level and method.
+//! Closed-loop navigation from Python: the navigation stage's seeded start-goal pairs, a
+//! method's CVaR map and one MPPI trial planned on it, on the library's typed parts
+//! (`bench::navigation::{Drive, TrialTask, pairs, run_trial, method_cvar_maps}`,
+//! `plan::cvar_maps`), so a trial run here is the stage's trial of the same map, pair, risk
+//! level and method.
 
 use std::collections::HashMap;
+use std::path::Path;
 
-use numpy::ndarray::{Array2, Array3};
+use numpy::ndarray::{Array2, Array3, Array4};
 use numpy::{IntoPyArray, PyArray2, PyArray3};
+use pyo3::exceptions::PyRuntimeError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use pietra::bench::navigation::{Drive, Pair, Trial, TrialTask, pairs, run_trial};
-use pietra::dataset::FeatureLayout;
-use pietra::plan::{MapModel, cvar_maps};
+use pietra::bench::navigation::{
+    Drive, Pair, Trial, TrialResult, TrialTask, method_cvar_maps, pairs, run_trial,
+};
+use pietra::dataset::{Dataset, FeatureLayout, load_map};
+use pietra::plan::{CvarMap, MapModel, cvar_maps};
 use pietra::prior::{ParamBins, PhysicsPrior};
+use pietra::terrain::Map;
 
 use super::{prior_config, py_err, value_error};
 
@@ -45,7 +51,7 @@ pub fn navigation_pairs<'py>(
         .flat_map(|p| [p.start, p.goal].into_iter().flatten())
         .collect();
     let a = Array3::from_shape_vec((found.len(), 2, 2), flat)
-        .map_err(|e| pyo3::exceptions::PyRuntimeError::new_err(e.to_string()))?;
+        .map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
     Ok(a.into_pyarray(py))
 }
 
@@ -57,15 +63,111 @@ fn point(what: &str, p: (f64, f64)) -> PyResult<[f64; 2]> {
     Ok([p.0, p.1])
 }
 
-/// One closed-loop trial of the navigation stage on map `map_id` of the scenario file
-/// `scenario`: MPPI drives from `start` to `goal` (x, y in m) on the CVaR map at risk level
-/// `alpha` of `method`, "Physics prior" (with `limits` replacing any of the prior's four
-/// numbers, e.g. a run's fitted ones) or "Uniform prior"; `pair` picks the planner's noise
-/// stream as the stage's pair index does. Returns the trial's ending, its measures and its log
-/// `[steps, 10]` (`PlanStep::COLUMNS`: t, x, y, z, roll, pitch, yaw, speed, commanded speed,
-/// commanded steering).
+/// The terrain of map `map_id` and the CVaR map of `method` there at `alpha`, and whether the
+/// method avoids OOD cells: with `out` (a run folder of `sc`) as the navigation stage builds it
+/// from that run's map, fitted prior and selected models, any of the scenario's navigation
+/// methods; without, the physics or uniform prior of the scenario with `limits`.
+fn method_map(
+    sc: &pietra::Scenario,
+    map_id: usize,
+    alpha: f64,
+    method: &str,
+    out: Option<&str>,
+    limits: Option<HashMap<String, f64>>,
+) -> PyResult<(Map, CvarMap, bool)> {
+    if !(alpha > 0.0 && alpha <= 1.0) {
+        return Err(value_error(format!("alpha must be in (0, 1], got {alpha}")));
+    }
+    if let Some(out) = out {
+        if limits.is_some() {
+            return Err(value_error(
+                "limits: not with out (a run's navigation uses the prior fitted there)".into(),
+            ));
+        }
+        let out = Path::new(out);
+        let d = Dataset::load(out, Some(sc.data_fingerprint())).map_err(py_err)?;
+        let terrain = load_map(out, map_id, Some(d.index.fingerprint)).map_err(py_err)?;
+        let (mut maps, avoid) =
+            method_cvar_maps(sc, out, &d, method, &terrain, &[alpha]).map_err(py_err)?;
+        return Ok((terrain, maps.remove(0), avoid));
+    }
+    let uniform = match method {
+        "Physics prior" => false,
+        "Uniform prior" => true,
+        _ => {
+            return Err(value_error(format!(
+                "method \"{method}\" needs out, the run folder whose models it plans with (without one: \"Physics prior\" or \"Uniform prior\")"
+            )));
+        }
+    };
+    let phys = PhysicsPrior::new(
+        &prior_config(sc, limits)?,
+        ParamBins::from_config(&sc.dataset),
+    );
+    let layout = FeatureLayout::new(&sc.dataset, &sc.vehicle);
+    let terrain = pietra::dataset::scenario_map(sc, map_id).map_err(py_err)?;
+    let identity = (vec![0.0f32; layout.len()], vec![1.0f32; layout.len()]);
+    let model = MapModel {
+        trained: None,
+        uniform,
+        norm: &identity,
+        ood_log_q: None,
+    };
+    let n = &sc.navigation;
+    let a = [alpha as f32];
+    let cmap = cvar_maps(
+        &terrain,
+        &model,
+        &layout,
+        &sc.vehicle,
+        &phys,
+        n.cell_m,
+        n.n_yaw,
+        &a,
+    );
+    Ok((terrain, cmap.into_iter().next().expect("one alpha"), false))
+}
+
+/// The CVaR map of navigation method `method` on map `map_id` of the scenario file `scenario`
+/// at risk level `alpha`: with `out` (a run folder) any of the scenario's navigation methods,
+/// as `pietra navigate` builds it there; without, the physics prior (with `limits`) or the
+/// uniform prior. Returns `values` `[ny, nx, n_yaw, 4]` (CVaR of psi1, psi2, |roll|, |pitch|;
+/// radians for the angles), `ood` `[ny, nx, n_yaw]`, `cell_m` and `avoid` (whether the method's
+/// planner avoids OOD cells).
 #[pyfunction]
-#[pyo3(signature = (scenario, map_id, start, goal, alpha, method = "Physics prior", pair = 0, limits = None))]
+#[pyo3(signature = (scenario, map_id, alpha, method = "Physics prior", out = None, limits = None))]
+pub fn cvar_map<'py>(
+    py: Python<'py>,
+    scenario: &str,
+    map_id: usize,
+    alpha: f64,
+    method: &str,
+    out: Option<&str>,
+    limits: Option<HashMap<String, f64>>,
+) -> PyResult<Bound<'py, PyDict>> {
+    let sc = super::env::load_scenario(Some(scenario), false)?;
+    let (_, m, avoid) = py.detach(|| method_map(&sc, map_id, alpha, method, out, limits))?;
+    let (ny, nx, k) = (m.ny, m.nx, m.n_yaw);
+    let shape_err = |e: numpy::ndarray::ShapeError| PyRuntimeError::new_err(e.to_string());
+    let values = Array4::from_shape_vec((ny, nx, k, 4), m.values).map_err(shape_err)?;
+    let ood = Array3::from_shape_vec((ny, nx, k), m.ood.iter().map(|&o| o != 0).collect())
+        .map_err(shape_err)?;
+    let d = PyDict::new(py);
+    d.set_item("values", values.into_pyarray(py))?;
+    d.set_item("ood", ood.into_pyarray(py))?;
+    d.set_item("cell_m", m.cell_m)?;
+    d.set_item("avoid", avoid)?;
+    Ok(d)
+}
+
+/// One closed-loop trial of the navigation stage on map `map_id` of the scenario file
+/// `scenario`: MPPI drives from `start` to `goal` (x, y in m) on the CVaR map of `method` at
+/// risk level `alpha` ([`cvar_map`]'s: with `out` any navigation method of the run, without it
+/// a prior); `pair` picks the planner's noise stream as the stage's pair index does. Returns the
+/// trial's ending, its measures and its log `[steps, 10]` (`PlanStep::COLUMNS`: t, x, y, z,
+/// roll, pitch, yaw, speed, commanded speed, commanded steering).
+#[pyfunction]
+#[pyo3(signature = (scenario, map_id, start, goal, alpha, method = "Physics prior", pair = 0, limits = None, out = None))]
 #[allow(clippy::too_many_arguments)]
 pub fn navigate<'py>(
     py: Python<'py>,
@@ -77,50 +179,15 @@ pub fn navigate<'py>(
     method: &str,
     pair: usize,
     limits: Option<HashMap<String, f64>>,
+    out: Option<&str>,
 ) -> PyResult<Bound<'py, PyDict>> {
-    let uniform = match method {
-        "Physics prior" => false,
-        "Uniform prior" => true,
-        _ => {
-            return Err(value_error(format!(
-                "method must be \"Physics prior\" or \"Uniform prior\" (a learned method's maps come from `pietra navigate`), got \"{method}\""
-            )));
-        }
-    };
-    if !(alpha > 0.0 && alpha <= 1.0) {
-        return Err(value_error(format!("alpha must be in (0, 1], got {alpha}")));
-    }
     let pair_pts = Pair {
         start: point("start", start)?,
         goal: point("goal", goal)?,
     };
     let sc = super::env::load_scenario(Some(scenario), false)?;
-    let phys = PhysicsPrior::new(
-        &prior_config(&sc, limits)?,
-        ParamBins::from_config(&sc.dataset),
-    );
-    let layout = FeatureLayout::new(&sc.dataset, &sc.vehicle);
-    let result = py.detach(|| -> pietra::Result<_> {
-        let terrain = pietra::dataset::scenario_map(&sc, map_id)?;
-        let n = &sc.navigation;
-        let identity = (vec![0.0f32; layout.len()], vec![1.0f32; layout.len()]);
-        let model = MapModel {
-            trained: None,
-            uniform,
-            norm: &identity,
-            ood_log_q: None,
-        };
-        let cmap = cvar_maps(
-            &terrain,
-            &model,
-            &layout,
-            &sc.vehicle,
-            &phys,
-            n.cell_m,
-            n.n_yaw,
-            &[alpha as f32],
-        )
-        .remove(0);
+    let r = py.detach(|| -> PyResult<TrialResult> {
+        let (terrain, cmap, avoid) = method_map(&sc, map_id, alpha, method, out, limits)?;
         let trial = Trial {
             method: method.to_string(),
             alpha,
@@ -132,19 +199,14 @@ pub fn navigate<'py>(
             terrain: &terrain,
             cmap: &cmap,
             pair: pair_pts,
-            avoid: false,
-            model_key: if uniform {
-                "uniform-prior"
-            } else {
-                "physics-prior"
-            },
+            avoid,
+            model_key: method,
         };
         Ok(run_trial(&Drive::of(&sc), &task, 0).0)
-    });
-    let r = result.map_err(py_err)?;
+    })?;
     let rows: Vec<f32> = r.log.iter().flat_map(|s| s.values()).collect();
     let log = Array2::from_shape_vec((r.log.len(), 10), rows)
-        .map_err(|e| pyo3::exceptions::PyRuntimeError::new_err(e.to_string()))?;
+        .map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
     let d = PyDict::new(py);
     d.set_item("end", r.end.name())?;
     d.set_item("success", r.success())?;
@@ -153,6 +215,7 @@ pub fn navigate<'py>(
     d.set_item("max_roll_deg", r.max_roll_deg)?;
     d.set_item("max_pitch_deg", r.max_pitch_deg)?;
     d.set_item("final_distance_m", r.final_distance_m)?;
+    d.set_item("ood_fraction", r.ood_fraction)?;
     let log: Bound<'py, PyArray2<f32>> = log.into_pyarray(py);
     d.set_item("log", log)?;
     Ok(d)

@@ -1,9 +1,8 @@
-"""Navigation from Python against the navigation stage: the seeded pairs and a prior's
-closed-loop trial equal the stage's trials of the same map, pair, alpha and method."""
+"""Navigation from Python against the navigation stage: the seeded pairs, every method's CVaR
+map and closed-loop trial equal the stage's of the same map, pair, alpha and method."""
 
 import csv
 import json
-import pathlib
 import shutil
 
 import numpy as np
@@ -13,63 +12,89 @@ import pietra
 
 from conftest import SMOKE
 
-PRIORS = ["Physics prior", "Uniform prior"]
+PRIORS = ("Physics prior", "Uniform prior")
 
 
 @pytest.fixture(scope="module")
-def prior_nav(smoke_run, tmp_path_factory):
-    """The smoke run's navigation stage with the two priors as its methods, on a copy."""
-    base = tmp_path_factory.mktemp("nav")
-    out = base / "run"
+def nav_run(smoke_run, tmp_path_factory):
+    """The smoke run's navigation stage (every default method), on a copy of the run."""
+    out = tmp_path_factory.mktemp("nav") / "run"
     shutil.copytree(smoke_run, out)
-    text = pathlib.Path(SMOKE).read_text()
-    assert "[navigation]\n" in text
-    methods = ", ".join(f'"{m}"' for m in PRIORS)
-    scenario = base / "nav.toml"
-    scenario.write_text(text.replace("[navigation]\n", f"[navigation]\nmethods = [{methods}]\n", 1))
-    pietra.run("navigate", str(scenario), str(out))
-    return str(scenario), out
+    pietra.run("navigate", SMOKE, str(out))
+    return out
 
 
-def test_navigate_is_the_stages_trial(prior_nav):
-    scenario, out = prior_nav
+def rows(path):
+    with open(path, newline="") as f:
+        return list(csv.DictReader(f))
+
+
+def same_as_printed(value, printed):
+    digits = len(printed.split(".")[1]) if "." in printed else 0
+    return f"{value:.{digits}f}" == printed
+
+
+def test_navigate_is_the_stages_trial_for_every_method(nav_run):
+    out = nav_run
     tau = json.loads((out / "dataset" / "index.json").read_text())["tau_unevenness_m"]
     limits = pietra.fitted_limits(out)
-    with open(out / "navigation" / "trials.csv", newline="") as f:
-        rows = list(csv.DictReader(f))
-    assert sorted(r["method"] for r in rows) == PRIORS
-    for row in rows:
-        m, k, alpha = int(row["map"]), int(row["pair"]), float(row["alpha"])
-        pairs = pietra.navigation_pairs(scenario, m, tau)
-        assert pairs.shape[1:] == (2, 2)
-        start, goal = pairs[k]
+    trials = rows(out / "navigation" / "trials.csv")
+    assert {"PIETRA", "EVORA", "Physics prior"} <= {r["method"] for r in trials}
+    for row in trials:
+        m, k, alpha, method = int(row["map"]), int(row["pair"]), float(row["alpha"]), row["method"]
+        start, goal = pietra.navigation_pairs(SMOKE, m, tau)[k]
         for got, col in zip([*start, *goal], ("start_x_m", "start_y_m", "goal_x_m", "goal_y_m")):
-            assert f"{got:.3f}" == row[col], col
-        r = pietra.navigate(scenario, m, start, goal, alpha, row["method"], k, limits)
-        assert r["end"] == row["end"] and r["success"] == (row["success"] == "1")
-        for col in ("duration_s", "path_length_m", "max_roll_deg", "final_distance_m"):
-            digits = len(row[col].split(".")[1])
-            assert f"{r[col]:.{digits}f}" == row[col], col
-        stem = row["method"].replace(" ", "-")
+            assert same_as_printed(got, row[col]), col
+        runs = [pietra.navigate(SMOKE, m, start, goal, alpha, method, k, out=str(out))]
+        if method in PRIORS:  # a prior needs no run: the scenario's prior with the fitted limits
+            runs.append(pietra.navigate(SMOKE, m, start, goal, alpha, method, k, limits))
+        stem = method.replace(" ", "-").replace("+", "-")
         log = np.loadtxt(
             out / "navigation" / "logs" / f"{stem}_a{row['alpha']}_m{m:03}_p{k:02}.csv",
             delimiter=",",
             skiprows=1,
             ndmin=2,
         )
-        assert r["log"].shape == log.shape
-        assert np.array_equal(np.round(r["log"].astype(np.float64), 4), log)
+        for r in runs:
+            assert r["end"] == row["end"] and r["success"] == (row["success"] == "1"), method
+            for col in ("duration_s", "path_length_m", "max_roll_deg", "final_distance_m",
+                        "ood_fraction"):
+                assert same_as_printed(r[col], row[col]), (method, col)
+            assert r["log"].shape == log.shape
+            assert np.array_equal(np.round(r["log"].astype(np.float64), 4), log), method
 
 
-def test_navigation_bad_input_raises_value_error(prior_nav):
-    scenario, _ = prior_nav
+def test_cvar_maps_are_the_stages(nav_run):
+    out = nav_run
+    limit = 30.0  # the smoke scenario's navigation.attitude_limit_deg (the default)
+    for row in rows(out / "navigation" / "cvar_maps.csv"):
+        m, alpha, method = int(row["map"]), float(row["alpha"]), row["source"]
+        c = pietra.cvar_map(SMOKE, m, alpha, method, out=str(out))
+        v = c["values"].astype(np.float64).reshape(-1, 4)
+        mean = v.mean(axis=0)
+        mean[2:] = np.degrees(mean[2:])
+        for got, col, tol in zip(mean, ("mean_cvar_psi1", "mean_cvar_psi2", "mean_cvar_roll_deg",
+                                        "mean_cvar_pitch_deg"), (5e-5, 5e-5, 5e-4, 5e-4)):
+            assert abs(got - float(row[col])) <= tol + 1e-9, (method, col)
+        v32, lim = c["values"].reshape(-1, 4), np.float32(np.radians(limit))
+        over = np.mean((v32[:, 2] > lim) | (v32[:, 3] > lim))
+        assert abs(over - float(row["frac_over_attitude_limit"])) <= 5e-5 + 1e-9, method
+        assert abs(c["ood"].mean() - float(row["frac_ood"])) <= 5e-5 + 1e-9, method
+        assert c["avoid"] == (method == "EVORA")
+
+
+def test_navigation_bad_input_raises_value_error(nav_run):
+    out = str(nav_run)
     calls = [
-        (lambda: pietra.navigate(scenario, 2, (5, 5), (15, 15), 0.4, "PIETRA"), "Physics prior"),
-        (lambda: pietra.navigate(scenario, 2, (5, 5), (15, 15), 1.5), "alpha"),
-        (lambda: pietra.navigate(scenario, 2, (np.nan, 5), (15, 15), 0.4), "start"),
-        (lambda: pietra.navigate(scenario, 99, (5, 5), (15, 15), 0.4), "map 99"),
-        (lambda: pietra.navigation_pairs(scenario, 2, -1.0), "tau_m"),
-        (lambda: pietra.navigation_pairs(scenario, 99, 0.05), "map 99"),
+        (lambda: pietra.navigate(SMOKE, 2, (5, 5), (15, 15), 0.4, "PIETRA"), "needs out"),
+        (lambda: pietra.navigate(SMOKE, 2, (5, 5), (15, 15), 0.4, "Magic", out=out), "Magic"),
+        (lambda: pietra.navigate(SMOKE, 2, (5, 5), (15, 15), 1.5), "alpha"),
+        (lambda: pietra.navigate(SMOKE, 2, (np.nan, 5), (15, 15), 0.4), "start"),
+        (lambda: pietra.navigate(SMOKE, 99, (5, 5), (15, 15), 0.4), "map 99"),
+        (lambda: pietra.cvar_map(SMOKE, 2, 0.4, out=out, limits={"w_unif": 0.1}), "limits"),
+        (lambda: pietra.cvar_map(SMOKE, 2, 0.4, "PIETRA", out="/nonexistent/run"), "index.json"),
+        (lambda: pietra.navigation_pairs(SMOKE, 2, -1.0), "tau_m"),
+        (lambda: pietra.navigation_pairs(SMOKE, 99, 0.05), "map 99"),
     ]
     for call, needle in calls:
         with pytest.raises(ValueError) as e:

@@ -113,21 +113,7 @@ fn source_keys(
     };
     let mut keys: BTreeMap<Source, String> = BTreeMap::new();
     for &s in &sources {
-        let key = match s {
-            Source::Physics => "physics-prior".to_string(),
-            Source::Uniform => "uniform-prior".to_string(),
-            Source::User(i) => format!("onnx:{}", sc.models[i].name),
-            Source::Model(m) => runs.get(&m).cloned().ok_or_else(|| {
-                Error::bad_input(
-                    out.join("learning").join("runs.csv"),
-                    format!(
-                        "has no run of {} (navigation.methods needs it: add it to learning.methods)",
-                        m.name()
-                    ),
-                )
-            })?,
-        };
-        keys.insert(s, key);
+        keys.insert(s, source_key(sc, out, &runs, s)?);
     }
     // Each source's files are tied to its model's content: the model file's checksum (which
     // also verifies it) enters the fingerprint of its CVaR maps and trials.
@@ -148,6 +134,62 @@ fn source_keys(
         fps.insert(s, fp ^ sum.rotate_left(29));
     }
     Ok((sources, keys, fps))
+}
+
+/// The model key of source `s`: a learned method's selected run in `runs`
+/// ([`selected_runs`] of `out`), a user model's name, or a prior's name.
+fn source_key(
+    sc: &Scenario,
+    out: &Path,
+    runs: &BTreeMap<Method, String>,
+    s: Source,
+) -> Result<String> {
+    Ok(match s {
+        Source::Physics => "physics-prior".to_string(),
+        Source::Uniform => "uniform-prior".to_string(),
+        Source::User(i) => format!("onnx:{}", sc.models[i].name),
+        Source::Model(m) => runs.get(&m).cloned().ok_or_else(|| {
+            Error::bad_input(
+                out.join("learning").join("runs.csv"),
+                format!(
+                    "has no run of {} (navigation.methods needs it: add it to learning.methods)",
+                    m.name()
+                ),
+            )
+        })?,
+    })
+}
+
+/// The CVaR maps of navigation method `method` (a built-in one or a user model's `NAME` /
+/// `NAME+avoid`) on `terrain` at each of `alphas`, built as the stage builds them from the run
+/// folder `out` (its dataset `d`, its fitted physics prior and selected models), and whether
+/// the method avoids OOD cells. Nothing is cached or written.
+pub fn method_cvar_maps(
+    sc: &Scenario,
+    out: &Path,
+    d: &Dataset,
+    method: &str,
+    terrain: &Map,
+    alphas: &[f64],
+) -> Result<(Vec<CvarMap>, bool)> {
+    let (source, avoid) = nav_source(&sc.models, method).ok_or_else(|| {
+        Error::bad_input(
+            &sc.source,
+            format!("\"{method}\" is not one of the scenario's navigation methods"),
+        )
+    })?;
+    let prior = fit_prior(sc, d)?.prior;
+    let learn_fp = learning::fingerprint_with(&sc.learning, d, &prior);
+    let runs = match source {
+        Source::Model(_) => selected_runs(out)?,
+        _ => BTreeMap::new(),
+    };
+    let keys = BTreeMap::from([(source, source_key(sc, out, &runs, source)?)]);
+    let phys = PhysicsPrior::new(&prior, ParamBins::from_config(&sc.dataset));
+    let need = BTreeSet::from([source]);
+    let builder = SetBuilder::new(sc, out, d, &need, &keys, (&phys, learn_fp))?;
+    let a32: Vec<f32> = alphas.iter().map(|&a| a as f32).collect();
+    Ok((builder.build(source, terrain, &a32)?.maps, avoid))
 }
 
 /// Every (source, map) CVaR map set: the cached file when it verifies, else built from the
