@@ -7,8 +7,10 @@
 use std::fmt::Write as _;
 use std::path::Path;
 
+use crate::bench::learning::selected_points;
 use crate::config::Scenario;
 use crate::error::Result;
+use crate::method::Method;
 use crate::storage::{CsvFile, write_atomic};
 
 /// The heading of the page's last section, the only one that depends on the machine and the
@@ -153,6 +155,57 @@ fn prior_section(dir: &Path, sc: &Scenario) -> Result<String> {
             ],
             |r| r[2] != "ood",
         )?);
+    }
+    Ok(s)
+}
+
+/// Each method's selected sweep point (the tables' rule, [`selected_points`] on `runs.csv`): its
+/// settings and schedule, its seeds' mean validation EMD2, and its best-validated seed (the one
+/// the navigation benchmark drives with), in the order the methods appear in the file.
+fn selected_section(path: &Path) -> Result<String> {
+    let runs = CsvFile::read(path)?;
+    let c = |name: &str| runs.col(name);
+    let (cl, ck, ce, cv, cs) = (
+        c("lr")?,
+        c("kappa")?,
+        c("w_ent")?,
+        c("val_error")?,
+        c("seed")?,
+    );
+    let csch = c("schedule").ok();
+    let mut points: Vec<(String, Vec<usize>)> = selected_points(&runs)?.into_iter().collect();
+    points.sort_by_key(|(_, rows)| rows[0]);
+    let mut s = String::from(
+        "## Selected points
+
+Each method's sweep point with the lowest mean validation EMD2 over its seeds (`learning/runs.csv`; the tables above are its seeds), and the best-validated seed, which the navigation benchmark drives with. The schedule applies to the evidential methods only.
+
+| method | lr | kappa | entropy weight | schedule | seeds | mean validation EMD2 | best seed |\n|---|---|---|---|---|---|---|---|\n",
+    );
+    for (name, rows) in points {
+        let vals = rows
+            .iter()
+            .map(|&i| runs.num(&runs.rows[i][cv]))
+            .collect::<Result<Vec<f64>>>()?;
+        let mean = vals.iter().sum::<f64>() / vals.len() as f64;
+        // The first seed with the lowest validation error, as the navigation benchmark picks.
+        let best = (0..vals.len()).fold(0, |b, j| if vals[j] < vals[b] { j } else { b });
+        let r = &runs.rows[rows[0]];
+        let evidential = Method::parse(&name).is_some_and(|m| m.evidential());
+        let schedule = match csch {
+            Some(i) if evidential => r[i].as_str(),
+            None if evidential => "joint",
+            _ => "-",
+        };
+        let _ = writeln!(
+            s,
+            "| {name} | {} | {} | {} | {schedule} | {} | {mean:.5} | {} |",
+            r[cl],
+            r[ck],
+            r[ce],
+            rows.len(),
+            runs.rows[rows[best]][cs]
+        );
     }
     Ok(s)
 }
@@ -312,6 +365,10 @@ pub fn write_results_page(sc: &Scenario, out: &Path, machine: &Machine) -> Resul
         page.push_str("\n## Table 2: ablation\n\n");
         page.push_str(&learning_table(&learning.join("table2.csv"), sc)?);
         page.push('\n');
+        if learning.join("runs.csv").exists() {
+            page.push_str(&selected_section(&learning.join("runs.csv"))?);
+            page.push('\n');
+        }
     }
     let nav = out.join("navigation/summary.csv");
     if nav.exists() {
@@ -359,5 +416,26 @@ mod tests {
         );
         assert!(s.contains("| run | 9.000 | generate + learn |\n"), "{s}");
         assert!(!s.contains("| trainings"), "{s}");
+    }
+
+    #[test]
+    fn the_selected_points_are_the_tables_with_their_schedule_and_best_seed() {
+        let t = tempfile::tempdir().unwrap();
+        let path = t.path().join("runs.csv");
+        std::fs::write(
+            &path,
+            "method,lr,kappa,w_ent,seed,val_error,schedule\n\
+             PIETRA,1e-3,0.5,1e-5,0,0.30,joint\nPIETRA,1e-3,0.5,1e-5,1,0.10,joint\n\
+             PIETRA,1e-3,0.5,1e-5,0,0.12,heads_first\nPIETRA,1e-3,0.5,1e-5,1,0.11,heads_first\n\
+             Vanilla,1e-4,0,0,0,0.20,joint\nVanilla,1e-4,0,0,1,0.20,joint\n",
+        )
+        .unwrap();
+        let s = selected_section(&path).unwrap();
+        // PIETRA: heads first has the lower mean (0.115 against 0.2) though joint has the best
+        // single seed; its best seed is 1. Vanilla's tie goes to the first seed; no schedule.
+        let pietra = "| PIETRA | 1e-3 | 0.5 | 1e-5 | heads_first | 2 | 0.11500 | 1 |\n";
+        let vanilla = "| Vanilla | 1e-4 | 0 | 0 | - | 2 | 0.20000 | 0 |\n";
+        assert!(s.contains(pietra) && s.contains(vanilla), "{s}");
+        assert!(s.find(pietra) < s.find(vanilla), "file order: {s}");
     }
 }
