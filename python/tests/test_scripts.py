@@ -1,0 +1,121 @@
+"""The repository's helper scripts on small made-up run folders: `selected_points.py` picks the
+harness's selection and rewrites a scenario's points (a scenario the library then loads), and
+`compare_runs.py` sets two runs' tables side by side."""
+
+import csv
+import shutil
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+import pietra
+
+from conftest import ROOT
+
+SCRIPTS = ROOT / "scripts"
+COLUMNS = ["method", "lr", "kappa", "w_ent", "seed", "val_error", "schedule"]
+
+
+def script(name, *args):
+    return subprocess.run(
+        [sys.executable, str(SCRIPTS / name), *map(str, args)], capture_output=True, text=True
+    )
+
+
+def write_runs(path, points):
+    """runs.csv with 5 seeds per (method, lr, kappa, w_ent, schedule, val_error) point."""
+    with open(path, "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(COLUMNS)
+        for m, lr, k, e, sch, v in points:
+            for seed in range(5):
+                w.writerow([m, lr, k, e, seed, v + 0.001 * (seed - 2), sch])
+
+
+# paper_selected.toml's points and their mean validation errors, each with a worse point beside.
+PAPER_POINTS = [
+    ("PIETRA", "1e-3", "0.5", "1e-5", "joint", 0.19580),
+    ("PIETRA", "1e-3", "0.5", "1e-5", "heads_first", 0.29580),
+    ("EVORA", "1e-3", "0", "1e-3", "joint", 0.09028),
+    ("PI", "1e-4", "0.1", "0e0", "joint", 0.09116),
+    ("PI", "1e-3", "0.1", "0e0", "joint", 0.19116),
+    ("Vanilla", "1e-4", "0", "0e0", "joint", 0.09043),
+    ("UPI", "1e-3", "0.1", "1e-3", "joint", 0.09052),
+    ("PP", "1e-3", "0", "1e-3", "joint", 0.22227),
+]
+
+
+def test_selected_points_rewrites_paper_selected_as_it_is(tmp_path):
+    runs = tmp_path / "runs.csv"
+    write_runs(runs, PAPER_POINTS)
+    target = tmp_path / "paper_selected.toml"
+    shutil.copy(ROOT / "scenarios" / "paper_selected.toml", target)
+    r = script("selected_points.py", runs, "--write", target)
+    assert r.returncode == 0, r.stderr
+    assert target.read_text() == (ROOT / "scenarios" / "paper_selected.toml").read_text()
+
+
+def test_a_heads_first_selection_is_written_and_the_scenario_loads(tmp_path):
+    points = [p for p in PAPER_POINTS if p[0] != "PP"] + [
+        ("PP", "1e-4", "0", "1e-5", "joint", 0.22),
+        ("PP", "1e-4", "0", "1e-5", "heads_first_whitened", 0.10),
+    ]
+    runs = tmp_path / "runs.csv"
+    write_runs(runs, points)
+    target = tmp_path / "quick.toml"
+    shutil.copy(ROOT / "scenarios" / "quick.toml", target)
+    r = script("selected_points.py", runs, "--write", target)
+    assert r.returncode == 0, r.stderr
+    text = target.read_text()
+    pp = text[text.index('method = "PP"') :]
+    assert pp.startswith('method = "PP"\nlr = 1e-4\nw_ent = 1e-5\nschedule = "heads_first_whitened"\n')
+    # PI and Vanilla have one schedule: their points name none (the library refuses one).
+    pi = text[text.index('method = "PI"') :].split("\n\n")[0]
+    assert "schedule" not in pi and "lr = 1e-4" in pi
+    assert text.count("[[learning.points]]") == 6
+    # Every other line is kept: quick's own settings and comments.
+    for line in (ROOT / "scenarios" / "quick.toml").read_text().splitlines():
+        if line.startswith(("#", "[")) and "learning.points" not in line:
+            assert line in text
+    # The library loads the rewritten scenario (it refuses bad points with ValueError).
+    pietra.physics_prior(np.zeros((1, 18), dtype=np.float32), str(target))
+
+
+def test_selected_points_refuses_bad_input(tmp_path):
+    assert script("selected_points.py").returncode == 2
+    r = script("selected_points.py", tmp_path / "missing.csv")
+    assert r.returncode == 2 and "missing.csv" in r.stderr
+    runs = tmp_path / "runs.csv"
+    write_runs(runs, PAPER_POINTS)
+    plain = tmp_path / "plain.toml"
+    plain.write_text("[scenario]\nname = \"x\"\n")
+    r = script("selected_points.py", runs, "--write", plain)
+    assert r.returncode == 2 and "no [[learning.points]]" in r.stderr
+    assert plain.read_text() == "[scenario]\nname = \"x\"\n"
+
+
+def table(dir_, rows):
+    (dir_ / "learning").mkdir(parents=True)
+    cols = ["method", "overall_mean", "overall_std", "id_mean", "id_std", "ood_mean", "ood_std",
+            "seeds_learned", "n_seeds"]
+    with open(dir_ / "learning" / "table1.csv", "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(cols)
+        w.writerows(rows)
+
+
+def test_compare_runs_sets_the_tables_side_by_side(tmp_path):
+    now, before = tmp_path / "now", tmp_path / "before"
+    table(now, [["PIETRA", 0.5431, 0.002, 0.15, 0.006, 0.547, 0.002, 5, 5],
+                ["Physics prior", 0.552, 0, 0.274, 0, 0.555, 0, "nan", 0]])
+    table(before, [["PIETRA", 0.5502, 0.006, 0.248, 0.058, 0.553, 0.005, 1, 5]])
+    r = script("compare_runs.py", now, before)
+    assert r.returncode == 0, r.stderr
+    lines = r.stdout.splitlines()
+    assert lines[2] == ("| PIETRA | 0.543 +- 0.002 | 0.150 +- 0.006 | 0.547 +- 0.002 | 5 / 5 "
+                        "| 0.550 +- 0.006 | 0.248 +- 0.058 | 0.553 +- 0.005 | 1 / 5 |")
+    assert lines[3] == "| Physics prior | 0.552 | 0.274 | 0.555 | - | - | - | - | - |"
+    assert script("compare_runs.py", tmp_path / "none", before).returncode == 2
+    assert script("compare_runs.py", now, before, "table3").returncode == 2
