@@ -447,7 +447,29 @@ pub fn write_learning_report(out: &Path, o: &LearnOutcome) -> Result<String> {
     let selected = selected_runs(o);
     write_binned(&dir, o, &selected)?;
     write_auroc_and_calibration(&dir, o, &selected)?;
-    Ok(summary_lines(&t1, &t2))
+    Ok(summary_lines(&t1, &t2) + &selected_lines(&selected))
+}
+
+/// The console's lines of each method's selected point: its settings and, for an evidential
+/// method, its schedule.
+fn selected_lines(selected: &BTreeMap<Method, Vec<&RunResult>>) -> String {
+    let mut s = String::from("  selected points (lowest mean validation EMD2 over seeds):\n");
+    for (m, rs) in selected {
+        let j = &rs[0].job;
+        let schedule = if m.evidential() {
+            j.schedule.name()
+        } else {
+            "-"
+        };
+        s.push_str(&format!(
+            "    {:<14} lr {:e}   kappa {}   w_ent {:e}   schedule {schedule}\n",
+            m.name(),
+            j.lr,
+            j.kappa,
+            j.w_ent
+        ));
+    }
+    s
 }
 
 /// The error columns `priors.csv` and `external.csv` share: the method, its test errors (mean
