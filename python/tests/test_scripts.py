@@ -119,3 +119,26 @@ def test_compare_runs_sets_the_tables_side_by_side(tmp_path):
     assert lines[3] == "| Physics prior | 0.552 | 0.274 | 0.555 | - | - | - | - | - |"
     assert script("compare_runs.py", tmp_path / "none", before).returncode == 2
     assert script("compare_runs.py", now, before, "table3").returncode == 2
+
+
+def test_schedule_outcome_compares_the_joint_selection_with_the_whole_one(tmp_path):
+    d = tmp_path / "learning"
+    d.mkdir()
+    # PIETRA: joint's mean 0.3 (one seed at the prior), heads first 0.2; Vanilla has no schedule.
+    runs = [("PIETRA", "joint", 0, 0.1, 1), ("PIETRA", "joint", 1, 0.5, 0),
+            ("PIETRA", "heads_first", 0, 0.2, 1), ("PIETRA", "heads_first", 1, 0.2, 1),
+            ("Vanilla", "joint", 0, 0.3, "nan"), ("Vanilla", "joint", 1, 0.3, "nan")]
+    for name, cols in (("runs.csv", ["val_error"]), ("evidence.csv", ["val_error", "learned"])):
+        with open(d / name, "w", newline="") as f:
+            w = csv.writer(f)
+            w.writerow(["method", "lr", "kappa", "w_ent", "seed"] + cols + ["schedule"])
+            for m, sch, seed, v, learned in runs:
+                w.writerow([m, "1e-3", "0.5", "1e-5", seed, v] + [learned] * (len(cols) - 1) + [sch])
+    r = script("schedule_outcome.py", tmp_path)
+    assert r.returncode == 0, r.stderr
+    lines = r.stdout.splitlines()
+    assert lines[2] == ("| PIETRA | lr 1e-3, kappa 0.5, w_ent 1e-5, joint | 0.30000 | 1 / 2 "
+                        "| lr 1e-3, kappa 0.5, w_ent 1e-5, heads_first | 0.20000 | 2 / 2 | -33.3 % |")
+    assert lines[3] == ("| Vanilla | lr 1e-3, kappa 0.5, w_ent 1e-5 | 0.30000 | - "
+                        "| lr 1e-3, kappa 0.5, w_ent 1e-5 | 0.30000 | - | +0.0 % |")
+    assert script("schedule_outcome.py", tmp_path / "none").returncode == 2
