@@ -444,7 +444,7 @@ pub fn write_learning_report(out: &Path, o: &LearnOutcome) -> Result<String> {
     write_external_csv(&dir, o)?;
     let (t1, t2) = tables_from_csv(&dir, o.n_bins)?;
     evidence_from_csv(&dir, o.n_bins)?;
-    let selected = selected_runs(o);
+    let selected = selected_runs(&dir, &o.runs)?;
     write_binned(&dir, o, &selected)?;
     write_auroc_and_calibration(&dir, o, &selected)?;
     Ok(summary_lines(&t1, &t2) + &selected_lines(&selected))
@@ -648,23 +648,30 @@ fn write_external_csv(dir: &Path, o: &LearnOutcome) -> Result<()> {
     t.write(&path)
 }
 
-/// Each method's runs at its selected sweep point (the lowest mean validation error over seeds).
-fn selected_runs(o: &LearnOutcome) -> BTreeMap<Method, Vec<&RunResult>> {
-    let mut points: BTreeMap<_, Vec<&RunResult>> = BTreeMap::new();
-    for r in &o.runs {
-        points.entry(r.job.point()).or_default().push(r);
+/// Each method's runs at its selected sweep point, by the tables' rule
+/// ([`crate::bench::learning::selected_points`] on `dir/runs.csv`, whose rows are `runs` in
+/// order): the figures, AUROC and calibration show the point Tables 1 and 2 and the navigation
+/// benchmark use, ties and the CSV's rounding of the validation error included.
+fn selected_runs<'a>(
+    dir: &Path,
+    runs: &'a [RunResult],
+) -> Result<BTreeMap<Method, Vec<&'a RunResult>>> {
+    let csv = CsvFile::read(&dir.join("runs.csv"))?;
+    if csv.rows.len() != runs.len() {
+        return Err(crate::error::Error::Internal(format!(
+            "{} has {} rows for {} trainings",
+            csv.path.display(),
+            csv.rows.len(),
+            runs.len()
+        )));
     }
-    let mut selected: BTreeMap<Method, Vec<&RunResult>> = BTreeMap::new();
-    for ((m, ..), rs) in &points {
-        let v = rs.iter().map(|r| r.val_error).sum::<f64>() / rs.len() as f64;
-        let better = selected
-            .get(m)
-            .is_none_or(|cur| v < cur.iter().map(|r| r.val_error).sum::<f64>() / cur.len() as f64);
-        if better {
-            selected.insert(*m, rs.clone());
+    let mut selected = BTreeMap::new();
+    for (name, rows) in crate::bench::learning::selected_points(&csv)? {
+        if let Some(m) = Method::parse(&name) {
+            selected.insert(m, rows.iter().map(|&i| &runs[i]).collect());
         }
     }
-    selected
+    Ok(selected)
 }
 
 /// `binned.csv` and `binned.png`: the paper's error-vs-unevenness figure.
@@ -799,7 +806,65 @@ fn summary_lines(t1: &[TableRow], t2: &[TableRow]) -> String {
 
 #[cfg(test)]
 mod tests {
-    use super::md_pm;
+    use super::*;
+    use crate::bench::learning::Job;
+    use crate::method::Schedule;
+
+    fn run(lr: f64, seed: usize, val_error: f64) -> RunResult {
+        let nan = f64::NAN;
+        RunResult {
+            job: Job {
+                method: Method::AblationPp,
+                lr,
+                kappa: 0.0,
+                w_ent: 1e-3,
+                seed,
+                schedule: Schedule::Joint,
+            },
+            epochs: 18,
+            val_error,
+            test_err: Vec::new(),
+            test_err_phys_if_ood: None,
+            log_evidence: Vec::new(),
+            coverage: Vec::new(),
+            evidence: EvidenceStats {
+                train_log_n_median: nan,
+                val_id_log_n_median: nan,
+                test_id_log_n_median: nan,
+                test_ood_log_n_median: nan,
+                warmup_epochs: 3,
+                warmup_log_n_median: nan,
+                log_budget_offset: 0.0,
+                finetune_epochs: 0,
+                head_val_error: nan,
+                prior_val_error: nan,
+            },
+        }
+    }
+
+    #[test]
+    fn the_figures_select_the_tables_point_on_a_tie_of_the_csv() {
+        // Two PP points whose seeds all sit at the prior: equal in runs.csv (5 decimals), the
+        // later one lower in the last digits. The tables take the first in the file (lr 1e-3);
+        // so must the figures, AUROC and calibration.
+        let runs = vec![
+            run(1e-3, 0, 0.222_270_1),
+            run(1e-3, 1, 0.222_270_1),
+            run(1e-5, 0, 0.222_269_9),
+            run(1e-5, 1, 0.222_269_9),
+        ];
+        let t = tempfile::tempdir().unwrap();
+        std::fs::write(
+            t.path().join("runs.csv"),
+            "method,lr,kappa,w_ent,seed,val_error\nPP,1e-3,0,1e-3,0,0.22227\nPP,1e-3,0,1e-3,1,0.22227\nPP,1e-5,0,1e-3,0,0.22227\nPP,1e-5,0,1e-3,1,0.22227\n",
+        )
+        .unwrap();
+        let sel = selected_runs(t.path(), &runs).unwrap();
+        let lrs: Vec<f64> = sel[&Method::AblationPp].iter().map(|r| r.job.lr).collect();
+        assert_eq!(lrs, vec![1e-3, 1e-3]);
+        // A runs.csv that is not these trainings' is refused.
+        assert!(selected_runs(t.path(), &runs[..3]).is_err());
+    }
 
     #[test]
     fn markdown_cells_round_as_the_csv_does() {
