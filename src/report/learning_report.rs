@@ -666,7 +666,7 @@ fn selected_runs<'a>(
         )));
     }
     let mut selected = BTreeMap::new();
-    for (name, rows) in crate::bench::learning::selected_points(&csv)? {
+    for (name, rows) in selected_points(&csv)? {
         if let Some(m) = Method::parse(&name) {
             selected.insert(m, rows.iter().map(|&i| &runs[i]).collect());
         }

@@ -51,16 +51,6 @@ impl Job {
             self.schedule.key_suffix()
         )
     }
-    /// The sweep point (everything but the seed).
-    pub fn point(&self) -> (Method, u64, u64, u64, Schedule) {
-        (
-            self.method,
-            self.lr.to_bits(),
-            self.kappa.to_bits(),
-            self.w_ent.to_bits(),
-            self.schedule,
-        )
-    }
 }
 
 /// Parses a method's table name ([`Method::parse`]).

@@ -109,7 +109,8 @@ pub(super) fn finished(out: &Path, job: &Job, fp: u64, n_test: usize) -> Result<
 
 /// The tables' selection rule on `runs.csv`: for each method (by its name in the file), the
 /// rows of its sweep point (lr, kappa, w_ent and, where `runs.csv` has it, the schedule) with
-/// the lowest mean validation error over seeds, the first point in file order on ties. Rows are indices into `runs.rows`, in file order.
+/// the lowest mean validation error over seeds, the first point in file order on ties. Rows are
+/// indices into `runs.rows`, in file order.
 /// Tables 1 and 2 and the navigation benchmark's model choice both use it.
 pub fn selected_points(runs: &CsvFile) -> Result<BTreeMap<String, Vec<usize>>> {
     let (cm, cv) = (runs.col("method")?, runs.col("val_error")?);
