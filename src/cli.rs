@@ -699,17 +699,25 @@ fn run_learn(sc: &Scenario, out: &Path) -> Result<()> {
 }
 
 /// Whether the learning stage's outputs for `sc` are all there (every run and model file of the
-/// current settings): if not, `navigate` runs `learn` first (which reuses finished trainings).
+/// current settings, and a `runs.csv` of exactly the current trainings): if not, `navigate`
+/// runs `learn` first (which reuses finished trainings).
 fn learning_done(sc: &Scenario, out: &Path, d: &dataset::Dataset) -> bool {
-    use crate::bench::learning::{jobs, model_file};
-    let Ok(fp) = crate::bench::learning::fingerprint(sc, d) else {
+    use crate::bench::learning::{fingerprint, job_fingerprint, jobs, model_file, run_key};
+    let Ok(fp) = fingerprint(sc, d) else {
         // A prior that cannot be fitted: `learn` says why.
         return false;
     };
-    out.join("learning/runs.csv").exists()
-        && jobs(&sc.learning).iter().all(|j| {
-            crate::storage::Container::read(&model_file(out, &j.key()), "model")
-                .is_ok_and(|c| c.fingerprint == fp)
+    let Ok(runs) = crate::storage::CsvFile::read(&out.join("learning/runs.csv")) else {
+        return false;
+    };
+    let tabled: Option<std::collections::BTreeSet<String>> =
+        runs.rows.iter().map(|r| run_key(&runs, r).ok()).collect();
+    let keys: std::collections::BTreeSet<String> =
+        jobs(&sc.learning).iter().map(|j| j.key()).collect();
+    tabled.is_some_and(|t| t == keys)
+        && keys.iter().all(|key| {
+            crate::storage::Container::read(&model_file(out, key), "model")
+                .is_ok_and(|c| c.fingerprint == job_fingerprint(fp, key))
         })
 }
 

@@ -233,7 +233,8 @@ pub fn export(sc: &crate::Scenario, out: &Path) -> Result<ExportSummary> {
     write_json(&dir.join("dataset").join("dataset.json"), &desc)?;
     let mut models = Vec::new();
     if out.join("learning/runs.csv").exists() {
-        let learn_fp = crate::bench::learning::fingerprint_with(&sc.learning, &d, &prior);
+        let learn_fp =
+            crate::bench::learning::fingerprint_with(sc.scenario.seed, &sc.learning, &d, &prior);
         for (method, key) in crate::bench::navigation::selected_runs(out)? {
             let sel = crate::bench::navigation::load_selected(out, &key, learn_fp)?;
             export_model(&dir, method, &key, &sel, &prior, &data)?;

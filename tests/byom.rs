@@ -693,8 +693,8 @@ fn the_example_scenario_is_the_quick_one_with_a_user_model() {
     );
     assert_eq!(byom.models.len(), 1);
     assert_eq!(
-        pietra::bench::navigation::fingerprint(&byom.navigation, &byom.models, 1),
-        pietra::bench::navigation::fingerprint(&quick.navigation, &quick.models, 1)
+        pietra::bench::navigation::fingerprint(&byom.navigation, 1),
+        pietra::bench::navigation::fingerprint(&quick.navigation, 1)
     );
 }
 

@@ -182,6 +182,13 @@ fn the_exported_dataset_imported_trains_to_the_same_runs() {
     }
     // The stages that need the simulator refuse an imported dataset.
     expect_exit_2(&stage_on("navigate", &sc, &out), "import");
+    // Another scenario seed: every training's random stream starts from it, so none is reused
+    // (an imported dataset's fingerprint is its content's, which has no seed in it).
+    let text = std::fs::read_to_string(&sc).unwrap();
+    assert!(text.contains("seed = 7\n"));
+    std::fs::write(&sc, text.replacen("seed = 7\n", "seed = 8\n", 1)).unwrap();
+    let o = ok(&stage_on("learn", &sc, &out));
+    assert!(o.contains("(12 run now, 0 reused)"), "{o}");
 }
 
 /// A change to one split's arrays.

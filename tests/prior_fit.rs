@@ -47,6 +47,17 @@ fn columns(text: &str, rule: &str) -> String {
         .collect()
 }
 
+/// A container file's bytes without what its fingerprint decides: the fingerprint field
+/// (after the magic, the format version and the kind) zeroed, the checksum that ends the file
+/// dropped. The files whose fingerprint changed by design compare their content so.
+fn without_fingerprint(bytes: &[u8]) -> Vec<u8> {
+    let kind_len = u32::from_le_bytes(bytes[12..16].try_into().unwrap()) as usize;
+    let at = 16 + kind_len;
+    let mut b = bytes[..bytes.len() - 8].to_vec();
+    b[at..at + 8].fill(0);
+    b
+}
+
 #[test]
 fn fit_none_with_the_plateau_warm_up_reproduces_the_smoke_outputs_made_before_the_fit() {
     let t = tempfile::tempdir().unwrap();
@@ -85,6 +96,8 @@ fn fit_none_with_the_plateau_warm_up_reproduces_the_smoke_outputs_made_before_th
         };
         let got = if rule.is_empty() {
             fnv(bytes)
+        } else if rule == "nofp" {
+            fnv(&without_fingerprint(bytes))
         } else {
             fnv(columns(&String::from_utf8(bytes.clone()).unwrap(), rule).as_bytes())
         };

@@ -170,6 +170,102 @@ fn a_corrupt_model_of_a_finished_training_is_retrained_to_the_same_bytes() {
     assert_same(&want, &outputs(&b), "after the corrupt CVaR map and trial");
 }
 
+/// `smoke.toml` with `edit` applied, written into `dir`.
+fn smoke_edited(dir: &Path, edit: impl Fn(String) -> String) -> PathBuf {
+    let text = std::fs::read_to_string(root().join("scenarios/smoke.toml")).unwrap();
+    let p = dir.join("grown.toml");
+    std::fs::write(&p, edit(text)).unwrap();
+    p
+}
+
+/// The numbers of the last "(N run now, M reused)" in a stage's console.
+fn run_now_reused(o: &std::process::Output) -> (usize, usize) {
+    let text = ok(o);
+    let at = text.rfind(" run now, ").unwrap_or_else(|| panic!("{text}"));
+    let n = text[..at].rsplit('(').next().unwrap().parse().unwrap();
+    let rest = &text[at + " run now, ".len()..];
+    let m = rest.split(' ').next().unwrap().parse().unwrap();
+    (n, m)
+}
+
+/// The model each trial of a `trials.csv` planned with, in the file's order.
+fn trial_models(out: &Path) -> Vec<String> {
+    let csv = pietra::storage::CsvFile::read(&out.join("navigation/trials.csv")).unwrap();
+    let k = csv.col("model").unwrap();
+    csv.rows.iter().map(|r| r[k].clone()).collect()
+}
+
+#[test]
+fn a_trainings_fingerprint_holds_what_it_depends_on_and_not_the_rest_of_the_sweep() {
+    use pietra::bench::learning::{fingerprint_with, job_fingerprint};
+    let sc = pietra::Scenario::load(&root().join("scenarios/smoke.toml")).unwrap();
+    let d = pietra::dataset::Dataset::load(reference(), Some(sc.data_fingerprint())).unwrap();
+    let fp = |seed: u64, l: &pietra::config::LearningConfig, p: &pietra::config::PriorConfig| {
+        fingerprint_with(seed, l, &d, p)
+    };
+    let (l, p, seed) = (&sc.learning, &sc.prior, sc.scenario.seed);
+    let base = fp(seed, l, p);
+    // The sweep's dimensions: a job's key names its own.
+    let mut grown = l.clone();
+    grown.methods.push("Vanilla".into());
+    grown.lr.push(1e-5);
+    grown.kappa.push(1.0);
+    grown.w_ent.push(1e-5);
+    grown.seeds += 3;
+    grown.schedules = vec!["joint".into(), "heads_first".into()];
+    assert_eq!(fp(seed, &grown, p), base);
+    // What every training depends on.
+    let mut other = l.clone();
+    other.max_epochs += 1;
+    assert_ne!(fp(seed, &other, p), base);
+    let mut other = l.clone();
+    other.batch_size *= 2;
+    assert_ne!(fp(seed, &other, p), base);
+    assert_ne!(fp(seed + 1, l, p), base);
+    let mut prior = p.clone();
+    prior.h_max_m *= 1.01;
+    assert_ne!(fp(seed, l, &prior), base);
+    // Each training's files: its own.
+    assert_ne!(
+        job_fingerprint(base, "PIETRA_lr1e-3_k0.1_e1e-4_s0"),
+        job_fingerprint(base, "PIETRA_lr1e-3_k0.1_e1e-4_s1")
+    );
+}
+
+#[test]
+fn a_grown_sweep_trains_only_its_new_jobs_and_navigation_redoes_only_changed_models() {
+    let (t, b) = copy_of_reference();
+    let grown = smoke_edited(t.path(), |s| s.replace("seeds = 2", "seeds = 3"));
+    // One more seed: the 6 new trainings only.
+    assert_eq!(run_now_reused(&stage_on("learn", &grown, &b)), (6, 12));
+    let before = trial_models(reference());
+    let o = stage_on("navigate", &grown, &b);
+    let after = trial_models(&b);
+    // A trial is redone exactly where its method now plans with another model: the physics
+    // prior's always stays.
+    assert_eq!(before.len(), after.len());
+    let changed = before.iter().zip(&after).filter(|(x, y)| x != y).count();
+    assert!(changed < before.len());
+    assert_eq!(run_now_reused(&o), (changed, before.len() - changed));
+    // Back to two seeds, `navigate` alone: runs.csv holds other trainings than the scenario's,
+    // so it learns first (every training reused), the changed methods' trials (whose files
+    // the grown run replaced) run again, and the first run's tables come back to the byte.
+    let smoke = root().join("scenarios/smoke.toml");
+    let o = stage_on("navigate", &smoke, &b);
+    assert!(ok(&o).contains("(0 run now, 12 reused)"), "{}", ok(&o));
+    assert_eq!(run_now_reused(&o), (changed, before.len() - changed));
+    for f in [
+        "learning/runs.csv",
+        "learning/table1.csv",
+        "navigation/trials.csv",
+    ] {
+        assert!(
+            std::fs::read(b.join(f)).unwrap() == std::fs::read(reference().join(f)).unwrap(),
+            "{f} differs"
+        );
+    }
+}
+
 // ---------------------------------------------------------------- report (5)
 
 #[test]

@@ -172,6 +172,10 @@ fn a_shard_refuses_a_folder_made_by_other_settings() {
     )
     .unwrap();
     expect_exit_2(&run_other("learn", &learn_other), "scenario 'smoke'");
+    // A grown sweep is not other settings: its shards work in the same folder.
+    let grown = t.path().join("grown.toml");
+    std::fs::write(&grown, text.replace("seeds = 2", "seeds = 3")).unwrap();
+    ok(&run_other("learn", &grown));
 }
 
 #[test]

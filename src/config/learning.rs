@@ -36,8 +36,8 @@ pub struct LearningConfig {
     /// `warmup_epochs: int = 3`, and `_fit_model` runs the warm-up with `early_stopping=False`
     /// and `max_epochs=self.warmup_epochs`). "plateau": earlier, on the plateau rule of
     /// `flow_patience` / `flow_min_delta` (the evidence study's rule). Left out of the
-    /// serialised settings when "plateau", so a plateau run keeps the learning fingerprint it
-    /// had before this key existed.
+    /// serialised settings when "plateau", so a plateau run's fingerprint is the one it would
+    /// have without this key.
     #[serde(skip_serializing_if = "is_plateau")]
     pub warmup: String,
     /// NatPN's flow-only fine-tuning (maximum likelihood of the training latents, keeping the

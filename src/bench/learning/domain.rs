@@ -532,25 +532,62 @@ fn phys_if_ood_errors(t: &Trained, pred: &Prediction, data: &Prepared) -> Vec<f3
     pmf_errors(&pmf, data, &data.test)
 }
 
-/// The fingerprint of the learning stage's files: the dataset (settings and content),
-/// `[learning]` (`learning`) and the physics prior the trainings use (`prior`: the fitted one, see
+/// The learning stage's fingerprint: what every training of a run shares and nothing else.
+/// The dataset (its settings, through the index fingerprint, and its content, through the
+/// index checksum), the physics prior the trainings use (`prior`: the fitted one, see
 /// [`crate::prior::fit_prior`]; only its four numbers enter, so a prior fitted to the values a
-/// `fit = "none"` scenario names shares that scenario's trainings).
-pub fn fingerprint_with(learning: &LearningConfig, d: &Dataset, prior: &PriorConfig) -> u64 {
+/// `fit = "none"` scenario names shares that scenario's trainings), the scenario's seed (every
+/// training's random stream starts from it, see [`job_rng`]) and the `[learning]` settings
+/// other than the sweep's dimensions (methods, `lr`, `kappa`, `w_ent`, `seeds`, `points`,
+/// `schedule`, `schedules`: a job's key names its own) and the report's `unevenness_bins`.
+/// A training's files carry [`job_fingerprint`] of it, so a grown sweep (another method,
+/// learning rate, seed or schedule) keeps every training it had, sharded or not.
+pub fn fingerprint_with(
+    seed: u64,
+    learning: &LearningConfig,
+    d: &Dataset,
+    prior: &PriorConfig,
+) -> u64 {
+    let shared = LearningConfig {
+        methods: Vec::new(),
+        lr: Vec::new(),
+        kappa: Vec::new(),
+        w_ent: Vec::new(),
+        seeds: 0,
+        points: Vec::new(),
+        schedule: Schedule::Joint.name().to_string(),
+        schedules: Vec::new(),
+        unevenness_bins: 0,
+        ..learning.clone()
+    };
+    prior_fingerprint(seed, d, prior)
+        ^ crate::config::fnv1a64(
+            serde_json::to_string(&shared)
+                .unwrap_or_default()
+                .as_bytes(),
+        )
+}
+
+/// The dataset (settings and content), the physics prior's four numbers and the scenario's
+/// seed: what the physics prior's CVaR maps and every training start from.
+pub fn prior_fingerprint(seed: u64, d: &Dataset, prior: &PriorConfig) -> u64 {
     // The index checksum ties every training to the dataset's content (its samples files and
     // tau), not only to the settings that made it.
     d.index.fingerprint
         ^ d.index.checksum.rotate_left(17)
         ^ crate::config::fnv1a64(
-            serde_json::to_string(learning)
-                .unwrap_or_default()
-                .as_bytes(),
-        )
-        ^ crate::config::fnv1a64(
             serde_json::to_string(&prior.values())
                 .unwrap_or_default()
                 .as_bytes(),
         )
+        ^ seed.rotate_left(53)
+}
+
+/// The fingerprint in the files of the training with key `key` ([`Job::key`], which names its
+/// method, sweep point, seed and schedule) of a run whose trainings share `stage`
+/// ([`fingerprint_with`]).
+pub fn job_fingerprint(stage: u64, key: &str) -> u64 {
+    stage ^ crate::config::fnv1a64(key.as_bytes()).rotate_left(23)
 }
 
 /// Per-sample EMD2 of the physics prior (`physics`) or the uniform prior on samples `idx`.

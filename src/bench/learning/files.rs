@@ -99,8 +99,10 @@ pub(super) fn load_run(
     })
 }
 
-/// A finished training, reused only when its run file and its model both verify.
-pub(super) fn finished(out: &Path, job: &Job, fp: u64, n_test: usize) -> Result<RunResult> {
+/// A finished training, reused only when its run file and its model both verify under its
+/// [`job_fingerprint`] of the stage's `stage_fp`.
+pub(super) fn finished(out: &Path, job: &Job, stage_fp: u64, n_test: usize) -> Result<RunResult> {
+    let fp = job_fingerprint(stage_fp, &job.key());
     load_run(&run_path(out, job), job, fp, n_test).and_then(|r| {
         verify_model(&model_path(out, job), job, fp)?;
         Ok(r)

@@ -26,16 +26,23 @@ use crate::prior::fit::PriorError;
 use crate::prior::{ParamBins, PhysicsPrior, PriorFit, fit_prior};
 use crate::train::Prepared;
 
-/// [`fingerprint_with`] the prior fitted for `sc` on `d`.
+/// The stage's fingerprint ([`fingerprint_with`]) with the prior fitted for `sc` on `d`.
 pub fn fingerprint(sc: &Scenario, d: &Dataset) -> Result<u64> {
-    Ok(fingerprint_with(&sc.learning, d, &fit_prior(sc, d)?.prior))
+    Ok(fingerprint_with(
+        sc.scenario.seed,
+        &sc.learning,
+        d,
+        &fit_prior(sc, d)?.prior,
+    ))
 }
 
 /// The stage's name in `<out>/stages/`.
 pub const STAGE: &str = "learn";
 
-/// Trains and evaluates one job and writes its model and run files.
-fn run_job(job: &Job, ctx: &Context, out: &Path, fp: u64) -> Result<RunResult> {
+/// Trains and evaluates one job and writes its model and run files, under its
+/// [`job_fingerprint`] of the stage's `stage_fp`.
+fn run_job(job: &Job, ctx: &Context, out: &Path, stage_fp: u64) -> Result<RunResult> {
+    let fp = job_fingerprint(stage_fp, &job.key());
     let e = train_and_evaluate(job, ctx);
     crate::model::save_model(
         &model_path(out, job),
@@ -152,7 +159,7 @@ pub fn learn(
             data.test.len()
         )));
     }
-    let fp = fingerprint_with(&sc.learning, d, &prior_fit.prior);
+    let fp = fingerprint_with(sc.scenario.seed, &sc.learning, d, &prior_fit.prior);
     // User models are checked before anything is trained (a shard does not evaluate them).
     let user_models = match shard {
         None => crate::external::files::load_user_models(sc, feature_shape(d, data.n_bins))?,

@@ -290,15 +290,18 @@ pub fn trials(n: &NavigationConfig, known: &[String], maps: &[usize]) -> Vec<Tri
     out
 }
 
-/// The stage's fingerprint: the learning stage's (`learn_fp`, which holds the physics prior)
-/// and `[navigation]` `n` (recordings aside, and the user models `models` among the methods:
-/// adding one keeps every other trial; its own are tied to its file's checksum).
-pub fn fingerprint(n: &NavigationConfig, models: &[ModelConfig], learn_fp: u64) -> u64 {
+/// The stage's fingerprint, what every CVaR map and trial file shares before its source's
+/// model checksum goes in: `base` (the data, the physics prior and the seed:
+/// [`crate::bench::learning::prior_fingerprint`]) and `[navigation]` `n` without its methods
+/// and recordings. A trial depends on its own method's model (its file's checksum), never on
+/// which other methods run or how the others were trained, so adding, removing or retraining
+/// one method keeps every other method's files, sharded or not.
+pub fn fingerprint(n: &NavigationConfig, base: u64) -> u64 {
     let mut n = n.clone();
     n.record = None;
     n.record_rollouts = 0;
-    n.methods.retain(|m| user_nav_method(models, m).is_none());
-    learn_fp ^ fnv1a64(serde_json::to_string(&n).unwrap_or_default().as_bytes()).rotate_left(1)
+    n.methods = Vec::new();
+    base ^ fnv1a64(serde_json::to_string(&n).unwrap_or_default().as_bytes()).rotate_left(1)
 }
 
 /// One closed-loop trial's task: the trial, the terrain it drives on, the CVaR map it plans

@@ -50,10 +50,12 @@ pub fn selected_runs(out: &Path) -> Result<BTreeMap<Method, String>> {
     Ok(out)
 }
 
-/// The model file of run `key` with its method and normalisation, checked against the learning
-/// stage's fingerprint `fp`.
-pub fn load_selected(out: &Path, key: &str, fp: u64) -> Result<SelectedModel> {
+/// The model file of run `key` with its method and normalisation, checked against the
+/// fingerprint of that training's files: its [`crate::bench::learning::job_fingerprint`] of
+/// the learning stage's `learn_fp`.
+pub fn load_selected(out: &Path, key: &str, learn_fp: u64) -> Result<SelectedModel> {
     let path = model_file(out, key);
+    let fp = crate::bench::learning::job_fingerprint(learn_fp, key);
     let (net, net_config, meta) = load_model(&path, Some(fp))?;
     let bad = |what: &str| Error::bad_input(&path, format!("model metadata lacks {what}"));
     let method = meta["method"]

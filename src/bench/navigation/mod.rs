@@ -179,7 +179,7 @@ pub fn method_cvar_maps(
         )
     })?;
     let prior = fit_prior(sc, d)?.prior;
-    let learn_fp = learning::fingerprint_with(&sc.learning, d, &prior);
+    let learn_fp = learning::fingerprint_with(sc.scenario.seed, &sc.learning, d, &prior);
     let runs = match source {
         Source::Model(_) => selected_runs(out)?,
         _ => BTreeMap::new(),
@@ -394,8 +394,9 @@ pub fn navigate(
     // The physics prior of the learning stage (fitted where `[prior] fit` fits), for the
     // physics-prior source and the posteriors of the physics-prior models.
     let prior = fit_prior(sc, d)?.prior;
-    let learn_fp = learning::fingerprint_with(&sc.learning, d, &prior);
-    let fp = fingerprint(n, &sc.models, learn_fp);
+    let seed = sc.scenario.seed;
+    let fp = fingerprint(n, learning::prior_fingerprint(seed, d, &prior));
+    let learn_fp = learning::fingerprint_with(seed, &sc.learning, d, &prior);
     let known = sc.known_nav_methods();
     let specs = record_specs(n, &known, &maps);
     check_record_maps(sc, &specs, &maps)?;
