@@ -390,26 +390,26 @@ fn fit_flow(
     let mut order: Vec<usize> = (0..z_fit.len() / d).collect();
     let monitor = |f: &RadialFlow| mean(&log_q_values(f, z_mon, d));
     let start = monitor(&flow);
-    let traced = |net: &EvidentialNet, f: &RadialFlow| {
-        let mut n = net.clone();
-        n.flow = f.clone();
-        n
+    // The epoch's trace row, with the network carrying the flow `f`.
+    let trace_epoch = |trace: &mut Trace<'_>, f: &RadialFlow, epoch: usize, log_q: f64| {
+        if trace.is_some() {
+            let mut n = net.clone();
+            n.flow = f.clone();
+            let v = val_error(method, &n, net_cfg, data);
+            emit(
+                trace,
+                (method, cfg),
+                &n,
+                net_cfg,
+                data,
+                phase,
+                epoch,
+                v,
+                log_q,
+            );
+        }
     };
-    if trace.is_some() {
-        let n = traced(&net, &flow);
-        let v = val_error(method, &n, net_cfg, data);
-        emit(
-            &mut trace,
-            (method, cfg),
-            &n,
-            net_cfg,
-            data,
-            phase,
-            0,
-            v,
-            start,
-        );
-    }
+    trace_epoch(&mut trace, &flow, 0, start);
     // `best` is the plateau rule's reference; `kept` the weights returned.
     let mut best = start;
     let mut since = 0usize;
@@ -431,21 +431,7 @@ fn fit_flow(
         }
         epochs += 1;
         let v = monitor(&flow);
-        if trace.is_some() {
-            let n = traced(&net, &flow);
-            let e = val_error(method, &n, net_cfg, data);
-            emit(
-                &mut trace,
-                (method, cfg),
-                &n,
-                net_cfg,
-                data,
-                phase,
-                epochs,
-                e,
-                v,
-            );
-        }
+        trace_epoch(&mut trace, &flow, epochs, v);
         if v >= best + cfg.flow_min_delta {
             since = 0;
         } else {
