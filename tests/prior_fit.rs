@@ -9,15 +9,7 @@ mod common;
 use std::collections::BTreeMap;
 use std::path::Path;
 
-use common::{expect_exit_2, ok, outputs, reference, root, run};
-
-/// `smoke.toml` with `edit` applied, written to `dir/name.toml`.
-fn smoke_variant(dir: &Path, name: &str, edit: impl Fn(String) -> String) -> String {
-    let text = std::fs::read_to_string(root().join("scenarios/smoke.toml")).unwrap();
-    let p = dir.join(format!("{name}.toml"));
-    std::fs::write(&p, edit(text)).unwrap();
-    p.to_string_lossy().to_string()
-}
+use common::{expect_exit_2, ok, outputs, reference, root, run, smoke_variant};
 
 fn fnv(bytes: &[u8]) -> u64 {
     pietra::config::fnv1a64(bytes)

@@ -170,14 +170,6 @@ fn a_corrupt_model_of_a_finished_training_is_retrained_to_the_same_bytes() {
     assert_same(&want, &outputs(&b), "after the corrupt CVaR map and trial");
 }
 
-/// `smoke.toml` with `edit` applied, written into `dir`.
-fn smoke_edited(dir: &Path, edit: impl Fn(String) -> String) -> PathBuf {
-    let text = std::fs::read_to_string(root().join("scenarios/smoke.toml")).unwrap();
-    let p = dir.join("grown.toml");
-    std::fs::write(&p, edit(text)).unwrap();
-    p
-}
-
 /// The numbers of the last "(N run now, M reused)" in a stage's console.
 fn run_now_reused(o: &std::process::Output) -> (usize, usize) {
     let text = ok(o);
@@ -235,7 +227,9 @@ fn a_trainings_fingerprint_holds_what_it_depends_on_and_not_the_rest_of_the_swee
 #[test]
 fn a_grown_sweep_trains_only_its_new_jobs_and_navigation_redoes_only_changed_models() {
     let (t, b) = copy_of_reference();
-    let grown = smoke_edited(t.path(), |s| s.replace("seeds = 2", "seeds = 3"));
+    let grown = PathBuf::from(smoke_variant(t.path(), "grown", |s| {
+        s.replace("seeds = 2", "seeds = 3")
+    }));
     // One more seed: the 6 new trainings only.
     assert_eq!(run_now_reused(&stage_on("learn", &grown, &b)), (6, 12));
     let before = trial_models(reference());

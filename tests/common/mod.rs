@@ -169,3 +169,11 @@ pub fn row_where(csv: &str, col: &str, value: &str) -> usize {
         .position(|l| l.split(',').nth(c) == Some(value))
         .unwrap_or_else(|| panic!("no row with {col} = {value}"))
 }
+
+/// `smoke.toml` with `edit` applied, written to `dir/name.toml`.
+pub fn smoke_variant(dir: &Path, name: &str, edit: impl Fn(String) -> String) -> String {
+    let text = std::fs::read_to_string(root().join("scenarios/smoke.toml")).unwrap();
+    let p = dir.join(format!("{name}.toml"));
+    std::fs::write(&p, edit(text)).unwrap();
+    p.to_string_lossy().to_string()
+}
