@@ -83,6 +83,40 @@ struct Reader<'a> {
 }
 
 impl<'a> Reader<'a> {
+    /// One array: its name, type code, shape and data.
+    fn array(&mut self) -> Result<Array> {
+        let path = self.path;
+        let name = self.string()?;
+        let code = self.take(1)?[0];
+        let rows = self.u64()? as usize;
+        let cols = self.u64()? as usize;
+        let corrupt = || Error::bad_input(path, "corrupt array size");
+        let len = rows.checked_mul(cols).ok_or_else(corrupt)?;
+        let width = match code {
+            0 | 1 => 4,
+            2 => 1,
+            _ => {
+                return Err(Error::bad_input(
+                    path,
+                    format!("array {name}: unknown type {code}"),
+                ));
+            }
+        };
+        let raw = self.take(len.checked_mul(width).ok_or_else(corrupt)?)?;
+        let words = || raw.chunks_exact(4).map(|c| c.try_into().expect("4"));
+        let data = match code {
+            0 => Data::F32(words().map(f32::from_le_bytes).collect()),
+            1 => Data::U32(words().map(u32::from_le_bytes).collect()),
+            _ => Data::U8(raw.to_vec()),
+        };
+        Ok(Array {
+            name,
+            rows,
+            cols,
+            data,
+        })
+    }
+
     fn take(&mut self, n: usize) -> Result<&'a [u8]> {
         if self.buf.len() - self.pos < n {
             return Err(Error::bad_input(self.path, "file is truncated"));
@@ -202,46 +236,7 @@ impl Container {
         let n = r.u32()? as usize;
         let mut arrays = Vec::with_capacity(n.min(64));
         for _ in 0..n {
-            let name = r.string()?;
-            let code = r.take(1)?[0];
-            let rows = r.u64()? as usize;
-            let cols = r.u64()? as usize;
-            let len = rows
-                .checked_mul(cols)
-                .ok_or_else(|| Error::bad_input(path, "corrupt array size"))?;
-            let width = match code {
-                0 | 1 => 4,
-                2 => 1,
-                _ => {
-                    return Err(Error::bad_input(
-                        path,
-                        format!("array {name}: unknown type {code}"),
-                    ));
-                }
-            };
-            let raw = r.take(
-                len.checked_mul(width)
-                    .ok_or_else(|| Error::bad_input(path, "corrupt array size"))?,
-            )?;
-            let data = match code {
-                0 => Data::F32(
-                    raw.chunks_exact(4)
-                        .map(|c| f32::from_le_bytes(c.try_into().expect("4")))
-                        .collect(),
-                ),
-                1 => Data::U32(
-                    raw.chunks_exact(4)
-                        .map(|c| u32::from_le_bytes(c.try_into().expect("4")))
-                        .collect(),
-                ),
-                _ => Data::U8(raw.to_vec()),
-            };
-            arrays.push(Array {
-                name,
-                rows,
-                cols,
-                data,
-            });
+            arrays.push(r.array()?);
         }
         if r.pos != body.len() {
             return Err(Error::bad_input(

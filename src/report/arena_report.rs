@@ -173,24 +173,27 @@ fn draw_representative(
     super::figures::draw_arena_paths(&out.join("arena").join("paths.png"), &panels, a.goal_m)
 }
 
-/// `arena/summary.csv` and `arena.png` from `arena/trials.csv` alone (used by `navigate` and
-/// `report`); returns a printable summary.
-pub fn summary_from_csv(dir: &Path, order: &[String]) -> Result<String> {
-    let csv = CsvFile::read(&dir.join("trials.csv"))?;
+/// One method's arena trials.
+#[derive(Default)]
+struct ArenaGroup {
+    ends: BTreeMap<String, usize>,
+    times: Vec<f64>,
+    routes: BTreeMap<String, usize>,
+    n: usize,
+}
+
+/// `arena/trials.csv`'s rows grouped by (the method's place in `order`, method).
+fn group_arena_trials(
+    csv: &CsvFile,
+    order: &[String],
+) -> Result<BTreeMap<(usize, String), ArenaGroup>> {
     let (cm, ce, ct, cr) = (
         csv.col("method")?,
         csv.col("end")?,
         csv.col("time_to_goal_s")?,
         csv.col("route")?,
     );
-    // method order -> (ending counts, times, route counts)
-    type Acc = (
-        BTreeMap<String, usize>,
-        Vec<f64>,
-        BTreeMap<String, usize>,
-        usize,
-    );
-    let mut groups: BTreeMap<(usize, String), Acc> = BTreeMap::new();
+    let mut groups: BTreeMap<(usize, String), ArenaGroup> = BTreeMap::new();
     for (line, row) in csv.rows.iter().enumerate() {
         let m = row[cm].clone();
         let order = order.iter().position(|x| *x == m).ok_or_else(|| {
@@ -200,16 +203,23 @@ pub fn summary_from_csv(dir: &Path, order: &[String]) -> Result<String> {
             )
         })?;
         let g = groups.entry((order, m)).or_default();
-        *g.0.entry(row[ce].clone()).or_default() += 1;
-        *g.2.entry(row[cr].clone()).or_default() += 1;
-        g.3 += 1;
+        *g.ends.entry(row[ce].clone()).or_default() += 1;
+        *g.routes.entry(row[cr].clone()).or_default() += 1;
+        g.n += 1;
         if row[ce] == "success" {
-            g.1.push(csv.num(&row[ct])?);
+            g.times.push(csv.num(&row[ct])?);
         }
     }
     if groups.is_empty() {
         return Err(Error::bad_input(&csv.path, "has no trials"));
     }
+    Ok(groups)
+}
+
+/// `arena/summary.csv` and `arena.png` from `arena/trials.csv` alone (used by `navigate` and
+/// `report`); returns a printable summary.
+pub fn summary_from_csv(dir: &Path, order: &[String]) -> Result<String> {
+    let groups = group_arena_trials(&CsvFile::read(&dir.join("trials.csv"))?, order)?;
     let mut t = Table::new(&[
         "method",
         "n_trials",
@@ -229,7 +239,13 @@ pub fn summary_from_csv(dir: &Path, order: &[String]) -> Result<String> {
     ]);
     let mut series: Vec<NavSeries> = Vec::new();
     let mut text = String::new();
-    for ((_, m), (ends, times, routes, n)) in &groups {
+    for ((_, m), g) in &groups {
+        let ArenaGroup {
+            ends,
+            times,
+            routes,
+            n,
+        } = g;
         let count = |k: &str| ends.get(k).copied().unwrap_or(0);
         let share = |k: &str| routes.get(k).copied().unwrap_or(0) as f64 / *n as f64;
         let rate = count("success") as f64 / *n as f64;

@@ -91,11 +91,18 @@ pub fn write_navigation_report(out: &Path, o: &NavOutcome) -> Result<String> {
     summary_from_csv(&dir, &o.methods)
 }
 
-/// summary.csv and navigation.png from trials.csv alone (used by `navigate` and `report`);
-/// returns a printable summary.
-pub fn summary_from_csv(dir: &Path, order: &[String]) -> Result<String> {
-    let p = dir.join("trials.csv");
-    let csv = CsvFile::read(&p)?;
+/// One (method, alpha) cell of trials.csv.
+#[derive(Default)]
+struct Group {
+    n: usize,
+    ok: usize,
+    times: Vec<f64>,
+    fails: BTreeMap<String, usize>,
+    lengths: Vec<f64>,
+}
+
+/// trials.csv's rows grouped by (the method's place in `order`, method, alpha bits).
+fn group_trials(csv: &CsvFile, order: &[String]) -> Result<BTreeMap<(usize, String, u64), Group>> {
     let col = |n: &str| csv.col(n);
     let (cm, ca, cs, ce, ct, cl) = (
         col("method")?,
@@ -105,31 +112,36 @@ pub fn summary_from_csv(dir: &Path, order: &[String]) -> Result<String> {
         col("time_to_goal_s")?,
         col("path_length_m")?,
     );
-    let num = |v: &str| csv.num(v);
-    // (method order, alpha) -> (trials, successes, times, failures by kind, path lengths)
-    type Acc = (usize, usize, Vec<f64>, BTreeMap<String, usize>, Vec<f64>);
-    let mut groups: BTreeMap<(usize, String, u64), Acc> = BTreeMap::new();
+    let mut groups: BTreeMap<(usize, String, u64), Group> = BTreeMap::new();
     for (line, rec) in csv.rows.iter().enumerate() {
         let method = rec[cm].to_string();
         let order = order.iter().position(|m| *m == method).ok_or_else(|| {
-            Error::bad_input(&p, format!("row {}: unknown method '{method}'", line + 2))
+            Error::bad_input(
+                &csv.path,
+                format!("row {}: unknown method '{method}'", line + 2),
+            )
         })?;
-        let alpha = num(&rec[ca])?;
-        let g = groups
-            .entry((order, method, alpha.to_bits()))
-            .or_insert_with(|| (0, 0, Vec::new(), BTreeMap::new(), Vec::new()));
-        g.0 += 1;
-        g.4.push(num(&rec[cl])?);
+        let alpha = csv.num(&rec[ca])?;
+        let g = groups.entry((order, method, alpha.to_bits())).or_default();
+        g.n += 1;
+        g.lengths.push(csv.num(&rec[cl])?);
         if &rec[cs] == "1" {
-            g.1 += 1;
-            g.2.push(num(&rec[ct])?);
+            g.ok += 1;
+            g.times.push(csv.num(&rec[ct])?);
         } else {
-            *g.3.entry(rec[ce].to_string()).or_default() += 1;
+            *g.fails.entry(rec[ce].to_string()).or_default() += 1;
         }
     }
     if groups.is_empty() {
-        return Err(Error::bad_input(&p, "has no trials"));
+        return Err(Error::bad_input(&csv.path, "has no trials"));
     }
+    Ok(groups)
+}
+
+/// summary.csv and navigation.png from trials.csv alone (used by `navigate` and `report`);
+/// returns a printable summary.
+pub fn summary_from_csv(dir: &Path, order: &[String]) -> Result<String> {
+    let groups = group_trials(&CsvFile::read(&dir.join("trials.csv"))?, order)?;
     let mut header = vec![
         "method",
         "alpha",
@@ -145,7 +157,14 @@ pub fn summary_from_csv(dir: &Path, order: &[String]) -> Result<String> {
     let mut t = Table::new(&header);
     let mut series: Vec<NavSeries> = Vec::new();
     let mut text = String::new();
-    for ((_, method, a_bits), (n, ok, times, fails, lengths)) in &groups {
+    for ((_, method, a_bits), g) in &groups {
+        let Group {
+            n,
+            ok,
+            times,
+            fails,
+            lengths,
+        } = g;
         let alpha = f64::from_bits(*a_bits);
         let (tm, ts) = mean_std(times);
         let rate = *ok as f64 / *n as f64;

@@ -323,7 +323,24 @@ pub fn record_navigation(
         0.5
     };
     rec.log_terrain("world/terrain", terrain, step)?;
-    let lift = |x: f32, y: f32| [x, y, terrain.height_at(x as f64, y as f64) as f32 + 0.3];
+    log_trial_static(&rec, terrain, r, goal_radius_m)?;
+    log_trial_steps(&rec, terrain, cmap, r, traces)?;
+    rec.finish(tie)
+}
+
+/// A point `0.3 m` above the terrain at (`x`, `y`).
+fn lift(terrain: &Map, x: f32, y: f32) -> [f32; 3] {
+    [x, y, terrain.height_at(x as f64, y as f64) as f32 + 0.3]
+}
+
+/// A trial's static entities: its start, goal ring, driven path and outcome text.
+fn log_trial_static(
+    rec: &Recorder,
+    terrain: &Map,
+    r: &TrialResult,
+    goal_radius_m: f64,
+) -> Result<()> {
+    let lift = |x: f32, y: f32| lift(terrain, x, y);
     let (s, g) = (r.pair.start, r.pair.goal);
     rec.log_static(
         "world/start",
@@ -365,6 +382,19 @@ pub fn record_navigation(
             r.model_key
         )),
     )?;
+    Ok(())
+}
+
+/// A trial's entities on `sim_time`: the car, the CVaR map at its heading bin, MPPI's samples
+/// and plan.
+fn log_trial_steps(
+    rec: &Recorder,
+    terrain: &Map,
+    cmap: &CvarMap,
+    r: &TrialResult,
+    traces: &[PlanTrace],
+) -> Result<()> {
+    let lift = |x: f32, y: f32| lift(terrain, x, y);
     let mut last_bin = usize::MAX;
     for (i, p) in r.log.iter().enumerate() {
         rec.stream().set_duration_secs("sim_time", p.t_s as f64);
@@ -397,5 +427,5 @@ pub fn record_navigation(
             )?;
         }
     }
-    rec.finish(tie)
+    Ok(())
 }

@@ -568,54 +568,69 @@ pub fn prior_errors_csv(
         }
     }
     check_complete(&csv, &keys, &want, "row")?;
-    let n_of = |k: &str| -> Result<f64> {
-        let r = keys.iter().position(|x| x == k).unwrap_or(0);
-        csv.num(&csv.rows[r][cn])
-    };
-    for (r, row) in csv.rows.iter().enumerate() {
-        let values = if row[cp] == "scenario" {
+    for r in 0..csv.rows.len() {
+        let values = if csv.rows[r][cp] == "scenario" {
             prior_cells(&sc.prior)
         } else {
             prior_cells(expect)
         };
         for (c, want) in PRIOR_VALUE_COLUMNS.iter().zip(values) {
-            let got = csv.num(&row[col(c)?])?;
+            let got = csv.num(&csv.rows[r][col(c)?])?;
             if got.to_string() != want {
+                let p = &csv.rows[r][cp];
                 return Err(at(
                     &csv,
                     r,
                     c,
-                    format!("{got}, but the {} limits have {want}", row[cp]),
+                    format!("{got}, but the {p} limits have {want}"),
                 ));
             }
         }
-        let n = csv.num(&row[cn])?;
-        if row[cu] == "all" {
-            let (p, s) = (&row[cp], &row[cs]);
-            let parts = n_of(&format!("{p}/{s}/id"))? + n_of(&format!("{p}/{s}/ood"))?;
-            if n != parts || n != n_of(&format!("scenario/{s}/all"))? {
-                return Err(at(
-                    &csv,
-                    r,
-                    "n_samples",
-                    format!(
-                        "{n} is not its split's ID + OOD samples ({parts}), nor the same for both priors"
-                    ),
-                ));
-            }
-        }
-        for k in ["psi1", "psi2", "psi3", "psi4", "mean"] {
-            let v = &row[col(k)?];
-            if n == 0.0 && v != "nan" {
-                return Err(at(
-                    &csv,
-                    r,
-                    k,
-                    format!("{v} for a subset without samples (must be nan)"),
-                ));
-            }
-        }
+        check_prior_error_counts(&csv, r, &keys, (cp, cs, cu, cn))?;
         check_mean_of_psi(&csv, r)?;
+    }
+    Ok(())
+}
+
+/// Row `r` of `prior_errors.csv` (rows keyed `prior/split/subset` in `keys`): an `all` row
+/// counts its split's ID + OOD samples, the same for both priors; a row without samples has
+/// `nan` errors.
+fn check_prior_error_counts(
+    csv: &CsvFile,
+    r: usize,
+    keys: &[String],
+    (cp, cs, cu, cn): (usize, usize, usize, usize),
+) -> Result<()> {
+    let n_of = |k: &str| -> Result<f64> {
+        let i = keys.iter().position(|x| x == k).unwrap_or(0);
+        csv.num(&csv.rows[i][cn])
+    };
+    let row = &csv.rows[r];
+    let n = csv.num(&row[cn])?;
+    if row[cu] == "all" {
+        let (p, s) = (&row[cp], &row[cs]);
+        let parts = n_of(&format!("{p}/{s}/id"))? + n_of(&format!("{p}/{s}/ood"))?;
+        if n != parts || n != n_of(&format!("scenario/{s}/all"))? {
+            return Err(at(
+                csv,
+                r,
+                "n_samples",
+                format!(
+                    "{n} is not its split's ID + OOD samples ({parts}), nor the same for both priors"
+                ),
+            ));
+        }
+    }
+    for k in ["psi1", "psi2", "psi3", "psi4", "mean"] {
+        let v = &row[csv.col(k)?];
+        if n == 0.0 && v != "nan" {
+            return Err(at(
+                csv,
+                r,
+                k,
+                format!("{v} for a subset without samples (must be nan)"),
+            ));
+        }
     }
     Ok(())
 }
@@ -695,83 +710,97 @@ pub fn prior_fit_csv(sc: &Scenario, dir: &Path) -> Result<Vec<(Limit, f64)>> {
         csv.col("selected")?,
     );
     fit_sources(sc, dir, &csv, &limits)?;
-    let mut selected = Vec::new();
-    for limit in limits {
-        let grid = match limit {
-            Limit::VegHeight => &sc.prior.h_max_grid_m,
-            _ => &sc.prior.s_max_grid_deg,
-        };
-        let rows: Vec<usize> = (0..csv.rows.len())
-            .filter(|&r| csv.rows[r][cp] == limit.key())
-            .collect();
-        let values = rows
-            .iter()
-            .map(|&r| csv.num(&csv.rows[r][cv]))
-            .collect::<Result<Vec<f64>>>()?;
-        let moved = (values.len() == grid.len())
-            .then(|| (0..grid.len()).find(|&k| values[k] != grid[k]))
-            .flatten();
-        if let Some(k) = moved {
-            let key = if limit == Limit::VegHeight {
-                "h_max_grid_m"
-            } else {
-                "s_max_grid_deg"
-            };
-            return Err(at(
-                &csv,
-                rows[k],
-                "value",
-                format!(
-                    "{} is not the scenario's grid value {} (prior.{key}[{k}])",
-                    csv.rows[rows[k]][cv], grid[k]
-                ),
-            ));
-        }
-        if values != *grid {
-            return Err(Error::bad_input(
-                &csv.path,
-                format!(
-                    "{}: {} values, not the scenario's grid of {} (prior.{})",
-                    limit.key(),
-                    values.len(),
-                    grid.len(),
-                    if limit == Limit::VegHeight {
-                        "h_max_grid_m"
-                    } else {
-                        "s_max_grid_deg"
-                    }
-                ),
-            ));
-        }
-        let chosen: Vec<usize> = rows
-            .iter()
-            .copied()
-            .filter(|&r| csv.rows[r][cs] == "1")
-            .collect();
-        let [r] = chosen[..] else {
-            return Err(Error::bad_input(
-                &csv.path,
-                format!(
-                    "{}: {} rows selected, one expected",
-                    limit.key(),
-                    chosen.len()
-                ),
-            ));
-        };
-        let best = csv.num(&csv.rows[r][ce])?;
-        for &o in &rows {
-            if csv.num(&csv.rows[o][ce])? < best {
-                return Err(at(
-                    &csv,
-                    r,
-                    "selected",
-                    format!("line {} has a lower train_emd2", o + 2),
-                ));
-            }
-        }
-        selected.push((limit, csv.num(&csv.rows[r][cv])?));
+    limits
+        .into_iter()
+        .map(|limit| {
+            let rows: Vec<usize> = (0..csv.rows.len())
+                .filter(|&r| csv.rows[r][cp] == limit.key())
+                .collect();
+            check_fit_grid(sc, &csv, limit, &rows, cv)?;
+            let r = check_fit_selection(&csv, limit, &rows, (cs, ce))?;
+            Ok((limit, csv.num(&csv.rows[r][cv])?))
+        })
+        .collect()
+}
+
+/// The rows `rows` of `limit` hold the scenario's grid for it, value by value, in order.
+fn check_fit_grid(
+    sc: &Scenario,
+    csv: &CsvFile,
+    limit: Limit,
+    rows: &[usize],
+    cv: usize,
+) -> Result<()> {
+    let (grid, key) = match limit {
+        Limit::VegHeight => (&sc.prior.h_max_grid_m, "h_max_grid_m"),
+        _ => (&sc.prior.s_max_grid_deg, "s_max_grid_deg"),
+    };
+    let values = rows
+        .iter()
+        .map(|&r| csv.num(&csv.rows[r][cv]))
+        .collect::<Result<Vec<f64>>>()?;
+    let moved = (values.len() == grid.len())
+        .then(|| (0..grid.len()).find(|&k| values[k] != grid[k]))
+        .flatten();
+    if let Some(k) = moved {
+        return Err(at(
+            csv,
+            rows[k],
+            "value",
+            format!(
+                "{} is not the scenario's grid value {} (prior.{key}[{k}])",
+                csv.rows[rows[k]][cv], grid[k]
+            ),
+        ));
     }
-    Ok(selected)
+    if values != *grid {
+        return Err(Error::bad_input(
+            &csv.path,
+            format!(
+                "{}: {} values, not the scenario's grid of {} (prior.{key})",
+                limit.key(),
+                values.len(),
+                grid.len(),
+            ),
+        ));
+    }
+    Ok(())
+}
+
+/// Exactly one of `limit`'s rows is selected, and none has a lower `train_emd2`; returns it.
+fn check_fit_selection(
+    csv: &CsvFile,
+    limit: Limit,
+    rows: &[usize],
+    (cs, ce): (usize, usize),
+) -> Result<usize> {
+    let chosen: Vec<usize> = rows
+        .iter()
+        .copied()
+        .filter(|&r| csv.rows[r][cs] == "1")
+        .collect();
+    let [r] = chosen[..] else {
+        return Err(Error::bad_input(
+            &csv.path,
+            format!(
+                "{}: {} rows selected, one expected",
+                limit.key(),
+                chosen.len()
+            ),
+        ));
+    };
+    let best = csv.num(&csv.rows[r][ce])?;
+    for &o in rows {
+        if csv.num(&csv.rows[o][ce])? < best {
+            return Err(at(
+                csv,
+                r,
+                "selected",
+                format!("line {} has a lower train_emd2", o + 2),
+            ));
+        }
+    }
+    Ok(r)
 }
 
 /// `prior_fit.csv`'s `source` and `n_rows`: the arena's calibration drive in an arena (as many

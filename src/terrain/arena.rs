@@ -65,94 +65,119 @@ pub fn generate_arena(
 ) -> Map {
     let nx = (cfg.size_x_m / cfg.cell_m).round() as usize + 1;
     let ny = (cfg.size_y_m / cfg.cell_m).round() as usize + 1;
-    let cell = cfg.cell_m;
-    let mut map = Map::flat(id, split, nx, ny, cell);
+    let mut map = Map::flat(id, split, nx, ny, cfg.cell_m);
     let draw = arena_draw(cfg, seed, id);
     // Bushes and patches come from a stream of their own after the two draws.
     let mut r = rng::stream(seed, Stage::Terrain, (id as u64) | 1 << 40);
-    let set_veg = |map: &mut Map, i: usize, h: f64, rho: f64| {
-        map.semantic[i] = Semantic::Vegetation;
-        map.veg_height_m[i] = h as f32;
-        map.veg_density[i] = rho as f32;
-    };
-    let node_xy = |i: usize| ((i % nx) as f64 * cell, (i / nx) as f64 * cell);
     if split == Split::Test {
-        let in_ramp = |y: f64| (cfg.ramp_y_m[0]..=cfg.ramp_y_m[1]).contains(&y);
-        // Ramp and turf under the bush area.
-        for i in 0..nx * ny {
-            let (x, y) = node_xy(i);
-            if !cfg.in_band(x, y) {
-                continue;
-            }
-            if in_ramp(y) {
-                map.elevation_m[i] = ramp_profile(cfg, x) as f32;
-            } else {
-                set_veg(&mut map, i, cfg.turf_height_m, cfg.turf_density);
-            }
-        }
-        // Bushes: discs until the cover is reached (or a bounded number of tries).
-        let bush_nodes = (0..nx * ny)
-            .filter(|&i| {
-                let (x, y) = node_xy(i);
-                cfg.in_band(x, y) && !in_ramp(y)
-            })
-            .count();
-        let want = (draw.bush_cover * bush_nodes as f64).round() as usize;
-        let mut covered = 0usize;
-        let mut tries = 0;
-        while covered < want && tries < 10_000 {
-            tries += 1;
-            let (x0, x1) = (cfg.band_x_m[0], cfg.band_x_m[1]);
-            let (y0, y1) = (cfg.band_y_m[0], cfg.band_y_m[1]);
-            let cx = r.random_range(x0..=x1);
-            let cy = r.random_range(y0..=y1);
-            let rad = r.random_range(cfg.bush_radius_m[0]..=cfg.bush_radius_m[1]);
-            let h = draw.bush_height_m * r.random_range(0.8..=1.2);
-            if in_ramp(cy) {
-                continue;
-            }
-            let (ix0, ix1) = (
-                ((cx - rad) / cell).floor().max(0.0) as usize,
-                (((cx + rad) / cell).ceil() as usize).min(nx - 1),
-            );
-            let (iy0, iy1) = (
-                ((cy - rad) / cell).floor().max(0.0) as usize,
-                (((cy + rad) / cell).ceil() as usize).min(ny - 1),
-            );
-            for iy in iy0..=iy1 {
-                for ix in ix0..=ix1 {
-                    let (x, y) = (ix as f64 * cell, iy as f64 * cell);
-                    let i = iy * nx + ix;
-                    let inside = (x - cx).powi(2) + (y - cy).powi(2) <= rad * rad;
-                    if inside && cfg.in_band(x, y) && !in_ramp(y) {
-                        if map.veg_height_m[i] as f64 <= cfg.turf_height_m {
-                            covered += 1;
-                        }
-                        let top = (map.veg_height_m[i] as f64).max(h);
-                        set_veg(&mut map, i, top, cfg.bush_stem_density);
-                    }
-                }
-            }
-        }
+        ramp_and_turf(cfg, &mut map);
+        place_bushes(cfg, &mut map, &draw, &mut r);
     } else {
-        // Turf patches, kept off the start.
-        for _ in 0..cfg.turf_patches {
-            let w = r.random_range(cfg.turf_patch_m[0]..=cfg.turf_patch_m[1]);
-            let h = r.random_range(cfg.turf_patch_m[0]..=cfg.turf_patch_m[1]);
-            let x0 = r.random_range(0.0..=(cfg.size_x_m - w).max(0.0));
-            let y0 = r.random_range(0.0..=(cfg.size_y_m - h).max(0.0));
-            for i in 0..nx * ny {
-                let (x, y) = node_xy(i);
-                let near_start =
-                    (x - cfg.start_m[0]).abs() < 0.5 && (y - cfg.start_m[1]).abs() < 0.5;
-                if (x0..=x0 + w).contains(&x) && (y0..=y0 + h).contains(&y) && !near_start {
-                    set_veg(&mut map, i, cfg.turf_height_m, cfg.turf_density);
+        turf_patches(cfg, &mut map, &mut r);
+    }
+    map.spawns = arena_spawns(cfg, seed, id, n_spawns);
+    map
+}
+
+/// Node `i`'s position.
+fn node_xy(map: &Map, i: usize) -> (f64, f64) {
+    (
+        (i % map.nx) as f64 * map.cell_m,
+        (i / map.nx) as f64 * map.cell_m,
+    )
+}
+
+/// Makes node `i` vegetation of height `h` and density `rho`.
+fn set_veg(map: &mut Map, i: usize, h: f64, rho: f64) {
+    map.semantic[i] = Semantic::Vegetation;
+    map.veg_height_m[i] = h as f32;
+    map.veg_density[i] = rho as f32;
+}
+
+/// Whether `y` lies across the ramp's band.
+fn in_ramp(cfg: &ArenaConfig, y: f64) -> bool {
+    (cfg.ramp_y_m[0]..=cfg.ramp_y_m[1]).contains(&y)
+}
+
+/// The test arena's obstacle band: the ramp across its rows, turf everywhere else in it.
+fn ramp_and_turf(cfg: &ArenaConfig, map: &mut Map) {
+    for i in 0..map.nx * map.ny {
+        let (x, y) = node_xy(map, i);
+        if !cfg.in_band(x, y) {
+            continue;
+        }
+        if in_ramp(cfg, y) {
+            map.elevation_m[i] = ramp_profile(cfg, x) as f32;
+        } else {
+            set_veg(map, i, cfg.turf_height_m, cfg.turf_density);
+        }
+    }
+}
+
+/// Bushes on the band's turf: discs until the drawn cover is reached (or a bounded number of
+/// tries).
+fn place_bushes(cfg: &ArenaConfig, map: &mut Map, draw: &ArenaDraw, r: &mut rng::Rng) {
+    let (nx, ny, cell) = (map.nx, map.ny, map.cell_m);
+    let bush_nodes = (0..nx * ny)
+        .filter(|&i| {
+            let (x, y) = node_xy(map, i);
+            cfg.in_band(x, y) && !in_ramp(cfg, y)
+        })
+        .count();
+    let want = (draw.bush_cover * bush_nodes as f64).round() as usize;
+    let mut covered = 0usize;
+    let mut tries = 0;
+    while covered < want && tries < 10_000 {
+        tries += 1;
+        let (x0, x1) = (cfg.band_x_m[0], cfg.band_x_m[1]);
+        let (y0, y1) = (cfg.band_y_m[0], cfg.band_y_m[1]);
+        let cx = r.random_range(x0..=x1);
+        let cy = r.random_range(y0..=y1);
+        let rad = r.random_range(cfg.bush_radius_m[0]..=cfg.bush_radius_m[1]);
+        let h = draw.bush_height_m * r.random_range(0.8..=1.2);
+        if in_ramp(cfg, cy) {
+            continue;
+        }
+        let (ix0, ix1) = (
+            ((cx - rad) / cell).floor().max(0.0) as usize,
+            (((cx + rad) / cell).ceil() as usize).min(nx - 1),
+        );
+        let (iy0, iy1) = (
+            ((cy - rad) / cell).floor().max(0.0) as usize,
+            (((cy + rad) / cell).ceil() as usize).min(ny - 1),
+        );
+        for iy in iy0..=iy1 {
+            for ix in ix0..=ix1 {
+                let (x, y) = (ix as f64 * cell, iy as f64 * cell);
+                let i = iy * nx + ix;
+                let inside = (x - cx).powi(2) + (y - cy).powi(2) <= rad * rad;
+                if inside && cfg.in_band(x, y) && !in_ramp(cfg, y) {
+                    if map.veg_height_m[i] as f64 <= cfg.turf_height_m {
+                        covered += 1;
+                    }
+                    let top = (map.veg_height_m[i] as f64).max(h);
+                    set_veg(map, i, top, cfg.bush_stem_density);
                 }
             }
         }
     }
-    map.spawns = arena_spawns(cfg, seed, id, n_spawns);
-    map
+}
+
+/// A training arena's turf patches, kept off the start.
+fn turf_patches(cfg: &ArenaConfig, map: &mut Map, r: &mut rng::Rng) {
+    for _ in 0..cfg.turf_patches {
+        let w = r.random_range(cfg.turf_patch_m[0]..=cfg.turf_patch_m[1]);
+        let h = r.random_range(cfg.turf_patch_m[0]..=cfg.turf_patch_m[1]);
+        let x0 = r.random_range(0.0..=(cfg.size_x_m - w).max(0.0));
+        let y0 = r.random_range(0.0..=(cfg.size_y_m - h).max(0.0));
+        for i in 0..map.nx * map.ny {
+            let (x, y) = node_xy(map, i);
+            let near_start = (x - cfg.start_m[0]).abs() < 0.5 && (y - cfg.start_m[1]).abs() < 0.5;
+            if (x0..=x0 + w).contains(&x) && (y0..=y0 + h).contains(&y) && !near_start {
+                set_veg(map, i, cfg.turf_height_m, cfg.turf_density);
+            }
+        }
+    }
 }
 
 /// Start poses of the manual drives: the arena's start for the first, then seeded poses on

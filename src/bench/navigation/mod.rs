@@ -441,7 +441,6 @@ pub fn navigate(
         sets: &sets,
     };
     let drive = Drive::of(sc);
-    let job_of = |i: usize| world.record_job(n, &to_record[i], &src);
     let (fresh, physics_steps) = run_todo(
         &drive,
         out,
@@ -452,19 +451,14 @@ pub fn navigate(
         progress,
     )?;
     let ran = fresh.len();
-    let mut results = loaded;
-    for (i, r) in fresh {
-        results[i] = Some(r);
-    }
-    let results: Vec<TrialResult> = results.into_iter().flatten().collect();
-
-    // Recordings of trials that were not run now: the trial again with tracing (deterministic:
-    // it must match its stored result).
-    let jobs: Vec<RecordJob<'_>> = (0..to_record.len())
-        .filter(|&k| !todo.iter().any(|&i| all[i] == to_record[k]))
-        .map(job_of)
-        .collect();
+    let results = merged(loaded, fresh);
     if let Some(rec) = recorder {
+        // Recordings of trials that were not run now: the trial again with tracing
+        // (deterministic: it must match its stored result).
+        let jobs: Vec<RecordJob<'_>> = (0..to_record.len())
+            .filter(|&k| !todo.iter().any(|&i| all[i] == to_record[k]))
+            .map(|k| world.record_job(n, &to_record[k], &src))
+            .collect();
         record_trials(&drive, out, &jobs, &results, rec)?;
     }
     let recordings = to_record.iter().map(|t| recording_path(out, t)).collect();
@@ -478,6 +472,18 @@ pub fn navigate(
         physics_steps,
         methods: known,
     })
+}
+
+/// The trials' results in trial order: those loaded from disk, with the ones run now (by
+/// index) in their empty places.
+fn merged(
+    mut loaded: Vec<Option<TrialResult>>,
+    fresh: Vec<(usize, TrialResult)>,
+) -> Vec<TrialResult> {
+    for (i, r) in fresh {
+        loaded[i] = Some(r);
+    }
+    loaded.into_iter().flatten().collect()
 }
 
 /// What every (source, map) set of CVaR maps says (`cvar_maps.csv`).
