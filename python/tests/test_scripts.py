@@ -37,13 +37,14 @@ def write_runs(path, points):
 # paper_selected.toml's points and their mean validation errors, each with a worse point beside.
 PAPER_POINTS = [
     ("PIETRA", "1e-3", "0.5", "1e-5", "joint", 0.19580),
-    ("PIETRA", "1e-3", "0.5", "1e-5", "heads_first", 0.29580),
+    ("PIETRA", "1e-4", "0.1", "1e-5", "heads_first_whitened", 0.09146),
     ("EVORA", "1e-3", "0", "1e-3", "joint", 0.09028),
     ("PI", "1e-4", "0.1", "0e0", "joint", 0.09116),
     ("PI", "1e-3", "0.1", "0e0", "joint", 0.19116),
     ("Vanilla", "1e-4", "0", "0e0", "joint", 0.09043),
     ("UPI", "1e-3", "0.1", "1e-3", "joint", 0.09052),
     ("PP", "1e-3", "0", "1e-3", "joint", 0.22227),
+    ("PP", "1e-4", "0", "1e-5", "heads_first_whitened", 0.09074),
 ]
 
 
@@ -60,7 +61,7 @@ def test_selected_points_rewrites_paper_selected_as_it_is(tmp_path):
 def test_a_heads_first_selection_is_written_and_the_scenario_loads(tmp_path):
     points = [p for p in PAPER_POINTS if p[0] != "PP"] + [
         ("PP", "1e-4", "0", "1e-5", "joint", 0.22),
-        ("PP", "1e-4", "0", "1e-5", "heads_first_whitened", 0.10),
+        ("PP", "1e-4", "0", "1e-5", "heads_first_whitened", 0.09074),
     ]
     runs = tmp_path / "runs.csv"
     write_runs(runs, points)
