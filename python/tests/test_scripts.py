@@ -1,6 +1,7 @@
 """The repository's helper scripts on small made-up run folders: `selected_points.py` picks the
-harness's selection and rewrites a scenario's points (a scenario the library then loads), and
-`compare_runs.py` sets two runs' tables side by side."""
+harness's selection and rewrites a scenario's points (a scenario the library then loads),
+`compare_runs.py` sets two runs' tables side by side, `schedule_outcome.py` compares a sweep's
+selections, and `paired_tasks.py` counts and tests paired navigation tasks."""
 
 import csv
 import shutil
@@ -143,3 +144,34 @@ def test_schedule_outcome_compares_the_joint_selection_with_the_whole_one(tmp_pa
     assert lines[3] == ("| Vanilla | lr 1e-3, kappa 0.5, w_ent 1e-5 | 0.30000 | - "
                         "| lr 1e-3, kappa 0.5, w_ent 1e-5 | 0.30000 | - | +0.0 % |")
     assert script("schedule_outcome.py", tmp_path / "none").returncode == 2
+
+
+def trials(dir_, rows):
+    (dir_ / "navigation").mkdir(parents=True)
+    with open(dir_ / "navigation" / "trials.csv", "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(["method", "alpha", "map", "pair", "success", "end"])
+        w.writerows(rows)
+
+
+def test_paired_tasks_counts_the_discordant_tasks_and_tests_them(tmp_path):
+    # 12 tasks (2 alphas x 2 maps x 3 pairs): PIETRA solves all, the prior the first 2, PI none.
+    tasks = [(a, m, p) for a in ("0.4", "0.8") for m in (20, 21) for p in range(3)]
+    rows = []
+    for i, (a, m, p) in enumerate(tasks):
+        rows += [["PIETRA", a, m, p, 1, "goal"], ["Physics prior", a, m, p, int(i < 2), "stuck"]]
+    rows += [["PI", a, m, p, 0, "stuck"] for a, m, p in tasks[:6]]
+    trials(tmp_path, rows)
+    r = script("paired_tasks.py", tmp_path)
+    assert r.returncode == 0, r.stderr
+    lines = r.stdout.splitlines()
+    # 10 discordant tasks, all PIETRA's: p = 2 / 2^10. PI drove only half the tasks.
+    assert lines[2] == "| PIETRA | Physics prior | 12 | 10 | 0 | 2 | 0.002 |"
+    assert lines[3] == "| PIETRA | PI | 6 | 6 | 0 | 0 | 0.031 |"
+    assert len(lines) == 4  # the default pairs the run lacks a method of are skipped
+    r = script("paired_tasks.py", tmp_path, "PI,Physics prior")
+    assert r.stdout.splitlines()[2] == "| PI | Physics prior | 6 | 0 | 2 | 0 | 0.5 |"
+    r = script("paired_tasks.py", tmp_path, "PIETRA,EVORA")
+    assert r.returncode == 2 and "no method 'EVORA'" in r.stderr and r.stdout == ""
+    assert script("paired_tasks.py", tmp_path / "none").returncode == 2
+    assert script("paired_tasks.py").returncode == 2
