@@ -407,15 +407,7 @@ pub fn navigate(
         .filter(|t| shard.is_none_or(|s| s.owns(src.unit_of(t))))
         .collect();
     crate::shard::begin(out, STAGE, &sc.scenario.name, fp, shard)?;
-    let (loaded, redone) = finished_trials(out, &all, &src);
-    let todo: Vec<usize> = (0..all.len()).filter(|&i| loaded[i].is_none()).collect();
-    if shard.is_none() {
-        refuse_sharded_gaps(out, fp, &all, &todo, &src)?;
-    }
-    // Only now: a trial the shards must redo is not run here.
-    for note in &redone {
-        progress.note(note);
-    }
+    let (loaded, todo) = trials_to_run(out, (fp, shard), &all, &src, progress)?;
     let to_record = match (recorder, shard) {
         (Some(_), None) => recordings_to_make(out, &specs, &src, n.record_rollouts, progress),
         _ => Vec::new(),
@@ -453,13 +445,11 @@ pub fn navigate(
     let ran = fresh.len();
     let results = merged(loaded, fresh);
     if let Some(rec) = recorder {
-        // Recordings of trials that were not run now: the trial again with tracing
-        // (deterministic: it must match its stored result).
-        let jobs: Vec<RecordJob<'_>> = (0..to_record.len())
-            .filter(|&k| !todo.iter().any(|&i| all[i] == to_record[k]))
-            .map(|k| world.record_job(n, &to_record[k], &src))
+        let not_run: Vec<&Trial> = to_record
+            .iter()
+            .filter(|r| !todo.iter().any(|&i| all[i] == **r))
             .collect();
-        record_trials(&drive, out, &jobs, &results, rec)?;
+        record_not_run(&drive, out, &not_run, (&world, &src), &results, rec)?;
     }
     let recordings = to_record.iter().map(|t| recording_path(out, t)).collect();
 
@@ -603,6 +593,45 @@ fn check_record_maps(sc: &Scenario, specs: &[RecordSpec], maps: &[usize]) -> Res
         }
     }
     Ok(())
+}
+
+/// Of this invocation's trials `all`: those already done in `out` (None for the others) and the
+/// indices of those to run. The unsharded run of a sharded stage refuses the shards' gaps; then
+/// a note for each trial whose file did not verify (it is run again).
+fn trials_to_run(
+    out: &Path,
+    (fp, shard): (u64, Option<crate::shard::Shard>),
+    all: &[Trial],
+    src: &Sources,
+    progress: &dyn Progress,
+) -> Result<(Vec<Option<TrialResult>>, Vec<usize>)> {
+    let (loaded, redone) = finished_trials(out, all, src);
+    let todo: Vec<usize> = (0..all.len()).filter(|&i| loaded[i].is_none()).collect();
+    if shard.is_none() {
+        refuse_sharded_gaps(out, fp, all, &todo, src)?;
+    }
+    // Only now: a trial the shards must redo is not run here.
+    for note in &redone {
+        progress.note(note);
+    }
+    Ok((loaded, todo))
+}
+
+/// Recordings of chosen trials that were not run now: each trial again with tracing
+/// (deterministic: it must match its stored result in `results`).
+fn record_not_run(
+    drive: &Drive,
+    out: &Path,
+    not_run: &[&Trial],
+    (world, src): (&World, &Sources),
+    results: &[TrialResult],
+    rec: &dyn TrialRecorder,
+) -> Result<()> {
+    let jobs: Vec<RecordJob<'_>> = not_run
+        .iter()
+        .map(|t| world.record_job(drive.navigation, t, src))
+        .collect();
+    record_trials(drive, out, &jobs, results, rec)
 }
 
 /// The trials already done in `out` (their files verify), None for the others; and a note for
