@@ -90,13 +90,40 @@ struct GenerateArgs {
 
 /// Runs the command the arguments name (`args[0]` is the program's name), exactly as the
 /// `pietra` executable does but returning its error instead of printing it: what the Python
-/// package's `pietra.run` calls. A bad argument is bad input (exit code 2).
-pub fn run_args<I, T>(args: I) -> Result<()>
+/// package's `pietra.run` calls. A bad argument is bad input (exit code 2). `observer`, if
+/// any, is told every phase's progress as the progress bars are.
+pub fn run_args<I, T>(args: I, observer: Option<&dyn Progress>) -> Result<()>
 where
     I: IntoIterator<Item = T>,
     T: Into<std::ffi::OsString> + Clone,
 {
-    let cli = Cli::try_parse_from(args).map_err(|e| {
+    run(parse_args(args)?, observer)
+}
+
+/// The run folder the arguments name: `--out`, else `results/<scenario name>` (the scenario is
+/// loaded for its name); None for a command without one.
+pub fn out_of_args<I, T>(args: I) -> Result<Option<PathBuf>>
+where
+    I: IntoIterator<Item = T>,
+    T: Into<std::ffi::OsString> + Clone,
+{
+    let cli = parse_args(args)?;
+    let Some(c) = cli.command.as_ref().map(Command::common) else {
+        return Ok(None);
+    };
+    Ok(Some(match &c.out {
+        Some(o) => o.clone(),
+        None => default_out(&Scenario::load(&c.scenario)?),
+    }))
+}
+
+/// The arguments parsed; an error is bad input, its first line.
+fn parse_args<I, T>(args: I) -> Result<Cli>
+where
+    I: IntoIterator<Item = T>,
+    T: Into<std::ffi::OsString> + Clone,
+{
+    Cli::try_parse_from(args).map_err(|e| {
         let text = e.render().to_string();
         let first = text
             .lines()
@@ -104,8 +131,22 @@ where
             .unwrap_or("")
             .trim_start_matches("error: ");
         Error::config("<arguments>", "arguments", first.to_string())
-    })?;
-    run(cli)
+    })
+}
+
+/// `results/<scenario name>`: the run folder without `--out`.
+fn default_out(sc: &Scenario) -> PathBuf {
+    PathBuf::from("results").join(&sc.scenario.name)
+}
+
+impl Command {
+    fn common(&self) -> &Common {
+        match self {
+            Command::Generate(a) => &a.common,
+            Command::Learn(a) | Command::Navigate(a) => &a.common,
+            Command::Run(a) | Command::Report(a) | Command::Export(a) => &a.common,
+        }
+    }
 }
 
 /// Parses the arguments, runs the command, prints errors; returns the process exit code.
@@ -118,7 +159,7 @@ pub fn main() -> i32 {
             return code;
         }
     };
-    match run(cli) {
+    match run(cli, None) {
         Ok(()) => 0,
         Err(e) => {
             eprintln!("error: {e}");
@@ -127,7 +168,29 @@ pub fn main() -> i32 {
     }
 }
 
-fn run(cli: Cli) -> Result<()> {
+/// Runs the command on `--threads` workers: a pool of its own, so every call honours its
+/// count (and `timings.csv` records it), else the global pool (all cores).
+fn run(cli: Cli, observer: Option<&dyn Progress>) -> Result<()> {
+    let threads = cli.command.as_ref().and_then(|c| c.common().threads);
+    let bars = Bars::new(observer);
+    let Some(n) = threads else {
+        return dispatch(cli, &bars);
+    };
+    if n == 0 || n > MAX_THREADS {
+        return Err(Error::config(
+            "<arguments>",
+            "--threads",
+            format!("must be between 1 and {MAX_THREADS}, got {n}"),
+        ));
+    }
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(n)
+        .build()
+        .map_err(|e| Error::Internal(format!("cannot start {n} worker threads: {e}")))?;
+    pool.install(|| dispatch(cli, &bars))
+}
+
+fn dispatch(cli: Cli, bars: &Bars) -> Result<()> {
     // No subcommand: the default suite, every stage that exists so far, on quick.toml.
     let Some(cmd) = cli.command else {
         let common = Common {
@@ -136,7 +199,7 @@ fn run(cli: Cli) -> Result<()> {
             threads: None,
         };
         let (sc, out, _lock) = setup(&common, Stage::Run, None)?;
-        return run_suite(&sc, &out);
+        return run_suite(&sc, &out, bars);
     };
     match cmd {
         Command::Generate(a) => {
@@ -156,29 +219,29 @@ fn run(cli: Cli) -> Result<()> {
             }
             let (sc, out, _lock) = setup(&a.common, Stage::Generate, shard)?;
             match shard {
-                Some(s) => run_generate_shard(&sc, &out, s),
-                None => run_generate(&sc, &out, a.rerun.as_deref()),
+                Some(s) => run_generate_shard(&sc, &out, s, bars),
+                None => run_generate(&sc, &out, a.rerun.as_deref(), bars),
             }
         }
         Command::Learn(a) => {
             let shard = parse_shard(a.shard.as_deref())?;
             let (sc, out, _lock) = setup(&a.common, Stage::Learn, shard)?;
             match shard {
-                Some(s) => run_learn_shard(&sc, &out, s),
-                None => run_learn(&sc, &out),
+                Some(s) => run_learn_shard(&sc, &out, s, bars),
+                None => run_learn(&sc, &out, bars),
             }
         }
         Command::Navigate(a) => {
             let shard = parse_shard(a.shard.as_deref())?;
             let (sc, out, _lock) = setup(&a.common, Stage::Navigate, shard)?;
             match shard {
-                Some(s) => run_navigate_shard(&sc, &out, s),
-                None => run_navigate(&sc, &out),
+                Some(s) => run_navigate_shard(&sc, &out, s, bars),
+                None => run_navigate(&sc, &out, bars),
             }
         }
         Command::Run(a) => {
             let (sc, out, _lock) = setup(&a.common, Stage::Run, None)?;
-            run_suite(&sc, &out)
+            run_suite(&sc, &out, bars)
         }
         Command::Report(a) => {
             let (sc, out, _lock) = setup(&a.common, Stage::Report, None)?;
@@ -223,19 +286,6 @@ fn setup(
     stage: Stage,
     shard: Option<Shard>,
 ) -> Result<(Scenario, PathBuf, crate::storage::RunLock)> {
-    if let Some(n) = c.threads {
-        if n == 0 || n > MAX_THREADS {
-            return Err(Error::config(
-                "<arguments>",
-                "--threads",
-                format!("must be between 1 and {MAX_THREADS}, got {n}"),
-            ));
-        }
-        // Only fails if a pool already exists (never: this runs once, first).
-        let _ = rayon::ThreadPoolBuilder::new()
-            .num_threads(n)
-            .build_global();
-    }
     let sc = Scenario::load(&c.scenario)?;
     if sc.import.is_some() && matches!(stage, Stage::Generate | Stage::Navigate | Stage::Run) {
         return Err(Error::config(
@@ -247,10 +297,7 @@ fn setup(
             ),
         ));
     }
-    let out = c
-        .out
-        .clone()
-        .unwrap_or_else(|| PathBuf::from("results").join(&sc.scenario.name));
+    let out = c.out.clone().unwrap_or_else(|| default_out(&sc));
     if out.exists() && !out.is_dir() {
         return Err(Error::bad_input(&out, "--out exists and is not a folder"));
     }
@@ -272,14 +319,16 @@ fn setup(
     Ok((sc, out, lock))
 }
 
-/// Progress bars, one per phase; hidden when stderr is not a terminal.
-struct Bars {
+/// Progress bars, one per phase; hidden when stderr is not a terminal. An observer, if any, is
+/// told everything the bars are.
+struct Bars<'a> {
     multi: MultiProgress,
     bars: Mutex<HashMap<String, ProgressBar>>,
+    observer: Option<&'a dyn Progress>,
 }
 
-impl Bars {
-    fn new() -> Bars {
+impl<'a> Bars<'a> {
+    fn new(observer: Option<&'a dyn Progress>) -> Bars<'a> {
         let target = if std::io::stderr().is_terminal() {
             ProgressDrawTarget::stderr()
         } else {
@@ -288,12 +337,16 @@ impl Bars {
         Bars {
             multi: MultiProgress::with_draw_target(target),
             bars: Mutex::new(HashMap::new()),
+            observer,
         }
     }
 }
 
-impl Progress for Bars {
+impl Progress for Bars<'_> {
     fn begin(&self, phase: &str, total: u64) {
+        if let Some(o) = self.observer {
+            o.begin(phase, total);
+        }
         let b = self.multi.add(ProgressBar::new(total));
         let style = ProgressStyle::with_template(
             "{prefix:>8} [{bar:36}] {pos}/{len} {elapsed_precise} ETA {eta}",
@@ -309,6 +362,9 @@ impl Progress for Bars {
             .insert(phase.to_string(), b);
     }
     fn advance(&self, phase: &str, n: u64) {
+        if let Some(o) = self.observer {
+            o.advance(phase, n);
+        }
         if let Some(b) = self
             .bars
             .lock()
@@ -319,12 +375,18 @@ impl Progress for Bars {
         }
     }
     fn note(&self, msg: &str) {
+        if let Some(o) = self.observer {
+            o.note(msg);
+        }
         let _ = self.multi.println(format!("note: {msg}"));
         if self.multi.is_hidden() {
             eprintln!("note: {msg}");
         }
     }
     fn end(&self, phase: &str) {
+        if let Some(o) = self.observer {
+            o.end(phase);
+        }
         if let Some(b) = self
             .bars
             .lock()
@@ -396,10 +458,9 @@ fn peak_rss_bytes() -> f64 {
         .unwrap_or(f64::NAN)
 }
 
-fn run_generate(sc: &Scenario, out: &Path, rerun: Option<&Path>) -> Result<()> {
+fn run_generate(sc: &Scenario, out: &Path, rerun: Option<&Path>, bars: &Bars) -> Result<()> {
     let t0 = Instant::now();
-    let bars = Bars::new();
-    let summary: GenerateSummary = dataset::generate(sc, out, &bars)?;
+    let summary: GenerateSummary = dataset::generate(sc, out, bars)?;
     let t_sim = t0.elapsed().as_secs_f64();
     let bins = ParamBins::from_config(&sc.dataset);
     let rep = report::write_dataset_report(out, &summary.dataset, &bins)?;
@@ -563,15 +624,15 @@ fn machine() -> report::results_page::Machine {
 }
 
 /// The whole suite on `sc`: every stage, each reusing what is finished, then the report.
-fn run_suite(sc: &Scenario, out: &Path) -> Result<()> {
+fn run_suite(sc: &Scenario, out: &Path, bars: &Bars) -> Result<()> {
     let t0 = Instant::now();
-    run_generate(sc, out, None)?;
+    run_generate(sc, out, None, bars)?;
     // Fail on impossible start-goal pairs now, not after the trainings.
-    let d = ensure_dataset(sc, out)?;
+    let d = ensure_dataset(sc, out, bars)?;
     crate::bench::navigation::maps_and_pairs(sc, out, &d)?;
     drop(d);
-    run_learn(sc, out)?;
-    run_navigate(sc, out)?;
+    run_learn(sc, out, bars)?;
+    run_navigate(sc, out, bars)?;
     run_report(sc, out)?;
     let wall = t0.elapsed().as_secs_f64();
     write_timings(
@@ -621,7 +682,7 @@ const ARENA_CALIBRATION_REPORT: [&str; 3] = [
 /// The dataset of `sc` in `out`, verified (index checksum, every samples file against it, the
 /// report's CSVs present); made or repaired first by `generate` (which reuses every map that
 /// verifies and redoes the others) when anything is missing, damaged or of other settings.
-fn ensure_dataset(sc: &Scenario, out: &Path) -> Result<dataset::Dataset> {
+fn ensure_dataset(sc: &Scenario, out: &Path, bars: &Bars) -> Result<dataset::Dataset> {
     let fp = sc.data_fingerprint();
     let arena_report = if sc.arena.is_some() {
         &ARENA_CALIBRATION_REPORT[..]
@@ -643,19 +704,18 @@ fn ensure_dataset(sc: &Scenario, out: &Path) -> Result<dataset::Dataset> {
         }
         (Err(_), _) => {}
     }
-    run_generate(sc, out, None)?;
+    run_generate(sc, out, None, bars)?;
     dataset::Dataset::load(out, Some(fp))
 }
 
-fn run_learn(sc: &Scenario, out: &Path) -> Result<()> {
+fn run_learn(sc: &Scenario, out: &Path, bars: &Bars) -> Result<()> {
     let d = if sc.import.is_some() {
         dataset::load_imported(sc)?
     } else {
-        ensure_dataset(sc, out)?
+        ensure_dataset(sc, out, bars)?
     };
     let t0 = Instant::now();
-    let bars = Bars::new();
-    let o = crate::bench::learning::learn(sc, out, &d, &bars, None)?;
+    let o = crate::bench::learning::learn(sc, out, &d, bars, None)?;
     let t_train = t0.elapsed().as_secs_f64();
     let summary = report::write_learning_report(out, &o)?;
     crate::shard::finish(out, crate::bench::learning::STAGE)?;
@@ -729,19 +789,18 @@ fn recorder() -> Option<&'static dyn crate::bench::navigation::TrialRecorder> {
     None
 }
 
-fn run_navigate(sc: &Scenario, out: &Path) -> Result<()> {
-    let d = ensure_dataset(sc, out)?;
+fn run_navigate(sc: &Scenario, out: &Path, bars: &Bars) -> Result<()> {
+    let d = ensure_dataset(sc, out, bars)?;
     crate::bench::navigation::maps_and_pairs(sc, out, &d)?;
     let needs_models = sc.navigation.methods.iter().any(|m| {
         crate::bench::navigation::nav_method(m)
             .is_some_and(|(s, _)| matches!(s, crate::bench::navigation::Source::Model(_)))
     });
     if needs_models && !learning_done(sc, out, &d) {
-        run_learn(sc, out)?;
+        run_learn(sc, out, bars)?;
     }
     let t0 = Instant::now();
-    let bars = Bars::new();
-    let o = crate::bench::navigation::navigate(sc, out, &d, &bars, None, recorder())?;
+    let o = crate::bench::navigation::navigate(sc, out, &d, bars, None, recorder())?;
     let t_trials = t0.elapsed().as_secs_f64();
     let summary = report::write_navigation_report(out, &o)?;
     let wall = t0.elapsed().as_secs_f64();
@@ -799,10 +858,9 @@ fn run_navigate(sc: &Scenario, out: &Path) -> Result<()> {
 }
 
 /// Shard `shard` of `generate`: its maps' units, no index and no report.
-fn run_generate_shard(sc: &Scenario, out: &Path, shard: Shard) -> Result<()> {
+fn run_generate_shard(sc: &Scenario, out: &Path, shard: Shard, bars: &Bars) -> Result<()> {
     let t0 = Instant::now();
-    let bars = Bars::new();
-    let s = dataset::generate_shard(sc, out, &bars, shard)?;
+    let s = dataset::generate_shard(sc, out, bars, shard)?;
     println!(
         "pietra generate --shard {shard}: scenario '{}' -> {}: maps {:?}; {} made, {} trials run, {} physics steps; wall {:.1} s",
         sc.scenario.name,
@@ -876,11 +934,10 @@ fn shard_dataset(sc: &Scenario, out: &Path, shard: Shard, stage: &str) -> Result
 }
 
 /// Shard `shard` of `learn`: its trainings, no tables.
-fn run_learn_shard(sc: &Scenario, out: &Path, shard: Shard) -> Result<()> {
+fn run_learn_shard(sc: &Scenario, out: &Path, shard: Shard, bars: &Bars) -> Result<()> {
     let d = shard_dataset(sc, out, shard, "learn")?;
     let t0 = Instant::now();
-    let bars = Bars::new();
-    let o = crate::bench::learning::learn(sc, out, &d, &bars, Some(shard))?;
+    let o = crate::bench::learning::learn(sc, out, &d, bars, Some(shard))?;
     println!(
         "pietra learn --shard {shard}: scenario '{}' -> {}/learning: {} trainings ({} run now, {} reused); wall {:.1} s",
         sc.scenario.name,
@@ -895,7 +952,7 @@ fn run_learn_shard(sc: &Scenario, out: &Path, shard: Shard) -> Result<()> {
 }
 
 /// Shard `shard` of `navigate`: its CVaR-map sets and their trials, no tables or recordings.
-fn run_navigate_shard(sc: &Scenario, out: &Path, shard: Shard) -> Result<()> {
+fn run_navigate_shard(sc: &Scenario, out: &Path, shard: Shard, bars: &Bars) -> Result<()> {
     let d = shard_dataset(sc, out, shard, "navigate")?;
     crate::bench::navigation::maps_and_pairs(sc, out, &d)?;
     let needs_models = sc.navigation.methods.iter().any(|m| {
@@ -932,9 +989,8 @@ fn run_navigate_shard(sc: &Scenario, out: &Path, shard: Shard) -> Result<()> {
         });
     }
     let t0 = Instant::now();
-    let bars = Bars::new();
     // A shard makes no recordings (the unsharded run does).
-    let o = crate::bench::navigation::navigate(sc, out, &d, &bars, Some(shard), None)?;
+    let o = crate::bench::navigation::navigate(sc, out, &d, bars, Some(shard), None)?;
     println!(
         "pietra navigate --shard {shard}: scenario '{}' -> {}/navigation: {} trials ({} run now, {} reused), {} CVaR map sets built; wall {:.1} s",
         sc.scenario.name,

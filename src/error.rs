@@ -44,10 +44,15 @@ pub enum Error {
     /// A simulation or numerical invariant broke; a bug, not bad input.
     #[error("internal error: {0}")]
     Internal(String),
+    /// The user asked the call to stop ([`crate::interrupt::request`]); the finished units'
+    /// files are kept and a rerun resumes from them.
+    #[error("interrupted: the finished units are kept; run the command again to resume")]
+    Interrupted,
 }
 
 impl Error {
-    /// Exit code of the CLI for this error: 2 for bad input, 1 for an internal failure.
+    /// Exit code of the CLI for this error: 2 for bad input, 1 for an internal failure, 130
+    /// (the shell's code for SIGINT) for an interrupted call.
     pub fn exit_code(&self) -> i32 {
         match self {
             Error::InvalidConfig { .. } | Error::BadInput { .. } | Error::InvalidInput { .. } => 2,
@@ -62,6 +67,7 @@ impl Error {
                 2
             }
             Error::Write { .. } | Error::Internal(_) => 1,
+            Error::Interrupted => 130,
         }
     }
 
@@ -140,5 +146,6 @@ mod tests {
         assert_eq!(code(ErrorKind::Other), 1);
         assert_eq!(Error::bad_input("x", "y").exit_code(), 2);
         assert_eq!(Error::Internal("z".into()).exit_code(), 1);
+        assert_eq!(Error::Interrupted.exit_code(), 130);
     }
 }

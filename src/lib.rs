@@ -7,6 +7,7 @@
 
 pub mod config;
 pub mod error;
+pub mod interrupt;
 pub mod method;
 pub mod rng;
 pub mod sim;

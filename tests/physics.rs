@@ -590,3 +590,42 @@ fn at_the_arenas_density_and_friction_vegetation_slows_the_rc_car_the_taller_and
         );
     }
 }
+
+#[test]
+fn a_cloned_stepper_steps_on_to_the_bit() {
+    // On rough ground, mid-manoeuvre (contacts, suspension and warm-started impulses live), a
+    // clone and its original given the same commands give the same states to the bit.
+    let cfg = pietra::config::TerrainConfig {
+        size_m: 30.0,
+        spawn_margin_m: 8.0,
+        test_scale: 2.0,
+        ..Default::default()
+    };
+    let m = pietra::terrain::generate_map(&cfg, 5, 0, Split::Test, 2);
+    let (v, sim) = (VehicleConfig::default(), SimConfig::default());
+    let trials = TrialConfig {
+        time_limit_s: 60.0,
+        stuck_time_s: 1e9,
+        ..TrialConfig::default()
+    };
+    let cmd = |k: usize| Command {
+        speed_mps: 2.0,
+        steer_rad: 0.3 * (k as f64 * 0.05).sin(),
+    };
+    let none = Constant(cmd(0));
+    let mut a = pietra::sim::Stepper::new(&m, &v, &sim, &trials, m.spawns[0]);
+    for k in 0..150 {
+        a.step(&m, &sim, &trials, cmd(k), &none);
+    }
+    let mut b = a.clone();
+    for k in 150..400 {
+        let (ea, eb) = (
+            a.step(&m, &sim, &trials, cmd(k), &none),
+            b.step(&m, &sim, &trials, cmd(k), &none),
+        );
+        assert_eq!(ea, eb, "step {k}");
+        assert_eq!(a.state(), b.state(), "step {k}");
+    }
+    assert_eq!(a.log(), b.log());
+    assert!(a.log().len() > 300, "the car drove on: {}", a.log().len());
+}

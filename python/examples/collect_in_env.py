@@ -9,15 +9,22 @@ A least-squares fit of psi1 on simple patch statistics then shows the loop end t
 PyTorch installed, put your network there instead.
 """
 
+from __future__ import annotations
+
 import sys
+from typing import List, Tuple
 
 import numpy as np
+import numpy.typing as npt
 
 import pietra
 
 
-def collect(env, episodes, rng):
-    x, y = [], []
+def collect(
+    env: pietra.TerrainEnv, episodes: int, rng: np.random.Generator
+) -> Tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
+    x: List[List[float]] = []
+    y: List[float] = []
     for e in range(episodes):
         obs, info = env.reset(seed=int(rng.integers(1 << 31)))
         if info["split"] != "train":
@@ -29,14 +36,14 @@ def collect(env, episodes, rng):
             p = obs["patch"]
             # Features: mean, spread and slope along the heading of the elevation channel.
             elev = p[0]
-            x.append([1.0, elev.std(), elev[-1].mean() - elev[0].mean(), p[1].mean()])
+            x.append([1.0, float(elev.std()), float(elev[-1].mean() - elev[0].mean()), float(p[1].mean())])
             y.append(float(np.clip(obs["velocity"][0] / speed, 0.0, 1.0)))
             if term or trunc:
                 break
     return np.array(x), np.array(y)
 
 
-def main():
+def main() -> None:
     scenario = sys.argv[1] if len(sys.argv) > 1 else None
     env = pietra.TerrainEnv(scenario)
     rng = np.random.default_rng(0)

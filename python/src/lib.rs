@@ -1,30 +1,37 @@
 //! `pietra._pietra`, the native module of the `pietra` Python package: the library's math core
-//! on NumPy arrays (the losses, the Dirichlet entropy, CVaR, the physics prior) and its stages
+//! on NumPy arrays (the losses, the Dirichlet entropy, CVaR, the physics prior), its stages
 //! (`run_args`, what `pietra.run` calls), and the simulator stepped one control period at a
-//! time (`Simulator`, what `pietra.TerrainEnv` drives). Every function calls the library's public API, checks
-//! its input with the library's own checks, releases the GIL while it computes, and raises
-//! `ValueError` with the library's one-line message for bad input (exit code 2 on the command
-//! line), `RuntimeError` for anything else.
+//! time (`Simulator` for `pietra.TerrainEnv`, `Fleet` for `pietra.VectorTerrainEnv`). Every
+//! function calls the library's public API, checks its input with the library's own checks,
+//! releases the GIL while it computes, and raises `ValueError` with the library's one-line
+//! message for bad input (exit code 2 on the command line), `RuntimeError` for anything else
+//! (a panic included: none reaches Python as `PanicException`). Long calls run on a worker
+//! thread while this one checks for signals, so Ctrl-C stops them within a fraction of a
+//! second (`calls.rs`). The Python layer (`pietra/`) converts arguments to the types here.
 
 use std::borrow::Cow;
 use std::collections::HashMap;
 
 use numpy::ndarray::{ArrayD, IxDyn};
 use numpy::{IntoPyArray, PyArrayDyn, PyReadonlyArrayDyn, PyUntypedArrayMethods};
-use pyo3::exceptions::{PyRuntimeError, PyValueError};
+use pyo3::exceptions::{PyKeyboardInterrupt, PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 
+use pietra::dataset::PriorInputs;
 use pietra::prior::{Limit, ParamBins, PhysicsPrior};
 
+mod calls;
 mod env;
+mod fleet;
 mod nav;
 
-/// The library's error as a Python exception: `ValueError` for bad input, else `RuntimeError`.
+/// The library's error as a Python exception: `ValueError` for bad input, `KeyboardInterrupt`
+/// for an interrupted call, else `RuntimeError`.
 fn py_err(e: pietra::Error) -> PyErr {
-    if e.exit_code() == 2 {
-        PyValueError::new_err(e.to_string())
-    } else {
-        PyRuntimeError::new_err(e.to_string())
+    match e.exit_code() {
+        2 => PyValueError::new_err(e.to_string()),
+        130 => PyKeyboardInterrupt::new_err(e.to_string()),
+        _ => PyRuntimeError::new_err(e.to_string()),
     }
 }
 
@@ -32,12 +39,25 @@ fn value_error(msg: String) -> PyErr {
     PyValueError::new_err(msg)
 }
 
-/// An array's shape and its values in C order (borrowed when it is contiguous).
+fn shape_err(e: numpy::ndarray::ShapeError) -> PyErr {
+    PyRuntimeError::new_err(format!("internal error: {e}"))
+}
+
+/// Runs `f` with the GIL released; a panic in it is a `RuntimeError` (an internal error), never
+/// a `PanicException`.
+fn guarded<T: Send>(py: Python<'_>, f: impl FnOnce() -> T + Send) -> PyResult<T> {
+    py.detach(|| std::panic::catch_unwind(std::panic::AssertUnwindSafe(f)))
+        .map_err(calls::panic_error)
+}
+
+/// An array's shape and its values in C (row-major) order: borrowed when it is C-contiguous,
+/// else copied in logical order (a Fortran-ordered array or a strided view reads as its
+/// indices say, not as its memory lies).
 fn values<'a>(a: &'a PyReadonlyArrayDyn<'_, f32>) -> (Vec<usize>, Cow<'a, [f32]>) {
     let shape = a.shape().to_vec();
     let v = match a.as_slice() {
-        Ok(s) => Cow::Borrowed(s),
-        Err(_) => Cow::Owned(a.as_array().iter().copied().collect()),
+        Ok(s) if a.is_c_contiguous() => Cow::Borrowed(s),
+        _ => Cow::Owned(a.as_array().iter().copied().collect()),
     };
     (shape, v)
 }
@@ -67,22 +87,20 @@ fn per_row<'py>(
         }
     }
     let n = data[0].1.len() / width;
-    let out = py
-        .detach(|| {
-            (0..n)
-                .map(|r| {
-                    let rows: Vec<&[f32]> = data
-                        .iter()
-                        .map(|(_, v)| &v[r * width..(r + 1) * width])
-                        .collect();
-                    f(&rows).map_err(|e| (r, e))
-                })
-                .collect::<Result<Vec<f32>, _>>()
-        })
-        .map_err(|(r, e)| value_error(format!("row {r}: {e}")))?;
+    let out = guarded(py, || {
+        (0..n)
+            .map(|r| {
+                let rows: Vec<&[f32]> = data
+                    .iter()
+                    .map(|(_, v)| &v[r * width..(r + 1) * width])
+                    .collect();
+                f(&rows).map_err(|e| (r, e))
+            })
+            .collect::<Result<Vec<f32>, _>>()
+    })?
+    .map_err(|(r, e)| value_error(format!("row {r}: {e}")))?;
     let out_shape = &shape[..shape.len() - 1];
-    let arr = ArrayD::from_shape_vec(IxDyn(out_shape), out)
-        .map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
+    let arr = ArrayD::from_shape_vec(IxDyn(out_shape), out).map_err(shape_err)?;
     Ok(arr.into_pyarray(py))
 }
 
@@ -233,32 +251,25 @@ fn physics_prior<'py>(
             "prior_inputs must have a last axis of {width} (the dataset's prior inputs), has shape {shape:?}"
         )));
     }
-    if let Some(v) = x.iter().find(|v| !v.is_finite()) {
-        return Err(value_error(format!(
-            "prior_inputs holds {v}: every value must be finite"
-        )));
+    if let Some((r, e)) = x
+        .chunks_exact(width)
+        .enumerate()
+        .find_map(|(r, row)| PriorInputs::check_row(row).err().map(|e| (r, e)))
+    {
+        return Err(value_error(format!("prior_inputs row {r}: {e}")));
     }
     let prior = PhysicsPrior::new(&cfg, ParamBins::from_config(&sc.dataset));
     let b = prior.n_bins();
     let n = x.len() / width;
-    let out = py.detach(|| {
+    let out = guarded(py, || {
         let mut out = vec![0.0f32; n * 4 * b];
         prior.pmfs_batch(&x, &mut out);
         out
-    });
+    })?;
     let mut out_shape = shape[..shape.len() - 1].to_vec();
     out_shape.extend([4, b]);
-    let arr = ArrayD::from_shape_vec(IxDyn(&out_shape), out)
-        .map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
+    let arr = ArrayD::from_shape_vec(IxDyn(&out_shape), out).map_err(shape_err)?;
     Ok(arr.into_pyarray(py))
-}
-
-/// Runs the `pietra` command line `args` (without the program's name), as the executable does:
-/// progress on stderr, the same files.
-#[pyfunction]
-fn run_args(py: Python<'_>, args: Vec<String>) -> PyResult<()> {
-    let argv: Vec<String> = std::iter::once("pietra".to_string()).chain(args).collect();
-    py.detach(|| pietra::cli::run_args(argv)).map_err(py_err)
 }
 
 #[pymodule]
@@ -270,8 +281,11 @@ fn _pietra(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(dirichlet_entropy, m)?)?;
     m.add_function(wrap_pyfunction!(cvar, m)?)?;
     m.add_function(wrap_pyfunction!(physics_prior, m)?)?;
-    m.add_function(wrap_pyfunction!(run_args, m)?)?;
+    m.add_function(wrap_pyfunction!(calls::run_args, m)?)?;
+    m.add_function(wrap_pyfunction!(calls::out_of_args, m)?)?;
     m.add_class::<env::Simulator>()?;
+    m.add_class::<env::EnvState>()?;
+    m.add_class::<fleet::Fleet>()?;
     m.add_function(wrap_pyfunction!(env::features, m)?)?;
     m.add_function(wrap_pyfunction!(nav::navigation_pairs, m)?)?;
     m.add_function(wrap_pyfunction!(nav::navigate, m)?)?;

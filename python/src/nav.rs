@@ -9,7 +9,6 @@ use std::path::Path;
 
 use numpy::ndarray::{Array2, Array3, Array4};
 use numpy::{IntoPyArray, PyArray2, PyArray3};
-use pyo3::exceptions::PyRuntimeError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
@@ -21,7 +20,8 @@ use pietra::plan::{CvarMap, MapModel, cvar_maps};
 use pietra::prior::{ParamBins, PhysicsPrior};
 use pietra::terrain::Map;
 
-use super::{prior_config, py_err, value_error};
+use super::calls::interruptible;
+use super::{guarded, prior_config, py_err, shape_err, value_error};
 
 /// The start-goal pairs `[pairs_per_map, 2, 2]` (start, goal; x, y in m) the navigation stage
 /// draws on map `map_id` of the scenario file `scenario`, whose ends are at most
@@ -41,17 +41,16 @@ pub fn navigation_pairs<'py>(
     }
     let sc = super::env::load_scenario(Some(scenario), false)?;
     let layout = FeatureLayout::new(&sc.dataset, &sc.vehicle);
-    let found = py.detach(|| -> pietra::Result<Vec<Pair>> {
+    let found = guarded(py, || -> pietra::Result<Vec<Pair>> {
         let map = pietra::dataset::scenario_map(&sc, map_id)?;
         pairs(&Drive::of(&sc), &map, &layout, tau_m).map_err(|e| e.in_file(&sc.source))
-    });
+    })?;
     let found = found.map_err(py_err)?;
     let flat: Vec<f64> = found
         .iter()
         .flat_map(|p| [p.start, p.goal].into_iter().flatten())
         .collect();
-    let a = Array3::from_shape_vec((found.len(), 2, 2), flat)
-        .map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
+    let a = Array3::from_shape_vec((found.len(), 2, 2), flat).map_err(shape_err)?;
     Ok(a.into_pyarray(py))
 }
 
@@ -63,18 +62,39 @@ fn point(what: &str, p: (f64, f64)) -> PyResult<[f64; 2]> {
     Ok([p.0, p.1])
 }
 
-/// The terrain of map `map_id` and the CVaR map of `method` there at `alpha`, and whether the
-/// method avoids OOD cells: with `out` (a run folder of `sc`) as the navigation stage builds it
-/// from that run's map, fitted prior and selected models, any of the scenario's navigation
-/// methods; without, the physics or uniform prior of the scenario with `limits`.
-fn method_map(
+/// `p` (`what`) inside map `m`.
+fn on_map(m: &Map, what: &str, p: [f64; 2]) -> pietra::Result<()> {
+    let (sx, sy) = (m.size_x_m(), m.size_y_m());
+    if (0.0..=sx).contains(&p[0]) && (0.0..=sy).contains(&p[1]) {
+        return Ok(());
+    }
+    Err(pietra::Error::InvalidInput {
+        what: what.into(),
+        reason: format!(
+            "({}, {}) is off map {} ([0, {sx}] x [0, {sy}] m)",
+            p[0], p[1], m.id
+        ),
+    })
+}
+
+/// Where a CVaR map comes from, checked on the calling thread: a run folder's navigation
+/// method, or a prior of the scenario (the uniform one, or the physics prior with its limits).
+enum MapSource<'a> {
+    Run(&'a Path),
+    Prior {
+        uniform: bool,
+        prior: pietra::config::PriorConfig,
+    },
+}
+
+/// `method` with `out` and `limits`, and `alpha`, checked.
+fn map_source<'a>(
     sc: &pietra::Scenario,
-    map_id: usize,
     alpha: f64,
     method: &str,
-    out: Option<&str>,
+    out: Option<&'a str>,
     limits: Option<HashMap<String, f64>>,
-) -> PyResult<(Map, CvarMap, bool)> {
+) -> PyResult<MapSource<'a>> {
     if !(alpha > 0.0 && alpha <= 1.0) {
         return Err(value_error(format!("alpha must be in (0, 1], got {alpha}")));
     }
@@ -84,12 +104,7 @@ fn method_map(
                 "limits: not with out (a run's navigation uses the prior fitted there)".into(),
             ));
         }
-        let out = Path::new(out);
-        let d = Dataset::load(out, Some(sc.data_fingerprint())).map_err(py_err)?;
-        let terrain = load_map(out, map_id, Some(d.index.fingerprint)).map_err(py_err)?;
-        let (mut maps, avoid) =
-            method_cvar_maps(sc, out, &d, method, &terrain, &[alpha]).map_err(py_err)?;
-        return Ok((terrain, maps.remove(0), avoid));
+        return Ok(MapSource::Run(Path::new(out)));
     }
     let uniform = match method {
         "Physics prior" => false,
@@ -100,12 +115,35 @@ fn method_map(
             )));
         }
     };
-    let phys = PhysicsPrior::new(
-        &prior_config(sc, limits)?,
-        ParamBins::from_config(&sc.dataset),
-    );
+    Ok(MapSource::Prior {
+        uniform,
+        prior: prior_config(sc, limits)?,
+    })
+}
+
+/// The terrain of map `map_id` and the CVaR map of `method` there at `alpha`, and whether the
+/// method avoids OOD cells: from a run folder of `sc` as the navigation stage builds it from
+/// that run's map, fitted prior and selected models (any of the scenario's navigation
+/// methods); else from the scenario's prior.
+fn method_map(
+    sc: &pietra::Scenario,
+    map_id: usize,
+    alpha: f64,
+    method: &str,
+    source: &MapSource<'_>,
+) -> pietra::Result<(Map, CvarMap, bool)> {
+    let (uniform, prior) = match source {
+        MapSource::Run(out) => {
+            let d = Dataset::load(out, Some(sc.data_fingerprint()))?;
+            let terrain = load_map(out, map_id, Some(d.index.fingerprint))?;
+            let (mut maps, avoid) = method_cvar_maps(sc, out, &d, method, &terrain, &[alpha])?;
+            return Ok((terrain, maps.remove(0), avoid));
+        }
+        MapSource::Prior { uniform, prior } => (*uniform, prior),
+    };
+    let phys = PhysicsPrior::new(prior, ParamBins::from_config(&sc.dataset));
     let layout = FeatureLayout::new(&sc.dataset, &sc.vehicle);
-    let terrain = pietra::dataset::scenario_map(sc, map_id).map_err(py_err)?;
+    let terrain = pietra::dataset::scenario_map(sc, map_id)?;
     let identity = (vec![0.0f32; layout.len()], vec![1.0f32; layout.len()]);
     let model = MapModel {
         trained: None,
@@ -114,7 +152,6 @@ fn method_map(
         ood_log_q: None,
     };
     let n = &sc.navigation;
-    let a = [alpha as f32];
     let cmap = cvar_maps(
         &terrain,
         &model,
@@ -123,9 +160,11 @@ fn method_map(
         &phys,
         n.cell_m,
         n.n_yaw,
-        &a,
+        &[alpha as f32],
     );
-    Ok((terrain, cmap.into_iter().next().expect("one alpha"), false))
+    let cmap = cmap.into_iter().next();
+    let cmap = cmap.ok_or_else(|| pietra::Error::Internal("no CVaR map for the alpha".into()))?;
+    Ok((terrain, cmap, false))
 }
 
 /// The CVaR map of navigation method `method` on map `map_id` of the scenario file `scenario`
@@ -146,9 +185,13 @@ pub fn cvar_map<'py>(
     limits: Option<HashMap<String, f64>>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let sc = super::env::load_scenario(Some(scenario), false)?;
-    let (_, m, avoid) = py.detach(|| method_map(&sc, map_id, alpha, method, out, limits))?;
+    let source = map_source(&sc, alpha, method, out, limits)?;
+    let (_, m, avoid) = interruptible(
+        py,
+        |_| Ok(()),
+        || method_map(&sc, map_id, alpha, method, &source),
+    )?;
     let (ny, nx, k) = (m.ny, m.nx, m.n_yaw);
-    let shape_err = |e: numpy::ndarray::ShapeError| PyRuntimeError::new_err(e.to_string());
     let values = Array4::from_shape_vec((ny, nx, k, 4), m.values).map_err(shape_err)?;
     let ood = Array3::from_shape_vec((ny, nx, k), m.ood.iter().map(|&o| o != 0).collect())
         .map_err(shape_err)?;
@@ -186,27 +229,37 @@ pub fn navigate<'py>(
         goal: point("goal", goal)?,
     };
     let sc = super::env::load_scenario(Some(scenario), false)?;
-    let r = py.detach(|| -> PyResult<TrialResult> {
-        let (terrain, cmap, avoid) = method_map(&sc, map_id, alpha, method, out, limits)?;
-        let trial = Trial {
-            method: method.to_string(),
-            alpha,
-            map_id,
-            pair,
-        };
-        let task = TrialTask {
-            trial: &trial,
-            terrain: &terrain,
-            cmap: &cmap,
-            pair: pair_pts,
-            avoid,
-            model_key: method,
-        };
-        Ok(run_trial(&Drive::of(&sc), &task, 0).0)
-    })?;
+    let source = map_source(&sc, alpha, method, out, limits)?;
+    let r = interruptible(
+        py,
+        |_| Ok(()),
+        || -> pietra::Result<TrialResult> {
+            let (terrain, cmap, avoid) = method_map(&sc, map_id, alpha, method, &source)?;
+            for (what, p) in [("start", pair_pts.start), ("goal", pair_pts.goal)] {
+                on_map(&terrain, what, p)?;
+            }
+            let trial = Trial {
+                method: method.to_string(),
+                alpha,
+                map_id,
+                pair,
+            };
+            let task = TrialTask {
+                trial: &trial,
+                terrain: &terrain,
+                cmap: &cmap,
+                pair: pair_pts,
+                avoid,
+                model_key: method,
+            };
+            let r = run_trial(&Drive::of(&sc), &task, 0).0;
+            // An interrupted trial ended early: not a result.
+            pietra::interrupt::check()?;
+            Ok(r)
+        },
+    )?;
     let rows: Vec<f32> = r.log.iter().flat_map(|s| s.values()).collect();
-    let log = Array2::from_shape_vec((r.log.len(), 10), rows)
-        .map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
+    let log = Array2::from_shape_vec((r.log.len(), 10), rows).map_err(shape_err)?;
     let d = PyDict::new(py);
     d.set_item("end", r.end.name())?;
     d.set_item("success", r.success())?;

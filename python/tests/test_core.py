@@ -1,7 +1,13 @@
 """The Python package against the Rust library: the smoke run's exported dataset, the math
 functions' closed forms and invariants, and bad input raising ValueError."""
 
+from __future__ import annotations
+
+import pathlib
+from typing import Any, Callable
+
 import numpy as np
+import numpy.typing as npt
 import pytest
 
 import pietra
@@ -9,7 +15,7 @@ import pietra
 from conftest import SMOKE
 
 
-def test_physics_prior_equals_the_exported_datasets_to_the_bit(smoke_run):
+def test_physics_prior_equals_the_exported_datasets_to_the_bit(smoke_run: pathlib.Path) -> None:
     limits = pietra.fitted_limits(smoke_run)
     for split in ("train", "val", "test"):
         d = np.load(smoke_run / "export" / "dataset" / f"{split}.npz")
@@ -21,7 +27,7 @@ def test_physics_prior_equals_the_exported_datasets_to_the_bit(smoke_run):
     assert not np.array_equal(own, d["prior_pmf"])
 
 
-def test_features_at_the_samples_poses_equal_the_exported_ones(smoke_run):
+def test_features_at_the_samples_poses_equal_the_exported_ones(smoke_run: pathlib.Path) -> None:
     d = np.load(smoke_run / "export" / "dataset" / "train.npz")
     rows = np.nonzero(d["map_id"] == 0)[0]
     poses = d["pose"][rows][:, [0, 1, 5]].astype(np.float64)
@@ -34,7 +40,7 @@ def test_features_at_the_samples_poses_equal_the_exported_ones(smoke_run):
         pietra.features(SMOKE, 99, poses)
 
 
-def test_run_writes_the_clis_files_and_refuses_bad_input(smoke_run, tmp_path):
+def test_run_writes_the_clis_files_and_refuses_bad_input(smoke_run: pathlib.Path, tmp_path: pathlib.Path) -> None:
     assert (smoke_run / "learning" / "runs.csv").exists()
     with pytest.raises(ValueError, match="--threads"):
         pietra.run("learn", SMOKE, str(tmp_path / "x"), threads=0)
@@ -45,12 +51,13 @@ def test_run_writes_the_clis_files_and_refuses_bad_input(smoke_run, tmp_path):
     assert not (tmp_path / "x").exists()
 
 
-def _pmfs(rng, n, b):
+def _pmfs(rng: np.random.Generator, n: int, b: int) -> npt.NDArray[np.float32]:
     v = rng.random((n, b), dtype=np.float32) + 0.01
-    return (v / v.sum(axis=1, keepdims=True)).astype(np.float32)
+    out: npt.NDArray[np.float32] = (v / v.sum(axis=1, keepdims=True)).astype(np.float32)
+    return out
 
 
-def test_emd2_is_the_squared_distance_of_the_cdfs():
+def test_emd2_is_the_squared_distance_of_the_cdfs() -> None:
     rng = np.random.default_rng(0)
     p, y = _pmfs(rng, 50, 12), _pmfs(rng, 50, 12)
     want = ((np.cumsum(p, 1, dtype=np.float64) - np.cumsum(y, 1, dtype=np.float64)) ** 2).sum(1)
@@ -60,7 +67,7 @@ def test_emd2_is_the_squared_distance_of_the_cdfs():
     assert pietra.emd2(p.reshape(5, 10, 12), y.reshape(5, 10, 12)).shape == (5, 10)
 
 
-def test_uemd2_matches_monte_carlo_and_upi_is_the_weighted_sum():
+def test_uemd2_matches_monte_carlo_and_upi_is_the_weighted_sum() -> None:
     rng = np.random.default_rng(1)
     beta = (rng.random((4, 12)) * 5 + 0.5).astype(np.float32)
     y = _pmfs(rng, 4, 12)
@@ -76,7 +83,7 @@ def test_uemd2_matches_monte_carlo_and_upi_is_the_weighted_sum():
     assert np.allclose(pietra.pi_loss(p, y, p_phys, 0.3), want, rtol=1e-6)
 
 
-def test_dirichlet_entropy_of_the_flat_dirichlet_is_minus_log_gamma_b():
+def test_dirichlet_entropy_of_the_flat_dirichlet_is_minus_log_gamma_b() -> None:
     from math import lgamma
 
     b = 12
@@ -84,7 +91,7 @@ def test_dirichlet_entropy_of_the_flat_dirichlet_is_minus_log_gamma_b():
     assert abs(got[0] - (-lgamma(b))) < 1e-4
 
 
-def test_cvar_tails_and_limits():
+def test_cvar_tails_and_limits() -> None:
     values = np.linspace(0.0, 1.0, 12, dtype=np.float32)
     one_hot = np.zeros((1, 12), dtype=np.float32)
     one_hot[0, 7] = 1.0
@@ -114,7 +121,7 @@ def test_cvar_tails_and_limits():
         (lambda: pietra.physics_prior(np.zeros((3, 18)), "nowhere.toml"), "nowhere.toml"),
     ],
 )
-def test_bad_input_raises_value_error_with_one_line(call, needle):
+def test_bad_input_raises_value_error_with_one_line(call: Callable[[], Any], needle: str) -> None:
     with pytest.raises(ValueError) as e:
         call()
     msg = str(e.value)

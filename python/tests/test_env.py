@@ -1,6 +1,10 @@
 """pietra.TerrainEnv: Gymnasium's checker, determinism, bad input, and a rollout of the
 sinusoidal policy equal to the trial `pietra generate` ran for the same map and spawn."""
 
+from __future__ import annotations
+
+import pathlib
+from typing import Any, List
 import csv
 import math
 
@@ -14,18 +18,21 @@ from conftest import SMOKE
 
 
 @pytest.mark.parametrize("env_id", ["pietra/RockMap-v0", "pietra/Arena-v0"])
-def test_gymnasiums_checker_passes(env_id):
+def test_gymnasiums_checker_passes(env_id: str) -> None:
     env = gym.make(env_id, render_mode="rgb_array")
     check_env(env.unwrapped)
+    check_env(gym.make(env_id, normalize_actions=True).unwrapped)
     obs, info = env.reset(seed=3)
+    assert isinstance(env.observation_space, gym.spaces.Dict)
     assert obs["patch"].shape == env.observation_space["patch"].shape
     frame = env.render()
+    assert isinstance(frame, np.ndarray)
     assert frame.dtype == np.uint8 and frame.ndim == 3 and frame.shape[2] == 3
 
 
-def _rollout(env, seed, actions):
+def _rollout(env: pietra.TerrainEnv, seed: int, actions: List[Any]) -> List[Any]:
     obs, _ = env.reset(seed=seed)
-    out = [obs]
+    out: List[Any] = [obs]
     for a in actions:
         obs, r, term, trunc, info = env.step(a)
         out.append((obs, r, term, trunc, info["end"]))
@@ -34,7 +41,7 @@ def _rollout(env, seed, actions):
     return out
 
 
-def test_the_same_seed_gives_the_same_trajectory_to_the_bit():
+def test_the_same_seed_gives_the_same_trajectory_to_the_bit() -> None:
     actions = [np.array([1.0, 0.3 * math.sin(0.05 * i)]) for i in range(300)]
     a = _rollout(pietra.TerrainEnv(SMOKE), 11, actions)
     b = _rollout(pietra.TerrainEnv(SMOKE), 11, actions)
@@ -45,7 +52,7 @@ def test_the_same_seed_gives_the_same_trajectory_to_the_bit():
         assert x[1:] == y[1:]
 
 
-def test_a_goal_gives_progress_as_reward_and_ends_on_arrival():
+def test_a_goal_gives_progress_as_reward_and_ends_on_arrival() -> None:
     env = pietra.TerrainEnv(SMOKE)
     obs, _ = env.reset(options={"map": 0, "trial": 0})
     x, y, yaw = obs["pose"][0], obs["pose"][1], obs["pose"][5]
@@ -62,7 +69,7 @@ def test_a_goal_gives_progress_as_reward_and_ends_on_arrival():
     assert total == pytest.approx(1.5 - math.hypot(*obs["goal"]), abs=1e-9)
 
 
-def test_bad_input_raises_value_error():
+def test_bad_input_raises_value_error() -> None:
     env = pietra.TerrainEnv(SMOKE)
     with pytest.raises(ValueError, match="reset"):
         env.sim.step(1.0, 0.0)
@@ -77,7 +84,7 @@ def test_bad_input_raises_value_error():
         pietra.TerrainEnv("nowhere.toml")
 
 
-def test_a_python_rollout_of_the_sinusoid_is_the_generate_trial(smoke_run):
+def test_a_python_rollout_of_the_sinusoid_is_the_generate_trial(smoke_run: pathlib.Path) -> None:
     env = pietra.TerrainEnv(SMOKE)
     d = np.load(smoke_run / "export" / "dataset" / "train.npz")
     with open(smoke_run / "dataset" / "episodes.csv", newline="") as f:
@@ -109,7 +116,7 @@ def test_a_python_rollout_of_the_sinusoid_is_the_generate_trial(smoke_run):
     assert checked > 0
 
 
-def test_the_collection_example_runs():
+def test_the_collection_example_runs() -> None:
     import pathlib
     import subprocess
     import sys
@@ -120,7 +127,7 @@ def test_the_collection_example_runs():
     assert "steps collected" in o.stdout, o.stdout
 
 
-def test_a_scenarios_user_map_is_driven_and_featured_from_its_file(tmp_path):
+def test_a_scenarios_user_map_is_driven_and_featured_from_its_file(tmp_path: pathlib.Path) -> None:
     # A 20 m tilted plane with a ripple, as a CSV grid (first row: the northern edge).
     n, cell = 101, 0.2
     x = np.arange(n) * cell

@@ -1,6 +1,10 @@
 """Navigation from Python against the navigation stage: the seeded pairs, every method's CVaR
 map and closed-loop trial equal the stage's of the same map, pair, alpha and method."""
 
+from __future__ import annotations
+
+import pathlib
+from typing import Any, Callable, Dict, List, Tuple
 import csv
 import json
 import shutil
@@ -16,7 +20,7 @@ PRIORS = ("Physics prior", "Uniform prior")
 
 
 @pytest.fixture(scope="module")
-def nav_run(smoke_run, tmp_path_factory):
+def nav_run(smoke_run: pathlib.Path, tmp_path_factory: pytest.TempPathFactory) -> pathlib.Path:
     """The smoke run's navigation stage (every default method), on a copy of the run."""
     out = tmp_path_factory.mktemp("nav") / "run"
     shutil.copytree(smoke_run, out)
@@ -24,17 +28,17 @@ def nav_run(smoke_run, tmp_path_factory):
     return out
 
 
-def rows(path):
+def rows(path: pathlib.Path) -> List[Dict[str, str]]:
     with open(path, newline="") as f:
         return list(csv.DictReader(f))
 
 
-def same_as_printed(value, printed):
+def same_as_printed(value: float, printed: str) -> bool:
     digits = len(printed.split(".")[1]) if "." in printed else 0
     return f"{value:.{digits}f}" == printed
 
 
-def test_navigate_is_the_stages_trial_for_every_method(nav_run):
+def test_navigate_is_the_stages_trial_for_every_method(nav_run: pathlib.Path) -> None:
     out = nav_run
     tau = json.loads((out / "dataset" / "index.json").read_text())["tau_unevenness_m"]
     limits = pietra.fitted_limits(out)
@@ -64,7 +68,7 @@ def test_navigate_is_the_stages_trial_for_every_method(nav_run):
             assert np.array_equal(np.round(r["log"].astype(np.float64), 4), log), method
 
 
-def test_cvar_maps_are_the_stages(nav_run):
+def test_cvar_maps_are_the_stages(nav_run: pathlib.Path) -> None:
     out = nav_run
     limit = 30.0  # the smoke scenario's navigation.attitude_limit_deg (the default)
     for row in rows(out / "navigation" / "cvar_maps.csv"):
@@ -83,9 +87,9 @@ def test_cvar_maps_are_the_stages(nav_run):
         assert c["avoid"] == (method == "EVORA")
 
 
-def test_navigation_bad_input_raises_value_error(nav_run):
+def test_navigation_bad_input_raises_value_error(nav_run: pathlib.Path) -> None:
     out = str(nav_run)
-    calls = [
+    calls: List[Tuple[Callable[[], Any], str]] = [
         (lambda: pietra.navigate(SMOKE, 2, (5, 5), (15, 15), 0.4, "PIETRA"), "needs out"),
         (lambda: pietra.navigate(SMOKE, 2, (5, 5), (15, 15), 0.4, "Magic", out=out), "Magic"),
         (lambda: pietra.navigate(SMOKE, 2, (5, 5), (15, 15), 1.5), "alpha"),

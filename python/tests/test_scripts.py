@@ -3,12 +3,15 @@ harness's selection and rewrites a scenario's points (a scenario the library the
 `compare_runs.py` sets two runs' tables side by side, `schedule_outcome.py` compares a sweep's
 selections, and `paired_tasks.py` counts and tests paired navigation tasks."""
 
+from __future__ import annotations
+
+import pathlib
+from typing import Any, List, Tuple
 import csv
 import shutil
 import subprocess
 import sys
 
-import numpy as np
 import pytest
 
 import pietra
@@ -19,13 +22,13 @@ SCRIPTS = ROOT / "scripts"
 COLUMNS = ["method", "lr", "kappa", "w_ent", "seed", "val_error", "schedule"]
 
 
-def script(name, *args):
+def script(name: str, *args: Any) -> "subprocess.CompletedProcess[str]":
     return subprocess.run(
         [sys.executable, str(SCRIPTS / name), *map(str, args)], capture_output=True, text=True
     )
 
 
-def write_runs(path, points):
+def write_runs(path: pathlib.Path, points: List[Tuple[str, str, str, str, str, float]]) -> None:
     """runs.csv with 5 seeds per (method, lr, kappa, w_ent, schedule, val_error) point."""
     with open(path, "w", newline="") as f:
         w = csv.writer(f)
@@ -49,7 +52,7 @@ PAPER_POINTS = [
 ]
 
 
-def test_selected_points_rewrites_paper_selected_as_it_is(tmp_path):
+def test_selected_points_rewrites_paper_selected_as_it_is(tmp_path: pathlib.Path) -> None:
     runs = tmp_path / "runs.csv"
     write_runs(runs, PAPER_POINTS)
     target = tmp_path / "paper_selected.toml"
@@ -59,7 +62,7 @@ def test_selected_points_rewrites_paper_selected_as_it_is(tmp_path):
     assert target.read_text() == (ROOT / "scenarios" / "paper_selected.toml").read_text()
 
 
-def test_a_heads_first_selection_is_written_and_the_scenario_loads(tmp_path):
+def test_a_heads_first_selection_is_written_and_the_scenario_loads(tmp_path: pathlib.Path) -> None:
     points = [p for p in PAPER_POINTS if p[0] != "PP"] + [
         ("PP", "1e-4", "0", "1e-5", "joint", 0.22),
         ("PP", "1e-4", "0", "1e-5", "heads_first_whitened", 0.09074),
@@ -82,10 +85,10 @@ def test_a_heads_first_selection_is_written_and_the_scenario_loads(tmp_path):
         if line.startswith(("#", "[")) and "learning.points" not in line:
             assert line in text
     # The library loads the rewritten scenario (it refuses bad points with ValueError).
-    pietra.physics_prior(np.zeros((1, 18), dtype=np.float32), str(target))
+    pietra.TerrainEnv(target)
 
 
-def test_selected_points_refuses_bad_input(tmp_path):
+def test_selected_points_refuses_bad_input(tmp_path: pathlib.Path) -> None:
     assert script("selected_points.py").returncode == 2
     r = script("selected_points.py", tmp_path / "missing.csv")
     assert r.returncode == 2 and "missing.csv" in r.stderr
@@ -98,7 +101,7 @@ def test_selected_points_refuses_bad_input(tmp_path):
     assert plain.read_text() == "[scenario]\nname = \"x\"\n"
 
 
-def table(dir_, rows):
+def table(dir_: pathlib.Path, rows: List[List[Any]]) -> None:
     (dir_ / "learning").mkdir(parents=True)
     cols = ["method", "overall_mean", "overall_std", "id_mean", "id_std", "ood_mean", "ood_std",
             "seeds_learned", "n_seeds"]
@@ -108,7 +111,7 @@ def table(dir_, rows):
         w.writerows(rows)
 
 
-def test_compare_runs_sets_the_tables_side_by_side(tmp_path):
+def test_compare_runs_sets_the_tables_side_by_side(tmp_path: pathlib.Path) -> None:
     now, before = tmp_path / "now", tmp_path / "before"
     table(now, [["PIETRA", 0.5431, 0.002, 0.15, 0.006, 0.547, 0.002, 5, 5],
                 ["Physics prior", 0.552, 0, 0.274, 0, 0.555, 0, "nan", 0]])
@@ -123,7 +126,7 @@ def test_compare_runs_sets_the_tables_side_by_side(tmp_path):
     assert script("compare_runs.py", now, before, "table3").returncode == 2
 
 
-def test_schedule_outcome_compares_the_joint_selection_with_the_whole_one(tmp_path):
+def test_schedule_outcome_compares_the_joint_selection_with_the_whole_one(tmp_path: pathlib.Path) -> None:
     d = tmp_path / "learning"
     d.mkdir()
     # PIETRA: joint's mean 0.3 (one seed at the prior), heads first 0.2; Vanilla has no schedule.
@@ -146,7 +149,7 @@ def test_schedule_outcome_compares_the_joint_selection_with_the_whole_one(tmp_pa
     assert script("schedule_outcome.py", tmp_path / "none").returncode == 2
 
 
-def trials(dir_, rows):
+def trials(dir_: pathlib.Path, rows: List[List[Any]]) -> None:
     (dir_ / "navigation").mkdir(parents=True)
     with open(dir_ / "navigation" / "trials.csv", "w", newline="") as f:
         w = csv.writer(f)
@@ -154,7 +157,7 @@ def trials(dir_, rows):
         w.writerows(rows)
 
 
-def test_paired_tasks_counts_the_discordant_tasks_and_tests_them(tmp_path):
+def test_paired_tasks_counts_the_discordant_tasks_and_tests_them(tmp_path: pathlib.Path) -> None:
     # 12 tasks (2 alphas x 2 maps x 3 pairs): PIETRA solves all, the prior the first 2, PI none.
     tasks = [(a, m, p) for a in ("0.4", "0.8") for m in (20, 21) for p in range(3)]
     rows = []

@@ -217,6 +217,7 @@ fn made_maps(
                     if crate::dataset::store::map_path(out, id).exists() {
                         progress.note(&format!("{e}; making it again"));
                     }
+                    crate::interrupt::check()?;
                     let m = generated_map(&Collection::of(sc), id)
                         .unwrap_or_else(|| user[id - n_gen].clone());
                     save_map(&m, out, fp)?;
@@ -261,11 +262,14 @@ fn map_trials(
     let runs: Vec<_> = (0..sc.trials.per_map)
         .into_par_iter()
         .map(|trial| {
+            crate::interrupt::check()?;
             let t = collect_trial(&Collection::of(sc), map, trial);
             progress.advance("trials", 1);
-            t
+            Ok(t)
         })
-        .collect();
+        .collect::<Result<_>>()?;
+    // An interrupted trial ended early: the map's trials are not written (a rerun runs them).
+    crate::interrupt::check()?;
     let mut samples = Samples::default();
     let mut eps = Vec::with_capacity(runs.len());
     let mut steps = 0u64;
@@ -299,7 +303,10 @@ fn calibration(sc: &Scenario, out: &Path, progress: &dyn Progress) -> Result<Opt
     }
     progress.begin("calibration", 1);
     let rig = Rig::of(sc).expect("an arena scenario");
+    crate::interrupt::check()?;
     let cal = run_calibration(&rig);
+    // Interrupted drives ended early: the calibration is not written (a rerun drives it).
+    crate::interrupt::check()?;
     save_calibration(out, &cal, fp)?;
     progress.end("calibration");
     Ok(Some(cal))

@@ -171,6 +171,47 @@ impl PriorInputs {
         a
     }
 
+    /// Why `a` (one flattened row, [`N_PRIOR_INPUTS`] values) is not a sample's prior inputs,
+    /// if it is not: every value finite, the slopes in [0, pi/2] rad (absolute angles), the
+    /// vegetation heights at least 0, the pair distances above 0, the two semantic ratios in
+    /// [0, 1] and summing to 1 (within 1e-4). The message names the value at fault.
+    pub fn check_row(a: &[f32]) -> std::result::Result<(), String> {
+        if a.len() != N_PRIOR_INPUTS {
+            return Err(format!(
+                "has {} values, a row of prior inputs has {N_PRIOR_INPUTS}",
+                a.len()
+            ));
+        }
+        let bad =
+            |i: usize, want: &str| Err(format!("{} = {} must be {want}", Self::NAMES[i], a[i]));
+        for (i, &v) in a.iter().enumerate() {
+            let ok = match i {
+                _ if !v.is_finite() => return bad(i, "finite"),
+                0..4 => (0.0..=std::f32::consts::FRAC_PI_2).contains(&v),
+                8..12 => v >= 0.0,
+                12..16 => v > 0.0,
+                16..18 => (0.0..=1.0).contains(&v),
+                _ => true,
+            };
+            if !ok {
+                let want = match i {
+                    0..4 => "in [0, pi/2] (an absolute slope, rad)",
+                    8..12 => "at least 0 (m)",
+                    12..16 => "above 0 (m)",
+                    _ => "in [0, 1]",
+                };
+                return bad(i, want);
+            }
+        }
+        let sum = a[16] + a[17];
+        if (sum - 1.0).abs() > 1e-4 {
+            return Err(format!(
+                "dirt_ratio + vegetation_ratio = {sum} must be 1 (the footprint's shares)"
+            ));
+        }
+        Ok(())
+    }
+
     /// Inverse of [`PriorInputs::to_array`].
     pub fn from_slice(a: &[f32]) -> PriorInputs {
         let four = |o: usize| [a[o], a[o + 1], a[o + 2], a[o + 3]];
@@ -272,5 +313,43 @@ mod tests {
         // Left wheels (1, 2) are to the west when heading north: lower on this plane.
         assert!(p.height_m[0] < p.height_m[3]);
         assert_eq!(PriorInputs::from_slice(&p.to_array()), p);
+    }
+
+    #[test]
+    fn a_poses_prior_inputs_pass_their_check_and_out_of_range_values_do_not() {
+        // Every pose of a rough vegetated map gives a valid row.
+        let sc = crate::Scenario::parse("[scenario]\nname = \"t\"\nseed = 1\n", "t.toml").unwrap();
+        let c = crate::dataset::Collection::of(&sc);
+        let m = crate::dataset::generated_map(&c, 0).expect("a generated map");
+        let (d, v) = (DatasetConfig::default(), VehicleConfig::default());
+        let lay = FeatureLayout::new(&d, &v);
+        for k in 0..200 {
+            let (x, y) = (3.0 + (k % 20) as f64, 3.0 + (k / 20) as f64 * 2.0);
+            let row = prior_inputs(&m, &lay, &v, x, y, k as f64 * 0.7).to_array();
+            assert_eq!(PriorInputs::check_row(&row), Ok(()), "pose {k}");
+        }
+        let good = prior_inputs(&m, &lay, &v, 5.0, 5.0, 0.3).to_array();
+        let refused = |i: usize, v: f32, names: &str| {
+            let mut a = good;
+            a[i] = v;
+            let e = PriorInputs::check_row(&a).expect_err("refused");
+            assert!(e.contains(names), "{e}");
+        };
+        refused(0, -0.1, "slope_rad_w1");
+        refused(3, 2.0, "slope_rad_w4");
+        refused(5, f32::NAN, "finite");
+        refused(9, -0.01, "veg_height_m_w2");
+        refused(12, 0.0, "pair_dist_m_d14");
+        refused(16, 1.5, "dirt_ratio");
+        refused(17, 3.0, "vegetation_ratio");
+        refused(17, f32::INFINITY, "finite");
+        let mut a = good;
+        (a[16], a[17]) = (0.5, 0.2);
+        assert!(
+            PriorInputs::check_row(&a)
+                .unwrap_err()
+                .contains("must be 1")
+        );
+        assert!(PriorInputs::check_row(&good[..17]).is_err());
     }
 }

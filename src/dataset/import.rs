@@ -13,7 +13,7 @@
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-use super::features::{FeatureLayout, N_CHANNELS, N_PRIOR_INPUTS};
+use super::features::{FeatureLayout, N_CHANNELS, N_PRIOR_INPUTS, PriorInputs};
 use super::samples::Samples;
 use super::stats::percentile;
 use super::store::{DATASET_VERSION, Dataset, Index};
@@ -230,6 +230,13 @@ fn read_split(
         &[Some(n), Some(N_CHANNELS as u64), Some(h), Some(w)],
     )?;
     let prior = s.floats("prior_inputs", &[Some(n), Some(N_PRIOR_INPUTS as u64)])?;
+    if let Some((r, e)) = prior
+        .chunks_exact(N_PRIOR_INPUTS)
+        .enumerate()
+        .find_map(|(r, row)| PriorInputs::check_row(row).err().map(|e| (r, e)))
+    {
+        return Err(s.bad("prior_inputs", format!("row {r}: {e}")));
+    }
     let targets = s.floats("targets", &[Some(n), Some(4)])?;
     let mask = s.flags("mask", &[Some(n), Some(4)])?;
     let unevenness = s.floats("unevenness", &[Some(n)])?;

@@ -57,6 +57,7 @@ impl CarState {
 }
 
 /// Handles of one car inside a [`SimWorld`].
+#[derive(Clone)]
 pub struct Car {
     cfg: VehicleConfig,
     chassis: RigidBodyHandle,

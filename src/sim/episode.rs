@@ -275,7 +275,9 @@ impl Driver for WaypointDriver {
 
 /// An episode advanced one physics step at a time by its caller: what [`run_episode`] drives
 /// with a [`Driver`], and what an environment (the Python package's `TerrainEnv`) drives with
-/// its actions. The same commands give the same states to the bit either way.
+/// its actions. The same commands give the same states to the bit either way, and a clone
+/// steps on exactly as the original.
+#[derive(Clone)]
 pub struct Stepper {
     world: SimWorld,
     car: Car,
@@ -448,7 +450,8 @@ impl Stepper {
 }
 
 /// Runs one episode of `driver` from `spawn` on `map`. Never panics on bad physics: a
-/// non-finite state ends the episode with [`EndReason::NonFinite`].
+/// non-finite state ends the episode with [`EndReason::NonFinite`]. A stop request
+/// ([`crate::interrupt`]) ends it early, as unfinished; whoever asked for the stop discards it.
 pub fn run_episode(
     map: &Map,
     vehicle: &VehicleConfig,
@@ -459,6 +462,9 @@ pub fn run_episode(
 ) -> Episode {
     let mut s = Stepper::new(map, vehicle, sim, trials, spawn);
     loop {
+        if crate::interrupt::requested() {
+            return s.finish();
+        }
         let cmd = driver.command(s.time_s(), s.state());
         if s.step(map, sim, trials, cmd, driver).is_some() {
             return s.finish();

@@ -19,6 +19,36 @@ pub struct SimWorld {
     steps: u64,
 }
 
+/// A copy of the world that steps on exactly as the original does: rapier's sets and the
+/// contact state (narrow phase, islands, broad phase) are copied; its pipelines hold only
+/// per-step workspace (rapier's own note) and start fresh. Proven by
+/// `sim::episode::tests::a_cloned_stepper_steps_on_to_the_bit`.
+impl Clone for SimWorld {
+    fn clone(&self) -> SimWorld {
+        let w = &self.pw;
+        SimWorld {
+            pw: PhysicsWorld {
+                gravity: w.gravity,
+                integration_parameters: w.integration_parameters,
+                physics_pipeline: Default::default(),
+                collision_pipeline: Default::default(),
+                islands: w.islands.clone(),
+                broad_phase: w.broad_phase.clone(),
+                narrow_phase: w.narrow_phase.clone(),
+                bodies: w.bodies.clone(),
+                colliders: w.colliders.clone(),
+                impulse_joints: w.impulse_joints.clone(),
+                multibody_joints: w.multibody_joints.clone(),
+                soft_bodies: w.soft_bodies.clone(),
+                ccd_solver: w.ccd_solver.clone(),
+            },
+            ground: self.ground,
+            time_s: self.time_s,
+            steps: self.steps,
+        }
+    }
+}
+
 /// Map-frame vector to rapier frame.
 #[inline]
 pub(crate) fn to_rapier(x: f64, y: f64, z: f64) -> Vector {

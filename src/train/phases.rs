@@ -297,6 +297,10 @@ pub fn joint(
     let mut best = (watch(&net), net.clone(), 0usize);
     let mut epochs = 0;
     for epoch in 1..=cfg.max_epochs {
+        // A stop request ends the training early; the learning stage discards it.
+        if crate::interrupt::requested() {
+            break;
+        }
         order.shuffle(rng);
         for chunk in order.chunks(cfg.batch_size) {
             let batch = data.gather(chunk, &device);
@@ -415,7 +419,8 @@ fn fit_flow(
     let mut since = 0usize;
     let mut kept = (flow.clone(), start);
     let mut epochs = 0;
-    while epochs < cap && (!plateau || since < cfg.flow_patience) {
+    while epochs < cap && (!plateau || since < cfg.flow_patience) && !crate::interrupt::requested()
+    {
         order.shuffle(rng);
         for chunk in order.chunks(cfg.batch_size) {
             let zb: Vec<f32> = chunk

@@ -151,6 +151,10 @@ pub fn heads(
     let mut order = data.train.clone();
     let mut epochs = 0;
     for epoch in 1..=cfg.max_epochs {
+        // A stop request ends the training early; the learning stage discards it.
+        if crate::interrupt::requested() {
+            break;
+        }
         order.shuffle(rng);
         for chunk in order.chunks(cfg.batch_size) {
             let batch = data.gather(chunk, &device);

@@ -43,7 +43,10 @@ pub const STAGE: &str = "learn";
 /// [`job_fingerprint`] of the stage's `stage_fp`.
 fn run_job(job: &Job, ctx: &Context, out: &Path, stage_fp: u64) -> Result<RunResult> {
     let fp = job_fingerprint(stage_fp, &job.key());
+    crate::interrupt::check()?;
     let e = train_and_evaluate(job, ctx);
+    // An interrupted training ended early: it is not written (a rerun trains it again).
+    crate::interrupt::check()?;
     crate::model::save_model(
         &model_path(out, job),
         &e.trained.net,

@@ -250,7 +250,9 @@ fn cvar_map_sets(
             if let Some(c) = c {
                 return Ok(c);
             }
+            crate::interrupt::check()?;
             let set = builder.build(s, &terrains[&m], &alphas32)?;
+            crate::interrupt::check()?;
             save_mapset(
                 &cvar_path(out, &s.label(&sc.models), m),
                 &set,
@@ -749,7 +751,10 @@ fn run_todo(
             } else {
                 0
             };
+            crate::interrupt::check()?;
             let (r, traces) = run_trial(drive, &world.task(n, t, src), trace);
+            // An interrupted trial ended early: it is not written (a rerun runs it again).
+            crate::interrupt::check()?;
             save_trial(&trial_path(out, t), &r, src.fp_of(t))?;
             if let (Some(k), Some(rec)) = (record, recorder) {
                 let job = world.record_job(n, &to_record[k], src);
@@ -784,7 +789,9 @@ fn record_trials(
     jobs.par_iter()
         .map(|j| -> Result<()> {
             let t = j.task.trial;
+            crate::interrupt::check()?;
             let (r, traces) = run_trial(drive, &j.task, n.record_rollouts);
+            crate::interrupt::check()?;
             let stored = results.iter().find(|x| x.trial == *t);
             if stored.is_some_and(|s| s.end != r.end || s.log != r.log) {
                 return Err(Error::Internal(format!(
