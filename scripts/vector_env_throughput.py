@@ -6,7 +6,7 @@ single pietra.TerrainEnv environments, for several numbers of cars, on one machi
 
 Each arm resets with seed 0 and then steps K times with the same seeded random actions (cars
 autoreset as their episodes end); an env step is one car advanced one physics step, so a row's
-rate is N * K / wall time (the best of three repetitions). Prints a Markdown table headed by the
+rate is N * K / wall time (the best of three repetitions, the two arms interleaved). Prints a Markdown table headed by the
 CPU model and the thread count; both arms produce the same observations (tests/test_vector.py).
 """
 
@@ -35,18 +35,26 @@ def cpu() -> str:
     return "an unknown CPU"
 
 
-def rate(make: Callable[[], object], n: int, steps: int) -> float:
-    best = 0.0
+def rate_once(make: Callable[[], object], n: int, steps: int) -> float:
+    env = make()
+    env.reset(seed=0)  # type: ignore[attr-defined]
+    rng = np.random.default_rng(1)
+    acts = [np.column_stack([rng.uniform(0, 2, n), rng.uniform(-0.4, 0.4, n)]) for _ in range(steps)]
+    t0 = time.perf_counter()
+    for a in acts:
+        env.step(a)  # type: ignore[attr-defined]
+    wall = time.perf_counter() - t0
+    env.close()  # type: ignore[attr-defined]
+    return n * steps / wall
+
+
+def rates(makers: List[Callable[[], object]], n: int, steps: int) -> List[float]:
+    """The best of three repetitions per arm, the arms interleaved (a drift of the machine's
+    speed hits both)."""
+    best = [0.0] * len(makers)
     for _ in range(3):
-        env = make()
-        env.reset(seed=0)  # type: ignore[attr-defined]
-        rng = np.random.default_rng(1)
-        acts = [np.column_stack([rng.uniform(0, 2, n), rng.uniform(-0.4, 0.4, n)]) for _ in range(steps)]
-        t0 = time.perf_counter()
-        for a in acts:
-            env.step(a)  # type: ignore[attr-defined]
-        best = max(best, n * steps / (time.perf_counter() - t0))
-        env.close()  # type: ignore[attr-defined]
+        for k, make in enumerate(makers):
+            best[k] = max(best[k], rate_once(make, n, steps))
     return best
 
 
@@ -69,9 +77,11 @@ def main(argv: List[str]) -> int:
     print("| cars | VectorTerrainEnv (steps/s) | SyncVectorEnv of TerrainEnv (steps/s) | ratio |")
     print("|---|---|---|---|")
     for n in counts:
-        ours = rate(lambda: pietra.VectorTerrainEnv(n, a.scenario), n, a.steps)
-        sync = rate(
-            lambda: SyncVectorEnv([lambda: pietra.TerrainEnv(a.scenario) for _ in range(n)]),
+        ours, sync = rates(
+            [
+                lambda: pietra.VectorTerrainEnv(n, a.scenario),
+                lambda: SyncVectorEnv([lambda: pietra.TerrainEnv(a.scenario) for _ in range(n)]),
+            ],
             n,
             a.steps,
         )

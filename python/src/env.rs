@@ -15,7 +15,7 @@ use pietra::dataset::FeatureLayout;
 use pietra::sim::{Command, Driver, Stepper};
 use pietra::terrain::Map;
 
-use super::{guarded, value_error};
+use super::{Id, Real, guarded, value_error};
 
 /// The environment's driver hooks: no task of its own (the goal is [`EnvCar`]'s).
 struct NoTask;
@@ -109,7 +109,6 @@ impl World {
         goal: Option<(f64, f64)>,
         radius_m: f64,
     ) -> PyResult<EnvCar> {
-        self.check_map(map_id)?;
         self.check_trial(trial)?;
         if !(radius_m.is_finite() && radius_m > 0.0) {
             return Err(value_error(format!(
@@ -277,6 +276,15 @@ pub type Obs<'py> = (
     Bound<'py, PyArray1<f64>>,
 );
 
+/// An episode's record (`Simulator::record`): map, trial, goal, goal radius, actions `[steps, 2]`.
+pub type Record<'py> = (
+    usize,
+    usize,
+    Option<(f64, f64)>,
+    f64,
+    Bound<'py, PyArray2<f64>>,
+);
+
 /// An episode's state, opaque: what `Simulator.get_state` returns and `set_state` restores.
 #[pyclass(module = "pietra._pietra", frozen)]
 pub struct EnvState {
@@ -373,7 +381,8 @@ impl Simulator {
     }
 
     /// The split of map `map_id`: "train", "val" or "test".
-    fn split(&self, map_id: usize) -> PyResult<&'static str> {
+    fn split(&self, map_id: Id) -> PyResult<&'static str> {
+        let Id(map_id) = map_id;
         self.world.check_map(map_id)?;
         Ok(self.world.sc.split_of(map_id).name())
     }
@@ -404,7 +413,8 @@ impl Simulator {
 
     /// The drive `generate` runs for trial `trial` on rock map `map_id`: (speed m/s, steering
     /// amplitude rad, period s, phase rad) of `steer = amplitude sin(2 pi t / period + phase)`.
-    fn trial_sinusoid(&self, map_id: usize, trial: usize) -> PyResult<(f64, f64, f64, f64)> {
+    fn trial_sinusoid(&self, map_id: Id, trial: Id) -> PyResult<(f64, f64, f64, f64)> {
+        let (Id(map_id), Id(trial)) = (map_id, trial);
         let sc = &self.world.sc;
         if sc.arena.is_some() {
             return Err(value_error(
@@ -421,17 +431,21 @@ impl Simulator {
     /// Places the car at spawn pose `trial` of map `map_id`, as `generate` does, at time 0,
     /// with an optional `goal` (x, y in m, on the map) reached within `goal_radius_m`; returns
     /// the first observation. A refused reset leaves no episode (step() needs a reset).
-    #[pyo3(signature = (map_id, trial, goal = None, goal_radius_m = 1.0))]
+    #[pyo3(signature = (map_id, trial, goal = None, goal_radius_m = Real(1.0)))]
     fn reset<'py>(
         &mut self,
         py: Python<'py>,
-        map_id: usize,
-        trial: usize,
-        goal: Option<(f64, f64)>,
-        goal_radius_m: f64,
+        map_id: Id,
+        trial: Id,
+        goal: Option<(Real, Real)>,
+        goal_radius_m: Real,
     ) -> PyResult<Obs<'py>> {
         self.car = None;
-        self.car = Some(self.world.car(py, map_id, trial, goal, goal_radius_m)?);
+        let goal = goal.map(|(x, y)| (x.0, y.0));
+        self.car = Some(
+            self.world
+                .car(py, map_id.0, trial.0, goal, goal_radius_m.0)?,
+        );
         self.obs(py)
     }
 
@@ -442,9 +456,10 @@ impl Simulator {
     fn step<'py>(
         &mut self,
         py: Python<'py>,
-        speed_mps: f64,
-        steer_rad: f64,
+        speed_mps: Real,
+        steer_rad: Real,
     ) -> PyResult<(Obs<'py>, f64, Option<&'static str>)> {
+        let (Real(speed_mps), Real(steer_rad)) = (speed_mps, steer_rad);
         let sc = &self.world.sc;
         let car = self
             .car
@@ -469,17 +484,7 @@ impl Simulator {
 
     /// The episode's record: map, trial, goal (None without one), goal radius and the actions
     /// applied so far `[steps, 2]`; [`Simulator::replay`] of it is this state to the bit.
-    #[allow(clippy::type_complexity)]
-    fn record<'py>(
-        &self,
-        py: Python<'py>,
-    ) -> PyResult<(
-        usize,
-        usize,
-        Option<(f64, f64)>,
-        f64,
-        Bound<'py, PyArray2<f64>>,
-    )> {
+    fn record<'py>(&self, py: Python<'py>) -> PyResult<Record<'py>> {
         let c = self.car()?;
         let flat: Vec<f64> = c.actions.iter().flatten().copied().collect();
         let a = Array2::from_shape_vec((c.actions.len(), 2), flat).map_err(super::shape_err)?;
@@ -497,13 +502,15 @@ impl Simulator {
     fn replay(
         &mut self,
         py: Python<'_>,
-        map_id: usize,
-        trial: usize,
-        goal: Option<(f64, f64)>,
-        goal_radius_m: f64,
+        map_id: Id,
+        trial: Id,
+        goal: Option<(Real, Real)>,
+        goal_radius_m: Real,
         actions: numpy::PyReadonlyArray2<'_, f64>,
     ) -> PyResult<()> {
         self.car = None;
+        let (map_id, trial, goal_radius_m) = (map_id.0, trial.0, goal_radius_m.0);
+        let goal = goal.map(|(x, y)| (x.0, y.0));
         let a = actions.as_array();
         if a.ncols() != 2 {
             return Err(value_error(format!(

@@ -9,7 +9,7 @@ use pyo3::prelude::*;
 use rayon::prelude::*;
 
 use super::env::{EnvCar, EnvState, ObsRow, World, patch_shape};
-use super::{guarded, value_error};
+use super::{Id, Real, guarded, value_error};
 
 /// A batch of observations: patch `[N, C, H, W]` float32, pose `[N, 6]`, velocity `[N, 4]`,
 /// goal `[N, 2]` float64.
@@ -19,6 +19,19 @@ type Batch<'py> = (
     Bound<'py, PyArray2<f64>>,
     Bound<'py, PyArray2<f64>>,
 );
+
+/// A car's reward and its ending (None while its episode runs).
+type Outcome = (f64, Option<&'static str>);
+
+/// A step's result: the observations, the rewards `[N]` and the endings.
+type Stepped<'py> = (
+    Batch<'py>,
+    Bound<'py, PyArray1<f64>>,
+    Vec<Option<&'static str>>,
+);
+
+/// Every car's map, trial, ending and simulated time.
+type Episodes = (Vec<usize>, Vec<usize>, Vec<Option<&'static str>>, Vec<f64>);
 
 /// N cars on a scenario's maps, stepped together.
 #[pyclass(module = "pietra._pietra")]
@@ -48,12 +61,11 @@ impl Fleet {
     /// Steps each car that has an action in `todo` and observes every car, one car per task
     /// on the fleet's pool (inline for a single car); returns the observations and each car's
     /// (reward, ending). Every car must have an episode; a stepped car's must be running.
-    #[allow(clippy::type_complexity)]
     fn advance<'py>(
         &mut self,
         py: Python<'py>,
         todo: &[Option<[f64; 2]>],
-    ) -> PyResult<(Batch<'py>, Vec<(f64, Option<&'static str>)>)> {
+    ) -> PyResult<(Batch<'py>, Vec<Outcome>)> {
         let n = self.cars.len();
         for i in 0..n {
             self.car(i)?;
@@ -141,12 +153,8 @@ impl Fleet {
     /// `arena`: an arena's), stepped on `threads` workers (None: all cores).
     #[new]
     #[pyo3(signature = (n, scenario = None, arena = false, threads = None))]
-    fn new(
-        n: usize,
-        scenario: Option<&str>,
-        arena: bool,
-        threads: Option<usize>,
-    ) -> PyResult<Self> {
+    fn new(n: Id, scenario: Option<&str>, arena: bool, threads: Option<Id>) -> PyResult<Self> {
+        let (Id(n), threads) = (n, threads.map(|t| t.0));
         if n == 0 {
             return Err(value_error("num_envs must be at least 1, got 0".into()));
         }
@@ -206,19 +214,23 @@ impl Fleet {
 
     /// Places car `i` at spawn pose `trial` of map `map_id`, with an optional `goal` (as
     /// `Simulator.reset`). A refused reset leaves car `i` without an episode.
-    #[pyo3(signature = (i, map_id, trial, goal = None, goal_radius_m = 1.0))]
+    #[pyo3(signature = (i, map_id, trial, goal = None, goal_radius_m = Real(1.0)))]
     fn reset(
         &mut self,
         py: Python<'_>,
-        i: usize,
-        map_id: usize,
-        trial: usize,
-        goal: Option<(f64, f64)>,
-        goal_radius_m: f64,
+        i: Id,
+        map_id: Id,
+        trial: Id,
+        goal: Option<(Real, Real)>,
+        goal_radius_m: Real,
     ) -> PyResult<()> {
-        let i = self.index(i)?;
+        let i = self.index(i.0)?;
         self.cars[i] = None;
-        self.cars[i] = Some(self.world.car(py, map_id, trial, goal, goal_radius_m)?);
+        let goal = goal.map(|(x, y)| (x.0, y.0));
+        let car = self
+            .world
+            .car(py, map_id.0, trial.0, goal, goal_radius_m.0)?;
+        self.cars[i] = Some(car);
         Ok(())
     }
 
@@ -232,17 +244,12 @@ impl Fleet {
     /// for one physics step, in parallel; returns every car's observation, the rewards `[N]`
     /// (0 for a car not stepped) and the endings (None while an episode runs). Every stepped
     /// car must have a running episode and a finite action; nothing is stepped otherwise.
-    #[allow(clippy::type_complexity)]
     fn step<'py>(
         &mut self,
         py: Python<'py>,
         actions: PyReadonlyArray2<'py, f64>,
         mask: PyReadonlyArray1<'py, bool>,
-    ) -> PyResult<(
-        Batch<'py>,
-        Bound<'py, PyArray1<f64>>,
-        Vec<Option<&'static str>>,
-    )> {
+    ) -> PyResult<Stepped<'py>> {
         let n = self.cars.len();
         let (a, m) = (actions.as_array(), mask.as_array());
         if a.shape() != [n, 2] || m.len() != n {
@@ -274,14 +281,13 @@ impl Fleet {
     }
 
     /// Car `i`'s map, trial, ending (None while it runs) and simulated time (s).
-    fn episode(&self, i: usize) -> PyResult<(usize, usize, Option<&'static str>, f64)> {
-        let c = self.car(i)?;
+    fn episode(&self, i: Id) -> PyResult<(usize, usize, Option<&'static str>, f64)> {
+        let c = self.car(i.0)?;
         Ok((c.map_id, c.trial, c.end, c.time_s()))
     }
 
     /// Every car's (map, trial, ending, simulated time), as lists.
-    #[allow(clippy::type_complexity)]
-    fn episodes(&self) -> PyResult<(Vec<usize>, Vec<usize>, Vec<Option<&'static str>>, Vec<f64>)> {
+    fn episodes(&self) -> PyResult<Episodes> {
         let cars: Vec<&EnvCar> = (0..self.cars.len())
             .map(|i| self.car(i))
             .collect::<PyResult<_>>()?;
@@ -294,19 +300,19 @@ impl Fleet {
     }
 
     /// The split of map `map_id`: "train", "val" or "test".
-    fn split(&self, map_id: usize) -> PyResult<&'static str> {
-        self.world.check_map(map_id)?;
-        Ok(self.world.sc.split_of(map_id).name())
+    fn split(&self, map_id: Id) -> PyResult<&'static str> {
+        self.world.check_map(map_id.0)?;
+        Ok(self.world.sc.split_of(map_id.0).name())
     }
 
     /// A copy of car `i`'s state (as `Simulator.get_state`; the two are interchangeable).
-    fn get_state(&self, i: usize) -> PyResult<EnvState> {
-        Ok(EnvState::of(self.car(i)?, &self.world))
+    fn get_state(&self, i: Id) -> PyResult<EnvState> {
+        Ok(EnvState::of(self.car(i.0)?, &self.world))
     }
 
     /// Restores car `i` from a state of a simulator or fleet of the same scenario.
-    fn set_state(&mut self, i: usize, state: &EnvState) -> PyResult<()> {
-        let i = self.index(i)?;
+    fn set_state(&mut self, i: Id, state: &EnvState) -> PyResult<()> {
+        let i = self.index(i.0)?;
         self.cars[i] = Some(state.restore(&self.world)?);
         Ok(())
     }

@@ -43,6 +43,49 @@ fn shape_err(e: numpy::ndarray::ShapeError) -> PyErr {
     PyRuntimeError::new_err(format!("internal error: {e}"))
 }
 
+/// `repr(obj)`, for messages.
+fn shown(obj: &Bound<'_, PyAny>) -> String {
+    obj.repr()
+        .map_or_else(|_| "a value".into(), |r| r.to_string())
+}
+
+/// A non-negative integer id from Python (an `int` or a NumPy integer; not a bool, not a
+/// float): anything else is a `ValueError`, as the `pietra` layer's checks give.
+#[derive(Debug, Clone, Copy)]
+pub struct Id(pub usize);
+
+impl<'a, 'py> FromPyObject<'a, 'py> for Id {
+    type Error = PyErr;
+    fn extract(obj: Borrowed<'a, 'py, PyAny>) -> PyResult<Id> {
+        let bad = || {
+            value_error(format!(
+                "an id must be a non-negative integer, got {}",
+                shown(&obj)
+            ))
+        };
+        if obj.is_instance_of::<pyo3::types::PyBool>() {
+            return Err(bad());
+        }
+        obj.extract::<usize>().map(Id).map_err(|_| bad())
+    }
+}
+
+/// A real number from Python (an `int`, a `float` or a NumPy number; not a bool, not a str):
+/// anything else is a `ValueError`.
+#[derive(Debug, Clone, Copy)]
+pub struct Real(pub f64);
+
+impl<'a, 'py> FromPyObject<'a, 'py> for Real {
+    type Error = PyErr;
+    fn extract(obj: Borrowed<'a, 'py, PyAny>) -> PyResult<Real> {
+        let bad = || value_error(format!("expected a real number, got {}", shown(&obj)));
+        if obj.is_instance_of::<pyo3::types::PyBool>() {
+            return Err(bad());
+        }
+        obj.extract::<f64>().map(Real).map_err(|_| bad())
+    }
+}
+
 /// Runs `f` with the GIL released; a panic in it is a `RuntimeError` (an internal error), never
 /// a `PanicException`.
 fn guarded<T: Send>(py: Python<'_>, f: impl FnOnce() -> T + Send) -> PyResult<T> {

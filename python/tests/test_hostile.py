@@ -287,8 +287,14 @@ def test_simulator_methods_refuse_out_of_range_ids() -> None:
         _expect_value_error(call)
     with pytest.raises(pietra.ResetNeeded):
         env.render()
-    with pytest.raises((ValueError, OverflowError, TypeError)):
-        sim.split(-1)  # the native module takes ids; pietra's wrappers convert them first
+    # The native layer refuses bad ids and numbers the same way.
+    for bad in [-1, 1.5, True, "0", 2**70]:
+        _expect_value_error(sim.split, bad)
+        _expect_value_error(sim.reset, 0, bad)
+    _expect_value_error(sim.reset, 0, 0, None, "1")
+    sim.reset(0, 0)
+    for bad in ["1", None, True]:
+        _expect_value_error(sim.step, bad, 0.0)
 
 
 def test_an_environment_steps_from_another_thread() -> None:
