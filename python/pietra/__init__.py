@@ -34,9 +34,16 @@ from ._checks import PathLike
 from .env import ResetNeeded, TerrainEnv, TerrainEnvState
 from .vector import VectorTerrainEnv
 
+# `gymnasium.make` gives a TerrainEnv, `gymnasium.make_vec` a VectorTerrainEnv (or, with
+# vectorization_mode="sync" or "async", Gymnasium's own vector of TerrainEnvs).
 for _id, _kwargs in (("pietra/RockMap-v0", {}), ("pietra/Arena-v0", {"arena": True})):
     if _id not in _gym.registry:
-        _gym.register(id=_id, entry_point="pietra.env:TerrainEnv", kwargs=_kwargs)
+        _gym.register(
+            id=_id,
+            entry_point="pietra.env:TerrainEnv",
+            vector_entry_point="pietra.vector:VectorTerrainEnv",
+            kwargs=_kwargs,
+        )
 
 __version__: str = _pietra.__version__
 

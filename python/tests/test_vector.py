@@ -171,8 +171,13 @@ def test_deepcopy_and_pickle_clone_an_environment() -> None:
         pietra.TerrainEnv.__new__(pietra.TerrainEnv).__setstate__(state)
 
 
-def test_gym_make_offers_the_registered_ids_with_every_argument() -> None:
+def test_gym_make_and_make_vec_offer_the_registered_ids_with_every_argument() -> None:
     env = gym.make("pietra/RockMap-v0", scenario=SMOKE, normalize_actions=True)
     obs, _ = env.reset(seed=0)
     assert env.observation_space.contains(obs)
     assert env.action_space == gym.spaces.Box(-1.0, 1.0, (2,), np.float32)
+    v = gym.make_vec("pietra/RockMap-v0", num_envs=3, scenario=SMOKE, goal_radius_m=0.5)
+    assert isinstance(v.unwrapped, pietra.VectorTerrainEnv) and v.num_envs == 3
+    s = gym.make_vec("pietra/Arena-v0", num_envs=2, vectorization_mode="sync")
+    assert isinstance(s, SyncVectorEnv)
+    _same(v.reset(seed=1), _sync(3, goal_radius_m=0.5).reset(seed=1), "make_vec")
