@@ -22,21 +22,26 @@ QUICK = str(ROOT / "scenarios" / "quick.toml")
 # The child: runs one call, printing each progress report and, on KeyboardInterrupt, the
 # monotonic time it was raised (the system-wide clock the parent reads too).
 CHILD = r"""
-import sys, time, pietra
+import os, sys, time, pietra
 what, args = sys.argv[1], sys.argv[2:]
+# The reports on a descriptor of their own: the library's own prints go to fd 1 (now null).
+report = os.fdopen(os.dup(1), "w")
+os.dup2(os.open(os.devnull, os.O_WRONLY), 1)
+def say(*words):
+    print(*words, file=report, flush=True)
 def progress(phase, done, total):
-    print(f"progress {phase} {done} {total}", flush=True)
+    say(f"progress {phase} {done} {total}")
 try:
     if what == "run":
         r = pietra.run(args[0], args[1], args[2], progress=progress)
-        print("finished", len(r.written), flush=True)
+        say("finished", len(r.written))
     else:
-        print("progress navigate 0 1", flush=True)
+        say("progress navigate 0 1")
         sc = args[0]
         r = pietra.navigate(sc, 2, (6.0, 6.0), (18.0, 18.0), 0.4)
-        print("finished", r["end"], flush=True)
+        say("finished", r["end"])
 except KeyboardInterrupt as e:
-    print(f"interrupted {time.monotonic():.6f} {e}", flush=True)
+    say(f"interrupted {time.monotonic():.6f} {e}")
     sys.exit(130)
 """
 
