@@ -1,6 +1,6 @@
 """pietra.VectorTerrainEnv against Gymnasium's SyncVectorEnv of single environments (bit for
 bit, in every autoreset mode), the vector-env checks Gymnasium's single-env checker makes, and
-cloning an environment (get_state / set_state, deepcopy, pickle)."""
+cloning an environment (get_state / set_state, deepcopy, pickle, cloudpickle)."""
 
 from __future__ import annotations
 
@@ -9,6 +9,7 @@ import math
 import pickle
 from typing import Any, Dict, List, Tuple
 
+import cloudpickle  # type: ignore[import-untyped]
 import gymnasium as gym
 import numpy as np
 import numpy.typing as npt
@@ -157,7 +158,8 @@ def test_deepcopy_and_pickle_clone_an_environment() -> None:
     assert not fresh.sim.has_episode
     env.reset(seed=7, options={"goal": (10.0, 14.0)})
     _drive(env, 50)
-    twins = [copy.deepcopy(env), pickle.loads(pickle.dumps(env))]
+    # cloudpickle (what Gymnasium's AsyncVectorEnv sends environments with) as well as pickle.
+    twins = [copy.deepcopy(env), pickle.loads(pickle.dumps(env)), pickle.loads(cloudpickle.dumps(env))]
     want = _drive(env, 60)
     for twin in twins:
         assert twin.goal_radius_m == 0.5
