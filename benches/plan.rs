@@ -25,10 +25,11 @@ criterion_main!(benches);
 /// Features to CVaR for a hardware-sized map: 81 x 96 cells of 0.5 m, 13 yaw bins, PIETRA-sized
 /// network (720-256-256-16, four heads, flow, scales), three risk levels; all cores.
 fn cvar_map(c: &mut Criterion) {
+    use pietra::bins::ParamBins;
     use pietra::config::{DatasetConfig, PriorConfig, TerrainConfig, VehicleConfig};
     use pietra::dataset::FeatureLayout;
     use pietra::plan::{MapModel, cvar_maps};
-    use pietra::prior::{ParamBins, PhysicsPrior};
+    use pietra::prior::PhysicsPrior;
     use pietra::terrain::{Map, generate_map};
     let big = generate_map(&TerrainConfig::default(), 2024, 0, pietra::Split::Test, 4);
     let (nx, ny) = (406, 481); // 40.5 m x 48 m at 0.1 m
@@ -53,7 +54,17 @@ fn cvar_map(c: &mut Criterion) {
     let mut g = c.benchmark_group("cvar_map");
     g.sample_size(10);
     g.bench_function("hardware_81x96x13_pietra_3_alphas", |b| {
-        b.iter(|| cvar_maps(&terrain, &mm, &layout, &v, &phys, 0.5, 13, &[0.4, 0.6, 0.8]))
+        b.iter(|| {
+            cvar_maps(
+                &terrain,
+                &mm,
+                &layout,
+                &v,
+                &phys,
+                (0.5, 13),
+                &[0.4, 0.6, 0.8],
+            )
+        })
     });
     g.finish();
 }

@@ -17,11 +17,12 @@
 
 use std::path::Path;
 
-use pietra::bench::learning::{job_rng, jobs, net_config, train_config};
+use pietra::bins::ParamBins;
 use pietra::config::Scenario;
 use pietra::dataset::Dataset;
+use pietra::learn::{job_rng, jobs, net_config, train_config};
 use pietra::model::PARAM_GROUPS;
-use pietra::prior::{ParamBins, PhysicsPrior};
+use pietra::prior::PhysicsPrior;
 use pietra::train::{EpochTrace, LOSS_TERMS, Prepared, train_traced};
 
 fn main() {

@@ -15,10 +15,11 @@
 
 use std::path::Path;
 
+use pietra::bins::{Bins, ParamBins};
 use pietra::config::{Scenario, Split};
 use pietra::dataset::{Dataset, PriorInputs};
 use pietra::loss::emd2;
-use pietra::prior::{Bins, ParamBins, PhysicsPrior, uniform_pmf};
+use pietra::prior::{PhysicsPrior, uniform_pmf};
 
 const ROLL_PAIRS: [(usize, usize, usize); 2] = [(0, 3, 0), (1, 2, 1)];
 const PITCH_PAIRS: [(usize, usize, usize); 2] = [(0, 1, 2), (3, 2, 3)];

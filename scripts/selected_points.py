@@ -4,7 +4,7 @@
     python3 scripts/selected_points.py RUNS_CSV                  # prints them
     python3 scripts/selected_points.py RUNS_CSV --write FILE.toml # replaces FILE's points
 
-The rule is the harness's (`bench::learning::selected_points`): per method, the sweep point
+The rule is the harness's (`learn::selected_points`): per method, the sweep point
 (lr, kappa, w_ent, schedule) with the lowest mean validation error over its seeds, the first
 point in file order on ties. An evidential method's point names its schedule where runs.csv has
 a schedule column (a runs.csv without one is all joint, and its points name none); PI's and

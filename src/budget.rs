@@ -120,7 +120,7 @@ pub fn learn(sc: &Scenario, threads: usize) -> Need {
     let rows = l.batch_size.max(4096) as f64;
     // Weights, gradients, two Adam moments, the best copy and the autodiff graph's copies.
     let per_worker = params * F32 * 8.0 + rows * widths * F32 * 6.0;
-    let jobs = crate::bench::learning::jobs(l).len() as f64;
+    let jobs = crate::learn::jobs(l).len() as f64;
     let test_samples =
         t.n_test as f64 * sc.trials.per_map as f64 * sc.trials.time_limit_s * sc.dataset.sample_hz;
     Need {

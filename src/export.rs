@@ -205,9 +205,10 @@ print(np.abs(pmf.detach().numpy() - np.load("predictions/{m}.npz")["pmf"][:5]).m
 /// Runs `pietra export` on the finished stages in `out`: the dataset always; the selected
 /// models and their predictions when `learning/runs.csv` is there.
 pub fn export(sc: &crate::Scenario, out: &Path) -> Result<ExportSummary> {
+    use crate::bins::ParamBins;
     use crate::config::Split;
     use crate::dataset::Dataset;
-    use crate::prior::{ParamBins, PhysicsPrior};
+    use crate::prior::PhysicsPrior;
     let d = if sc.import.is_some() {
         crate::dataset::load_imported(sc)?
     } else {
@@ -233,10 +234,9 @@ pub fn export(sc: &crate::Scenario, out: &Path) -> Result<ExportSummary> {
     write_json(&dir.join("dataset").join("dataset.json"), &desc)?;
     let mut models = Vec::new();
     if out.join("learning/runs.csv").exists() {
-        let learn_fp =
-            crate::bench::learning::fingerprint_with(sc.scenario.seed, &sc.learning, &d, &prior);
-        for (method, key) in crate::bench::navigation::selected_runs(out)? {
-            let sel = crate::bench::navigation::load_selected(out, &key, learn_fp)?;
+        let learn_fp = crate::learn::fingerprint_with(sc.scenario.seed, &sc.learning, &d, &prior);
+        for (method, key) in crate::navigate::selected_runs(out)? {
+            let sel = crate::navigate::load_selected(out, &key, learn_fp)?;
             export_model(&dir, method, &key, &sel, &prior, &data)?;
             models.push(method.name().to_string());
         }
@@ -307,7 +307,7 @@ fn split_arrays(
 fn dataset_description(
     sc: &crate::Scenario,
     d: &crate::dataset::Dataset,
-    bins: &crate::prior::ParamBins,
+    bins: &crate::bins::ParamBins,
     samples: [usize; 3],
 ) -> serde_json::Value {
     use crate::dataset::N_CHANNELS;
@@ -337,7 +337,7 @@ fn export_model(
     dir: &Path,
     method: crate::train::Method,
     key: &str,
-    sel: &crate::bench::navigation::SelectedModel,
+    sel: &crate::navigate::SelectedModel,
     prior: &crate::config::PriorConfig,
     data: &crate::train::Prepared,
 ) -> Result<()> {

@@ -6,9 +6,10 @@ use std::collections::BTreeMap;
 use std::path::Path;
 
 use pietra::Split;
+use pietra::bins::ParamBins;
 use pietra::config::{ArenaConfig, Scenario};
 use pietra::dataset::{FeatureLayout, prior_inputs};
-use pietra::prior::{ParamBins, PhysicsPrior};
+use pietra::prior::PhysicsPrior;
 use pietra::terrain::{Semantic, arena_draw, generate_arena};
 
 mod common;

@@ -399,15 +399,15 @@ fn vanilla_as_a_user_model_gets_vanillas_rows_maps_and_trials() {
 
 #[test]
 fn a_user_models_pmfs_equal_the_built_in_models_to_float_rounding() {
-    use pietra::external::UserModel;
+    use pietra::user_models::UserModel;
     let a = exported();
     let sc = pietra::Scenario::load(&root().join("scenarios/smoke.toml")).unwrap();
     let d = pietra::dataset::Dataset::load(a, Some(sc.data_fingerprint())).unwrap();
-    let bins = pietra::prior::ParamBins::from_config(&sc.dataset);
+    let bins = pietra::bins::ParamBins::from_config(&sc.dataset);
     let prior = pietra::prior::fit_prior(&sc, &d).unwrap().prior;
     let phys = pietra::prior::PhysicsPrior::new(&prior, bins);
     let data = pietra::train::Prepared::new(&d, &bins, &phys);
-    let shape = pietra::bench::learning::feature_shape(&d, 12);
+    let shape = pietra::learn::feature_shape(&d, 12);
     let m = UserModel::from_bytes(
         Path::new("vanilla.onnx"),
         &vanilla_onnx(Default::default()),
@@ -415,7 +415,7 @@ fn a_user_models_pmfs_equal_the_built_in_models_to_float_rounding() {
         shape,
     )
     .unwrap();
-    let got = pietra::bench::learning::predict_user(&m, &d, &data, &data.test).unwrap();
+    let got = pietra::learn::predict_user(&m, &d, &data, &data.test).unwrap();
     let want = pietra::export::read_npz(&a.join("export/predictions/Vanilla.npz")).unwrap();
     let want: Vec<f32> = match &want["pmf"].data {
         pietra::export::NpyData::F32(v) => v.clone(),
@@ -442,7 +442,7 @@ fn a_user_models_pmfs_equal_the_built_in_models_to_float_rounding() {
         shape,
     )
     .unwrap();
-    let p = pietra::bench::learning::predict_user(&ev, &d, &data, &data.test).unwrap();
+    let p = pietra::learn::predict_user(&ev, &d, &data, &data.test).unwrap();
     let (b, n) = (12usize, 2f64.exp());
     for (r, &i) in data.test.iter().enumerate().take(50) {
         for k in 0..4 {
@@ -460,8 +460,8 @@ fn a_user_models_pmfs_equal_the_built_in_models_to_float_rounding() {
         .num_threads(1)
         .build()
         .unwrap()
-        .install(|| pietra::bench::learning::predict_user(&m, &d, &data, &data.test).unwrap());
-    let bits = |p: &pietra::external::UserPrediction| -> Vec<u32> {
+        .install(|| pietra::learn::predict_user(&m, &d, &data, &data.test).unwrap());
+    let bits = |p: &pietra::user_models::UserPrediction| -> Vec<u32> {
         p.pmf
             .iter()
             .chain(&p.log_evidence)
@@ -693,8 +693,8 @@ fn the_example_scenario_is_the_quick_one_with_a_user_model() {
     );
     assert_eq!(byom.models.len(), 1);
     assert_eq!(
-        pietra::bench::navigation::fingerprint(&byom.navigation, 1),
-        pietra::bench::navigation::fingerprint(&quick.navigation, 1)
+        pietra::navigate::fingerprint(&byom.navigation, 1),
+        pietra::navigate::fingerprint(&quick.navigation, 1)
     );
 }
 
@@ -801,7 +801,7 @@ fn an_evidential_user_models_posterior_is_pietras() {
     let log_n: Vec<f32> = (0..n * 4)
         .map(|i| [-40.0, -3.0, 0.0, 2.5, 9.0, 40.0][i % 6] + r.random_range(-0.5f32..0.5))
         .collect();
-    let got = pietra::external::combine(&p, Some(&log_n), &prior, b);
+    let got = pietra::user_models::combine(&p, Some(&log_n), &prior, b);
     let dev = pietra::model::device(false);
     let t3 = |v: &[f32]| {
         burn::tensor::Tensor::<3>::from_data(
@@ -952,11 +952,11 @@ fn a_model_too_large_batch_dependent_or_nan_is_refused_before_anything_is_simula
     // The same linear model without the batch mean passes, with a symbolic and a fixed batch
     // (of 1, where no row has a neighbour, too).
     for batch in [None, Some(64), Some(1)] {
-        let m = pietra::external::UserModel::from_bytes(
+        let m = pietra::user_models::UserModel::from_bytes(
             Path::new("linear.onnx"),
             &linear_onnx(f, b, batch, false, false),
             pietra::config::ModelKind::Pmf,
-            pietra::bench::learning::feature_shape_of(
+            pietra::learn::feature_shape_of(
                 &pietra::dataset::FeatureLayout::new(&sc0.dataset, &sc0.vehicle),
                 b,
             ),

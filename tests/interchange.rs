@@ -120,7 +120,7 @@ fn an_exported_model_read_back_predicts_the_exported_pmfs_bit_for_bit() {
     let a = exported();
     let sc = scenario();
     let d = pietra::dataset::Dataset::load(a, Some(sc.data_fingerprint())).unwrap();
-    let bins = pietra::prior::ParamBins::from_config(&sc.dataset);
+    let bins = pietra::bins::ParamBins::from_config(&sc.dataset);
     let prior = pietra::prior::fit_prior(&sc, &d).unwrap().prior;
     let phys = pietra::prior::PhysicsPrior::new(&prior, bins);
     let data = pietra::train::Prepared::new(&d, &bins, &phys);
@@ -138,7 +138,7 @@ fn an_exported_model_read_back_predicts_the_exported_pmfs_bit_for_bit() {
         let side_mean: Vec<f32> = serde_json::from_value(side["norm_mean"].clone()).unwrap();
         let side_std: Vec<f32> = serde_json::from_value(side["norm_std"].clone()).unwrap();
         assert_eq!((side_mean, side_std), norm);
-        let method = pietra::bench::learning::method_by_name(m).unwrap();
+        let method = pietra::learn::method_by_name(m).unwrap();
         let t = pietra::train::Trained::from_net(method, net, cfg);
         let p = pietra::train::predict(&t, &data, &data.test);
         let want = read_npz(&a.join(format!("export/predictions/{m}.npz"))).unwrap();

@@ -266,11 +266,12 @@ fn smoke_data() -> (pietra::Scenario, pietra::train::Prepared) {
     let root = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR"));
     let sc = pietra::Scenario::load(&root.join("scenarios/smoke.toml")).unwrap();
     let dir = tempfile::tempdir().unwrap();
-    let s = pietra::dataset::generate(&sc, dir.path(), &pietra::dataset::Silent).unwrap();
-    let bins = pietra::prior::ParamBins::from_config(&sc.dataset);
-    let prior = pietra::prior::fit_prior(&sc, &s.dataset).unwrap().prior;
+    let s = pietra::dataset::generate(&sc, dir.path(), &pietra::dataset::Silent, None).unwrap();
+    let d = s.dataset.expect("an unsharded run's dataset");
+    let bins = pietra::bins::ParamBins::from_config(&sc.dataset);
+    let prior = pietra::prior::fit_prior(&sc, &d).unwrap().prior;
     let phys = pietra::prior::PhysicsPrior::new(&prior, bins);
-    (sc, pietra::train::Prepared::new(&s.dataset, &bins, &phys))
+    (sc, pietra::train::Prepared::new(&d, &bins, &phys))
 }
 
 #[test]
@@ -433,11 +434,11 @@ fn paper_selected_retrains_the_paper_sweeps_own_jobs_on_its_data() {
         serde_json::to_string(&a).unwrap(),
         serde_json::to_string(&b).unwrap()
     );
-    let full: Vec<String> = pietra::bench::learning::jobs(&paper.learning)
+    let full: Vec<String> = pietra::learn::jobs(&paper.learning)
         .iter()
         .map(|j| j.key())
         .collect();
-    let some = pietra::bench::learning::jobs(&sel.learning);
+    let some = pietra::learn::jobs(&sel.learning);
     assert_eq!(some.len(), 6 * 5, "one point per method, 5 seeds");
     for j in &some {
         assert!(

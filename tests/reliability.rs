@@ -189,7 +189,7 @@ fn trial_models(out: &Path) -> Vec<String> {
 
 #[test]
 fn a_trainings_fingerprint_holds_what_it_depends_on_and_not_the_rest_of_the_sweep() {
-    use pietra::bench::learning::{fingerprint_with, job_fingerprint};
+    use pietra::learn::{fingerprint_with, job_fingerprint};
     let sc = pietra::Scenario::load(&root().join("scenarios/smoke.toml")).unwrap();
     let d = pietra::dataset::Dataset::load(reference(), Some(sc.data_fingerprint())).unwrap();
     let fp = |seed: u64, l: &pietra::config::LearningConfig, p: &pietra::config::PriorConfig| {

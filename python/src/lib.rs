@@ -17,8 +17,9 @@ use numpy::{IntoPyArray, PyArrayDyn, PyReadonlyArrayDyn, PyUntypedArrayMethods};
 use pyo3::exceptions::{PyKeyboardInterrupt, PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 
+use pietra::bins::ParamBins;
 use pietra::dataset::PriorInputs;
-use pietra::prior::{Limit, ParamBins, PhysicsPrior};
+use pietra::prior::{Limit, PhysicsPrior};
 
 mod calls;
 mod env;

@@ -1,6 +1,6 @@
 //! Closed-loop navigation from Python: the navigation stage's seeded start-goal pairs, a
 //! method's CVaR map and one MPPI trial planned on it, on the library's typed parts
-//! (`bench::navigation::{Drive, TrialTask, pairs, run_trial, method_cvar_maps}`,
+//! (`navigate::{Drive, TrialTask, pairs, run_trial, method_cvar_maps}`,
 //! `plan::cvar_maps`), so a trial run here is the stage's trial of the same map, pair, risk
 //! level and method.
 
@@ -12,12 +12,13 @@ use numpy::{IntoPyArray, PyArray2, PyArray3};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use pietra::bench::navigation::{
+use pietra::bins::ParamBins;
+use pietra::dataset::{Dataset, FeatureLayout, load_map};
+use pietra::navigate::{
     Drive, Pair, Trial, TrialResult, TrialTask, method_cvar_maps, pairs, run_trial,
 };
-use pietra::dataset::{Dataset, FeatureLayout, load_map};
 use pietra::plan::{CvarMap, MapModel, cvar_maps};
-use pietra::prior::{ParamBins, PhysicsPrior};
+use pietra::prior::PhysicsPrior;
 use pietra::terrain::Map;
 
 use super::calls::interruptible;
@@ -158,8 +159,7 @@ fn method_map(
         &layout,
         &sc.vehicle,
         &phys,
-        n.cell_m,
-        n.n_yaw,
+        (n.cell_m, n.n_yaw),
         &[alpha as f32],
     );
     let cmap = cmap.into_iter().next();

@@ -17,10 +17,10 @@ use super::features::{FeatureLayout, N_CHANNELS, N_PRIOR_INPUTS, PriorInputs};
 use super::samples::Samples;
 use super::stats::percentile;
 use super::store::{DATASET_VERSION, Dataset, Index};
+use crate::bins::ParamBins;
 use crate::config::{Scenario, Split};
 use crate::error::{Error, Result};
 use crate::npz::{NpyArray, NpyData, read_npz};
-use crate::prior::ParamBins;
 
 /// The folder an `[import]` scenario names, resolved against the scenario file.
 pub fn import_dir(sc: &Scenario) -> Option<PathBuf> {

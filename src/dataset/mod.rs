@@ -11,8 +11,8 @@ mod stats;
 pub(crate) mod store;
 
 pub use build::{
-    GenerateSummary, Progress, STAGE as GENERATE_STAGE, ShardSummary, Silent, generate,
-    generate_shard, map_done, missing_maps, scenario_map,
+    GenerateSummary, Progress, STAGE as GENERATE_STAGE, Silent, generate, map_done, missing_maps,
+    scenario_map,
 };
 pub use calibration::{
     Calibration, Rig, SlopeRow, VegRow, command_speeds, run_calibration, slope_drives,

@@ -26,17 +26,15 @@ pub struct MapModel<'a> {
 }
 
 /// One CVaR map per risk level in `alphas`, on a grid of `cell_m` cells covering `terrain`, with
-/// `n_yaw` heading bins. Cells are evaluated in parallel; the result does not depend on the
-/// thread count.
-#[allow(clippy::too_many_arguments)]
+/// `n_yaw` heading bins (`grid` = (`cell_m`, `n_yaw`), as [`map_inputs`] takes it). Cells are
+/// evaluated in parallel; the result does not depend on the thread count.
 pub fn cvar_maps(
     terrain: &Map,
     model: &MapModel,
     layout: &FeatureLayout,
     vehicle: &VehicleConfig,
     phys: &PhysicsPrior,
-    cell_m: f64,
-    n_yaw: usize,
+    (cell_m, n_yaw): (f64, usize),
     alphas: &[f32],
 ) -> Vec<CvarMap> {
     let nx = (terrain.size_x_m() / cell_m).floor() as usize;
@@ -176,8 +174,8 @@ pub fn maps_from_pmfs(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::bins::ParamBins;
     use crate::config::{DatasetConfig, PriorConfig, Split};
-    use crate::prior::ParamBins;
     use crate::risk::{cvar_left, cvar_right};
 
     #[test]
@@ -194,7 +192,7 @@ mod tests {
             norm: &norm,
             ood_log_q: None,
         };
-        let maps = cvar_maps(&terrain, &mm, &layout, &v, &phys, 1.0, 13, &[1.0, 0.4]);
+        let maps = cvar_maps(&terrain, &mm, &layout, &v, &phys, (1.0, 13), &[1.0, 0.4]);
         assert_eq!((maps[0].nx, maps[0].ny, maps[0].n_yaw), (10, 10, 13));
         // Flat ground: 0.2 uniform + 0.8 on the top traction bin / the zero attitude bin.
         let mut p = vec![0.2f32 / 12.0; 12];
@@ -221,7 +219,7 @@ mod tests {
             uniform: true,
             ..mm
         };
-        let maps = cvar_maps(&terrain, &um, &layout, &v, &phys, 1.0, 13, &[0.4]);
+        let maps = cvar_maps(&terrain, &um, &layout, &v, &phys, (1.0, 13), &[0.4]);
         let u = vec![1.0f32 / 12.0; 12];
         let want = [
             cvar_left(&u, &bins.0[0].centres(), 0.4),

@@ -1,7 +1,7 @@
 //! A CVaR map: for every cell and yaw bin, `[CVaR_left(psi1), CVaR_left(psi2), CVaR_right(psi3),
 //! CVaR_right(psi4)]` at one risk level alpha, plus an OOD flag.
 
-use crate::prior::ParamBins;
+use crate::bins::ParamBins;
 use crate::risk::{cvar_left, cvar_right};
 
 /// CVaR values on a grid of cells (centres at `(ix + 0.5) * cell_m`) and `n_yaw` heading bins

@@ -3,7 +3,7 @@
 //! bicycle) whose traction comes from the map's left-tail CVaR and whose roll / pitch
 //! constraints use its right-tail CVaR.
 //!
-//! The closed-loop benchmark that drives the simulated car with these is `bench::navigation`.
+//! The closed-loop benchmark that drives the simulated car with these is `navigate`.
 
 mod build;
 mod cvar_map;

@@ -12,8 +12,8 @@
 //! calibration drives ([`crate::dataset::Calibration`]); validation and test data never enter.
 //! The result is a plain function of those rows: the same bytes on every machine.
 
-use super::bins::ParamBins;
 use super::physics::PhysicsPrior;
+use crate::bins::ParamBins;
 use crate::config::{PriorConfig, Scenario, Split};
 use crate::dataset::{Calibration, Dataset, N_PRIOR_INPUTS, PriorInputs};
 use crate::error::{Result, Setting};

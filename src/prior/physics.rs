@@ -13,7 +13,7 @@
 //! Wheel numbering (MATH.md): 1 front-left, 2 rear-left, 3 rear-right, 4 front-right, stored at
 //! indices 0..3.
 
-use super::bins::ParamBins;
+use crate::bins::ParamBins;
 use crate::config::PriorConfig;
 use crate::dataset::{N_PRIOR_INPUTS, PriorInputs};
 

@@ -11,9 +11,9 @@ use std::path::Path;
 use super::figures::{NavSeries, draw_navigation};
 use super::schema::{ARENA_TRIALS, names};
 use super::table::{Table, f, mean_std};
-use crate::bench::navigation::TrialResult;
 use crate::config::{ArenaConfig, Scenario};
 use crate::error::{Error, Result};
+use crate::navigate::TrialResult;
 use crate::sim::EndReason;
 use crate::storage::CsvFile;
 use crate::terrain::arena_draw;
@@ -146,7 +146,7 @@ fn draw_representative(
         .iter()
         .map(|&m| crate::dataset::load_map(out, m, None))
         .collect::<Result<Vec<_>>>()?;
-    let panels: Vec<super::figures::ArenaPanel<'_>> = chosen
+    let panels: Vec<super::arena_figure::ArenaPanel<'_>> = chosen
         .iter()
         .zip(&terrains)
         .map(|(&m, map)| {
@@ -170,7 +170,7 @@ fn draw_representative(
             (format!("arena {m}: bushes {:.2} m", height(m)), map, paths)
         })
         .collect();
-    super::figures::draw_arena_paths(&out.join("arena").join("paths.png"), &panels, a.goal_m)
+    super::arena_figure::draw_arena_paths(&out.join("arena").join("paths.png"), &panels, a.goal_m)
 }
 
 /// One method's arena trials.

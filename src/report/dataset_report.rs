@@ -7,10 +7,10 @@ use std::path::Path;
 use super::figures::{draw_unevenness, unevenness_hist};
 use super::schema::{DATASET_SUMMARY, UNEVENNESS_HIST, names};
 use super::table::{Table, f};
+use crate::bins::ParamBins;
 use crate::config::Split;
 use crate::dataset::{Dataset, percentile, target_stats};
 use crate::error::Result;
-use crate::prior::ParamBins;
 use crate::sim::EndReason;
 
 /// Names of the four traversability parameters as used in files.

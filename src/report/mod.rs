@@ -1,6 +1,7 @@
 //! Reports: CSV tables, figures (plotters) and Rerun recordings. Everything written here goes
 //! through [`crate::storage::write_atomic`].
 
+mod arena_figure;
 pub mod arena_report;
 mod claims;
 mod dataset_report;
@@ -13,6 +14,7 @@ pub mod rerun;
 pub mod results_page;
 pub mod schema;
 mod table;
+mod tables;
 pub mod validate;
 
 pub use dataset_report::{
@@ -23,8 +25,8 @@ pub use figures::{
     unevenness_hist,
 };
 pub use learning_report::{
-    TableRow, auroc, binned_figure_from_csv, evidence_from_csv, masked_error, tables_from_csv,
-    write_learning_report,
+    auroc, binned_figure_from_csv, evidence_from_csv, masked_error, write_learning_report,
 };
 pub use navigation_report::{FAILURES, summary_from_csv, write_navigation_report};
 pub use table::Table;
+pub use tables::{TableRow, tables_from_csv};

@@ -15,9 +15,9 @@ use re_sdk_types::datatypes::Quaternion;
 use std::collections::BTreeMap;
 use std::path::Path;
 
-use crate::bench::trial::TrialResult;
 use crate::dataset::Dataset;
 use crate::error::{Error, Result};
+use crate::navigate::trial::TrialResult;
 use crate::plan::{CvarMap, PlanTrace};
 use crate::terrain::Map;
 
@@ -285,8 +285,8 @@ fn cvar_image(m: &CvarMap, k: usize) -> Image {
 /// The navigation stage's recorder: [`record_navigation`] for every trial it is asked to record.
 pub struct NavigationRecorder;
 
-impl crate::bench::navigation::TrialRecorder for NavigationRecorder {
-    fn record(&self, path: &Path, r: &crate::bench::navigation::Recording<'_>) -> Result<()> {
+impl crate::navigate::TrialRecorder for NavigationRecorder {
+    fn record(&self, path: &Path, r: &crate::navigate::Recording<'_>) -> Result<()> {
         record_navigation(
             path,
             r.terrain,

@@ -7,9 +7,9 @@
 use std::fmt::Write as _;
 use std::path::Path;
 
-use crate::bench::learning::selected_points;
 use crate::config::Scenario;
 use crate::error::Result;
+use crate::learn::selected_points;
 use crate::method::Method;
 use crate::storage::{CsvFile, write_atomic};
 

@@ -105,7 +105,7 @@ pub const ARENA_TRIALS: [(&str, Col); 14] = [
 ];
 
 /// `learning/runs.csv`: the sweep point, the errors, the evidence statistics (in
-/// `bench::learning::EvidenceStats::KEYS` order), then the point's schedule.
+/// `learn::EvidenceStats::KEYS` order), then the point's schedule.
 pub const RUNS: [(&str, Col); 32] = [
     ("method", Col::LearnMethod),
     ("lr", Col::Positive),
@@ -190,10 +190,13 @@ mod tests {
     fn the_runs_schema_ends_with_the_evidence_keys_and_the_schedule_and_names_the_plain_nans() {
         let n = RUNS.len();
         let evidence: Vec<&str> = RUNS[n - 11..n - 1].iter().map(|(n, _)| *n).collect();
-        assert_eq!(evidence, crate::bench::learning::EvidenceStats::KEYS);
+        assert_eq!(evidence, crate::learn::EvidenceStats::KEYS);
         assert_eq!(RUNS[n - 1].0, "schedule");
         for c in NAN_FOR_PLAIN {
             assert!(evidence.contains(&c), "{c}");
         }
     }
 }
+
+/// The user models' table file in `learning/`.
+pub const EXTERNAL_FILE: &str = "external.csv";

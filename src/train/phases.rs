@@ -120,14 +120,15 @@ pub fn train_traced(
         let v = val_error(method, &net, &net_cfg, data);
         emit(
             &mut trace,
-            (method, cfg),
+            &Fit {
+                method,
+                cfg,
+                net_cfg: &net_cfg,
+                data,
+            },
             &net,
-            &net_cfg,
-            data,
-            "init",
-            0,
-            v,
-            f64::NAN,
+            ("init", 0),
+            (v, f64::NAN),
         );
     }
     let (mut net, mut warm, mut warmup_log_n_median) = (net, FlowPhase::default(), f64::NAN);
@@ -197,11 +198,13 @@ pub fn warm_up(
 ) -> (EvidentialNet, FlowPhase) {
     let z = latents(&net, data, &data.train);
     fit_flow(
-        method,
-        cfg,
-        net_cfg,
+        &Fit {
+            method,
+            cfg,
+            net_cfg,
+            data,
+        },
         net,
-        data,
         (&z, &z),
         (cfg.warmup_epochs, false, !cfg.warmup_fixed),
         rng,
@@ -248,14 +251,15 @@ fn heads_phase(
             let v = val_error(method, net, net_cfg, data);
             emit(
                 &mut trace,
-                (method, cfg),
+                &Fit {
+                    method,
+                    cfg,
+                    net_cfg,
+                    data,
+                },
                 net,
-                net_cfg,
-                data,
-                "heads",
-                epoch,
-                v,
-                f64::NAN,
+                ("heads", epoch),
+                (v, f64::NAN),
             );
         }
     };
@@ -314,14 +318,15 @@ pub fn joint(
             let v = val_error(method, &net, net_cfg, data);
             emit(
                 &mut trace,
-                (method, cfg),
+                &Fit {
+                    method,
+                    cfg,
+                    net_cfg,
+                    data,
+                },
                 &net,
-                net_cfg,
-                data,
-                "joint",
-                epoch,
-                v,
-                f64::NAN,
+                ("joint", epoch),
+                (v, f64::NAN),
             );
         }
         if w < best.0 - min_delta {
@@ -356,11 +361,13 @@ pub fn fine_tune(
     let z_train = latents(&net, data, &data.train);
     let z_val = latents(&net, data, &data.val);
     fit_flow(
-        method,
-        cfg,
-        net_cfg,
+        &Fit {
+            method,
+            cfg,
+            net_cfg,
+            data,
+        },
         net,
-        data,
         (&z_train, &z_val),
         (cfg.finetune_epochs, true, true),
         rng,
@@ -369,22 +376,33 @@ pub fn fine_tune(
     )
 }
 
+/// What one training fits: the method, its settings, the network's shape and the data.
+#[derive(Clone, Copy)]
+struct Fit<'a> {
+    method: Method,
+    cfg: &'a TrainConfig,
+    net_cfg: &'a NetConfig,
+    data: &'a Prepared,
+}
+
 /// Maximum likelihood of the flow on the latents `z.0`, monitoring the mean log-density of
 /// `z.1`; `limits` is (epoch cap, keep the best epoch instead of the last, stop on the plateau
 /// rule).
-#[allow(clippy::too_many_arguments)]
 fn fit_flow(
-    method: Method,
-    cfg: &TrainConfig,
-    net_cfg: &NetConfig,
+    fit: &Fit<'_>,
     mut net: EvidentialNet,
-    data: &Prepared,
     z: (&[f32], &[f32]),
     limits: (usize, bool, bool),
     rng: &mut Rng,
     mut trace: Trace<'_>,
     phase: &'static str,
 ) -> (EvidentialNet, FlowPhase) {
+    let Fit {
+        method,
+        cfg,
+        net_cfg,
+        data,
+    } = *fit;
     let (z_fit, z_mon) = z;
     let (cap, keep_best, plateau) = limits;
     let d = net_cfg.latent_dim;
@@ -400,17 +418,7 @@ fn fit_flow(
             let mut n = net.clone();
             n.flow = f.clone();
             let v = val_error(method, &n, net_cfg, data);
-            emit(
-                trace,
-                (method, cfg),
-                &n,
-                net_cfg,
-                data,
-                phase,
-                epoch,
-                v,
-                log_q,
-            );
+            emit(trace, fit, &n, (phase, epoch), (v, log_q));
         }
     };
     trace_epoch(&mut trace, &flow, 0, start);
@@ -623,19 +631,21 @@ pub fn per_param(errs: &[f32]) -> [f64; 4] {
     })
 }
 
-/// Reports one epoch to `trace` (nothing is computed when there is no observer).
-#[allow(clippy::too_many_arguments)]
+/// Reports one epoch of `phase` to `trace`, with the validation error `val` and the flow's
+/// monitored log-density `flow_log_q` (nothing is computed when there is no observer).
 fn emit(
     trace: &mut Trace<'_>,
-    (method, cfg): (Method, &TrainConfig),
+    fit: &Fit<'_>,
     net: &EvidentialNet,
-    net_cfg: &NetConfig,
-    data: &Prepared,
-    phase: &'static str,
-    epoch: usize,
-    val: f64,
-    flow_log_q: f64,
+    (phase, epoch): (&'static str, usize),
+    (val, flow_log_q): (f64, f64),
 ) {
+    let Fit {
+        method,
+        cfg,
+        net_cfg,
+        data,
+    } = *fit;
     let Some(f) = trace.as_mut() else {
         return;
     };

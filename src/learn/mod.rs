@@ -6,25 +6,32 @@
 //! Resumable: each finished training writes `learning/runs/<key>.bin` (its results) and
 //! `learning/models/<key>.bin` (its weights) atomically; a re-run skips them.
 //!
-//! The stage lives here (sharding, resume, rayon, progress); `domain` computes and `files`
-//! persists.
+//! The stage lives here, as plan -> run -> merge: [`Plan::new`] takes the prior, the prepared
+//! data and the jobs from the scenario once, [`Plan::run`] trains (or reuses) the jobs
+//! (sharding, resume, rayon, progress) and merges them with the priors' errors and the user
+//! models' evaluations; `domain` computes and `files` persists.
 
 mod domain;
+mod external;
 mod files;
 
 pub use domain::*;
+pub use external::{ExternalResult, evaluate_user_model, predict_user};
 use files::*;
 pub use files::{model_file, run_key, selected_points};
 
 use rayon::prelude::*;
 use std::path::Path;
 
-use crate::config::{PriorConfig, Scenario, Split};
+use crate::bins::ParamBins;
+use crate::config::{LearningConfig, PriorConfig, Scenario, Split};
 use crate::dataset::{Dataset, Progress};
 use crate::error::{Error, Result};
 use crate::prior::fit::PriorError;
-use crate::prior::{ParamBins, PhysicsPrior, PriorFit, fit_prior};
+use crate::prior::{PhysicsPrior, PriorFit, fit_prior};
+use crate::shard::Shard;
 use crate::train::Prepared;
+use crate::user_models::files::{LoadedModel, load_user_models};
 
 /// The stage's fingerprint ([`fingerprint_with`]) with the prior fitted for `sc` on `d`.
 pub fn fingerprint(sc: &Scenario, d: &Dataset) -> Result<u64> {
@@ -38,25 +45,6 @@ pub fn fingerprint(sc: &Scenario, d: &Dataset) -> Result<u64> {
 
 /// The stage's name in `<out>/stages/`.
 pub const STAGE: &str = "learn";
-
-/// Trains and evaluates one job and writes its model and run files, under its
-/// [`job_fingerprint`] of the stage's `stage_fp`.
-fn run_job(job: &Job, ctx: &Context, out: &Path, stage_fp: u64) -> Result<RunResult> {
-    let fp = job_fingerprint(stage_fp, &job.key());
-    crate::interrupt::check()?;
-    let e = train_and_evaluate(job, ctx);
-    // An interrupted training ended early: it is not written (a rerun trains it again).
-    crate::interrupt::check()?;
-    crate::model::save_model(
-        &model_path(out, job),
-        &e.trained.net,
-        ctx.net_cfg,
-        e.meta,
-        fp,
-    )?;
-    save_run(&run_path(out, job), &e.result, fp, ctx.data.test.len())?;
-    Ok(e.result)
-}
 
 /// Everything the learning stage produced, for the report.
 pub struct LearnOutcome {
@@ -86,7 +74,7 @@ pub struct LearnOutcome {
 }
 
 /// The shape of the features a user model is fed, from the dataset's layout.
-pub fn feature_shape(d: &Dataset, n_bins: usize) -> crate::external::FeatureShape {
+pub fn feature_shape(d: &Dataset, n_bins: usize) -> crate::user_models::FeatureShape {
     feature_shape_of(&d.index.layout, n_bins)
 }
 
@@ -94,8 +82,8 @@ pub fn feature_shape(d: &Dataset, n_bins: usize) -> crate::external::FeatureShap
 pub fn feature_shape_of(
     layout: &crate::dataset::FeatureLayout,
     n_bins: usize,
-) -> crate::external::FeatureShape {
-    crate::external::FeatureShape {
+) -> crate::user_models::FeatureShape {
+    crate::user_models::FeatureShape {
         channels: crate::dataset::N_CHANNELS,
         rows: layout.n_long,
         cols: layout.n_lat,
@@ -108,39 +96,19 @@ pub fn feature_shape_of(
 pub fn missing_trainings(sc: &Scenario, out: &Path, d: &Dataset) -> Result<Vec<(usize, String)>> {
     let fp = fingerprint(sc, d)?;
     let n_test = d.split.iter().filter(|s| **s == Split::Test).count();
-    Ok(jobs(&sc.learning)
-        .par_iter()
+    Ok(missing(out, &jobs(&sc.learning), fp, n_test))
+}
+
+/// The jobs of `all` not done in `out` under the stage fingerprint `fp`, as (job index, key).
+fn missing(out: &Path, all: &[Job], fp: u64, n_test: usize) -> Vec<(usize, String)> {
+    all.par_iter()
         .enumerate()
         .filter(|(_, j)| finished(out, j, fp, n_test).is_err())
         .map(|(i, j)| (i, j.key()))
-        .collect())
+        .collect()
 }
 
-/// The unsharded run of a stage that was sharded trains nothing itself: it refuses, naming the
-/// trainings the shards left undone.
-fn refuse_sharded_gaps(sc: &Scenario, out: &Path, d: &Dataset, fp: u64) -> Result<()> {
-    let Some(n) = crate::shard::sharded(out, STAGE, fp) else {
-        return Ok(());
-    };
-    let missing = missing_trainings(sc, out, d)?;
-    if !missing.is_empty() {
-        return Err(crate::shard::missing_error(
-            out,
-            STAGE,
-            "trainings",
-            jobs(&sc.learning).len(),
-            &missing,
-            n,
-            &format!(
-                "run those `learn --shard K/{n}` again, or remove {} to train them here",
-                crate::shard::record_path(out, STAGE).display()
-            ),
-        ));
-    }
-    Ok(())
-}
-
-/// Runs the learning benchmark of `sc` on the dataset in `out`: every training, or with
+/// Runs the learning benchmark of `sc` on the dataset `d` in `out`: every training, or with
 /// `shard` only the shard's (job `i` of [`jobs`] when `shard.owns(i)`), whose outcome then holds
 /// only those runs.
 pub fn learn(
@@ -148,86 +116,198 @@ pub fn learn(
     out: &Path,
     d: &Dataset,
     progress: &dyn Progress,
-    shard: Option<crate::shard::Shard>,
+    shard: Option<Shard>,
 ) -> Result<LearnOutcome> {
-    let bins = ParamBins::from_config(&sc.dataset);
-    let prior_fit = fit_prior(sc, d)?;
-    let phys = PhysicsPrior::new(&prior_fit.prior, bins);
-    let data = Prepared::new(d, &bins, &phys);
-    if data.train.is_empty() || data.val.is_empty() || data.test.is_empty() {
-        return Err(Error::Internal(format!(
-            "the dataset has {} training, {} validation and {} test samples: every split needs some",
-            data.train.len(),
-            data.val.len(),
-            data.test.len()
-        )));
-    }
-    let fp = fingerprint_with(sc.scenario.seed, &sc.learning, d, &prior_fit.prior);
-    // User models are checked before anything is trained (a shard does not evaluate them).
-    let user_models = match shard {
-        None => crate::external::files::load_user_models(sc, feature_shape(d, data.n_bins))?,
-        Some(_) => Vec::new(),
-    };
-    let net_cfg = net_config(&sc.learning, &data);
-    let test_is_id: Vec<bool> = data.test.iter().map(|&i| d.is_id(i)).collect();
-    let ctx = Context {
-        learning: &sc.learning,
-        seed: sc.scenario.seed,
-        data: &data,
-        net_cfg: &net_cfg,
-        test_is_id: &test_is_id,
-        prior_val_error: [true, false]
-            .map(|physics| crate::train::mean_error(&prior_errors_on(&data, &data.val, physics))),
-    };
-    crate::shard::begin(out, STAGE, &sc.scenario.name, fp, shard)?;
-    if shard.is_none() {
-        refuse_sharded_gaps(sc, out, d, fp)?;
-    }
-    let all: Vec<Job> = jobs(&sc.learning)
-        .into_iter()
-        .enumerate()
-        .filter(|(i, _)| shard.is_none_or(|s| s.owns(*i)))
-        .map(|(_, j)| j)
-        .collect();
-    progress.begin("trainings", all.len() as u64);
-    let results: Vec<(RunResult, bool)> = all
-        .par_iter()
-        .map(|job| -> Result<(RunResult, bool)> {
-            // A training is reused only when its run file and its model both verify; otherwise
-            // it is trained again (to the same bytes: its random stream depends on its key).
-            let reused = finished(out, job, fp, data.test.len());
-            let res = match reused {
-                Ok(r) => (r, false),
-                Err(e) => {
-                    if run_path(out, job).exists() || model_path(out, job).exists() {
-                        progress.note(&format!("redone: {e}; training {} again", job.key()));
-                    }
-                    (run_job(job, &ctx, out, fp)?, true)
-                }
-            };
-            progress.advance("trainings", 1);
-            Ok(res)
+    Plan::new(sc, out, d, shard)?.run(progress)
+}
+
+/// The learning stage's plan: the sweep's settings, the fitted prior, the prepared data, the
+/// fingerprint, the jobs of this invocation and the user models (checked).
+pub struct Plan<'a> {
+    out: &'a Path,
+    d: &'a Dataset,
+    name: &'a str,
+    learning: &'a LearningConfig,
+    prior_cfg: &'a PriorConfig,
+    seed: u64,
+    bins: ParamBins,
+    prior_fit: PriorFit,
+    data: Prepared,
+    fp: u64,
+    net_cfg: crate::model::NetConfig,
+    test_is_id: Vec<bool>,
+    user_models: Vec<LoadedModel>,
+    /// Every job of the sweep, and the indices of this invocation's.
+    all: Vec<Job>,
+    mine: Vec<usize>,
+    shard: Option<Shard>,
+}
+
+impl<'a> Plan<'a> {
+    /// The plan of `learn` for `sc` on the dataset `d` in `out` (with `shard`, its jobs only).
+    /// User models are checked here, before anything is trained (a shard does not evaluate
+    /// them).
+    pub fn new(
+        sc: &'a Scenario,
+        out: &'a Path,
+        d: &'a Dataset,
+        shard: Option<Shard>,
+    ) -> Result<Plan<'a>> {
+        let bins = ParamBins::from_config(&sc.dataset);
+        let prior_fit = fit_prior(sc, d)?;
+        let phys = PhysicsPrior::new(&prior_fit.prior, bins);
+        let data = Prepared::new(d, &bins, &phys);
+        if data.train.is_empty() || data.val.is_empty() || data.test.is_empty() {
+            return Err(Error::Internal(format!(
+                "the dataset has {} training, {} validation and {} test samples: every split needs some",
+                data.train.len(),
+                data.val.len(),
+                data.test.len()
+            )));
+        }
+        let user_models = match shard {
+            None => load_user_models(sc, feature_shape(d, data.n_bins))?,
+            Some(_) => Vec::new(),
+        };
+        let all = jobs(&sc.learning);
+        Ok(Plan {
+            out,
+            d,
+            name: &sc.scenario.name,
+            learning: &sc.learning,
+            prior_cfg: &sc.prior,
+            seed: sc.scenario.seed,
+            bins,
+            fp: fingerprint_with(sc.scenario.seed, &sc.learning, d, &prior_fit.prior),
+            prior_fit,
+            net_cfg: net_config(&sc.learning, &data),
+            test_is_id: data.test.iter().map(|&i| d.is_id(i)).collect(),
+            data,
+            user_models,
+            mine: (0..all.len())
+                .filter(|&i| shard.is_none_or(|s| s.owns(i)))
+                .collect(),
+            all,
+            shard,
         })
-        .collect::<Result<_>>()?;
-    progress.end("trainings");
-    let external = user_models
-        .iter()
-        .map(|m| evaluate_user_model(m, d, &data))
-        .collect::<Result<Vec<_>>>()?;
-    let trained = results.iter().filter(|(_, t)| *t).count();
-    Ok(LearnOutcome {
-        runs: results.into_iter().map(|(r, _)| r).collect(),
-        trained,
-        physics_err: prior_errors_on(&data, &data.test, true),
-        uniform_err: prior_errors_on(&data, &data.test, false),
-        test_is_id,
-        test_unevenness: data.test.iter().map(|&i| d.samples.unevenness[i]).collect(),
-        tau: d.index.tau_unevenness_m,
-        n_bins: data.n_bins,
-        prior_errors: prior_error_table(&sc.prior, bins, d, &prior_fit),
-        prior_fit,
-        external,
-    })
+    }
+
+    /// Runs the plan: every job of this invocation trained, or reused where its files verify;
+    /// then the merge with the priors' errors and the user models' evaluations.
+    pub fn run(self, progress: &dyn Progress) -> Result<LearnOutcome> {
+        crate::shard::begin(self.out, STAGE, self.name, self.fp, self.shard)?;
+        if self.shard.is_none() {
+            self.refuse_sharded_gaps()?;
+        }
+        let results = self.trainings(progress)?;
+        self.merge(results)
+    }
+
+    /// The unsharded run of a stage that was sharded trains nothing itself: it refuses, naming
+    /// the trainings the shards left undone.
+    fn refuse_sharded_gaps(&self) -> Result<()> {
+        let (out, all) = (self.out, &self.all);
+        let Some(n) = crate::shard::sharded(out, STAGE, self.fp) else {
+            return Ok(());
+        };
+        let missing = missing(out, all, self.fp, self.data.test.len());
+        if !missing.is_empty() {
+            return Err(crate::shard::missing_error(
+                out,
+                STAGE,
+                "trainings",
+                all.len(),
+                &missing,
+                n,
+                &format!(
+                    "run those `learn --shard K/{n}` again, or remove {} to train them here",
+                    crate::shard::record_path(out, STAGE).display()
+                ),
+            ));
+        }
+        Ok(())
+    }
+
+    /// This invocation's jobs, one per rayon task: each reused when its run file and its model
+    /// both verify, else trained again (to the same bytes: its random stream depends on its
+    /// key); with whether it was trained now.
+    fn trainings(&self, progress: &dyn Progress) -> Result<Vec<(RunResult, bool)>> {
+        let ctx = Context {
+            learning: self.learning,
+            seed: self.seed,
+            data: &self.data,
+            net_cfg: &self.net_cfg,
+            test_is_id: &self.test_is_id,
+            prior_val_error: [true, false].map(|physics| {
+                crate::train::mean_error(&prior_errors_on(&self.data, &self.data.val, physics))
+            }),
+        };
+        let (out, fp) = (self.out, self.fp);
+        progress.begin("trainings", self.mine.len() as u64);
+        let results = self
+            .mine
+            .par_iter()
+            .map(|&i| -> Result<(RunResult, bool)> {
+                let job = &self.all[i];
+                let res = match finished(out, job, fp, self.data.test.len()) {
+                    Ok(r) => (r, false),
+                    Err(e) => {
+                        if run_path(out, job).exists() || model_path(out, job).exists() {
+                            progress.note(&format!("redone: {e}; training {} again", job.key()));
+                        }
+                        (run_job(job, &ctx, out, fp)?, true)
+                    }
+                };
+                progress.advance("trainings", 1);
+                Ok(res)
+            })
+            .collect::<Result<_>>()?;
+        progress.end("trainings");
+        Ok(results)
+    }
+
+    /// The outcome: the runs with the priors' errors and the user models' evaluations.
+    fn merge(self, results: Vec<(RunResult, bool)>) -> Result<LearnOutcome> {
+        let (d, data) = (self.d, &self.data);
+        let external = self
+            .user_models
+            .iter()
+            .map(|m| evaluate_user_model(m, d, data))
+            .collect::<Result<Vec<_>>>()?;
+        let trained = results.iter().filter(|(_, t)| *t).count();
+        Ok(LearnOutcome {
+            runs: results.into_iter().map(|(r, _)| r).collect(),
+            trained,
+            physics_err: prior_errors_on(data, &data.test, true),
+            uniform_err: prior_errors_on(data, &data.test, false),
+            test_unevenness: data.test.iter().map(|&i| d.samples.unevenness[i]).collect(),
+            tau: d.index.tau_unevenness_m,
+            n_bins: data.n_bins,
+            prior_errors: prior_error_table(self.prior_cfg, self.bins, d, &self.prior_fit),
+            test_is_id: self.test_is_id,
+            prior_fit: self.prior_fit,
+            external,
+        })
+    }
+}
+
+/// Trains and evaluates one job and writes its model and run files, under its
+/// [`job_fingerprint`] of the stage's `stage_fp`.
+fn run_job(job: &Job, ctx: &Context, out: &Path, stage_fp: u64) -> Result<RunResult> {
+    let fp = job_fingerprint(stage_fp, &job.key());
+    crate::interrupt::check()?;
+    let e = train_and_evaluate(job, ctx);
+    // An interrupted training ended early: it is not written (a rerun trains it again).
+    crate::interrupt::check()?;
+    crate::model::save_model(
+        &model_path(out, job),
+        &e.trained.net,
+        ctx.net_cfg,
+        e.meta,
+        fp,
+    )?;
+    save_run(&run_path(out, job), &e.result, fp, ctx.data.test.len())?;
+    Ok(e.result)
 }
 
 #[cfg(test)]

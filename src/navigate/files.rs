@@ -1,6 +1,6 @@
 //! The navigation stage's files: the selected models (from `learning/runs.csv` and the model
 //! files), the cached CVaR-map sets (`navigation/cvar_maps/<source>_mNNN.bin`) and where the
-//! recordings go. Trials' own files are `bench::trial`'s.
+//! recordings go. Trials' own files are `navigate::trial`'s.
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -12,9 +12,9 @@ use crate::storage::{Container, CsvFile, Data};
 use crate::train::{Method, Trained};
 
 use super::domain::MapSet;
-use crate::bench::learning::{method_by_name, model_file, run_key, selected_points};
-pub use crate::bench::trial::Trial;
-use crate::bench::trial::slug;
+use crate::learn::{method_by_name, model_file, run_key, selected_points};
+pub use crate::navigate::trial::Trial;
+use crate::navigate::trial::slug;
 
 /// A learned model chosen for navigation.
 pub struct SelectedModel {
@@ -51,11 +51,11 @@ pub fn selected_runs(out: &Path) -> Result<BTreeMap<Method, String>> {
 }
 
 /// The model file of run `key` with its method and normalisation, checked against the
-/// fingerprint of that training's files: its [`crate::bench::learning::job_fingerprint`] of
+/// fingerprint of that training's files: its [`crate::learn::job_fingerprint`] of
 /// the learning stage's `learn_fp`.
 pub fn load_selected(out: &Path, key: &str, learn_fp: u64) -> Result<SelectedModel> {
     let path = model_file(out, key);
-    let fp = crate::bench::learning::job_fingerprint(learn_fp, key);
+    let fp = crate::learn::job_fingerprint(learn_fp, key);
     let (net, net_config, meta) = load_model(&path, Some(fp))?;
     let bad = |what: &str| Error::bad_input(&path, format!("model metadata lacks {what}"));
     let method = meta["method"]

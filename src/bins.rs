@@ -4,7 +4,7 @@
 
 use crate::config::DatasetConfig;
 
-/// Equal-width bins on `[lo, hi]`. Proven by `prior::bins::tests::edges_and_out_of_range_values`.
+/// Equal-width bins on `[lo, hi]`. Proven by `bins::tests::edges_and_out_of_range_values`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Bins {
     /// Lower end of the range.

@@ -11,15 +11,15 @@ use crate::config::{
 use crate::dataset::N_PRIOR_INPUTS;
 use crate::dataset::{Dataset, FeatureLayout, extract_patch};
 use crate::error::{Result, Setting};
-use crate::external::UserModel;
 use crate::plan::{CvarMap, Mppi, MppiConfig, MppiDriver, PlanTrace};
 use crate::prior::PhysicsPrior;
 use crate::rng::{self, Stage};
 use crate::sim::run_episode;
 use crate::terrain::{Map, SpawnPose};
 use crate::train::Method;
+use crate::user_models::UserModel;
 
-pub use crate::bench::trial::{Pair, Trial, TrialResult};
+pub use crate::navigate::trial::{Pair, Trial, TrialResult};
 
 /// Where a navigation method's CVaR maps come from.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
@@ -292,7 +292,7 @@ pub fn trials(n: &NavigationConfig, known: &[String], maps: &[usize]) -> Vec<Tri
 
 /// The stage's fingerprint, what every CVaR map and trial file shares before its source's
 /// model checksum goes in: `base` (the data, the physics prior and the seed:
-/// [`crate::bench::learning::prior_fingerprint`]) and `[navigation]` `n` without its methods
+/// [`crate::learn::prior_fingerprint`]) and `[navigation]` `n` without its methods
 /// and recordings. A trial depends on its own method's model (its file's checksum), never on
 /// which other methods run or how the others were trained, so adding, removing or retraining
 /// one method keeps every other method's files, sharded or not.

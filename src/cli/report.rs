@@ -1,0 +1,107 @@
+//! `pietra report`: every CSV of the run folder validated, then every figure, table and the
+//! results page redrawn from them alone.
+
+use std::path::Path;
+
+use super::timings::machine;
+use crate::config::Scenario;
+use crate::dataset;
+use crate::error::{Error, Result};
+use crate::report;
+use crate::storage::CsvFile;
+
+/// The ID threshold recorded in `<out>/dataset/summary.csv`.
+pub(super) fn tau_from_summary(out: &Path) -> Result<f64> {
+    let summary = CsvFile::read(&out.join("dataset/summary.csv"))?;
+    let col = summary.col("tau_unevenness_m")?;
+    let row = summary
+        .rows
+        .first()
+        .ok_or_else(|| Error::bad_input(&summary.path, "no rows"))?;
+    summary.num(&row[col])
+}
+
+/// Validates the run folder's CSVs and redraws what they make.
+pub(super) fn run_report(sc: &Scenario, out: &Path) -> Result<()> {
+    // Every CSV is checked before anything is redrawn.
+    let imported = sc.import.is_some();
+    if !imported
+        && (out.join("dataset/unevenness_hist.csv").exists()
+            || out.join("learning/runs.csv").exists())
+    {
+        report::validate::dataset_csvs(sc, &out.join("dataset"))?;
+    }
+    // The calibration drive before the learning tables (the prior's fit counts its rows).
+    let calibrated = sc.arena.is_some() && out.join("arena/vehicle_calibration.csv").exists();
+    if calibrated {
+        report::validate::calibration_csvs(sc, &out.join("arena"))?;
+    }
+    if out.join("learning/runs.csv").exists() {
+        let dir = out.join("learning");
+        report::validate::runs_csv(sc, &dir)?;
+        report::validate::priors_csv(sc, &dir)?;
+        report::validate::external_csv(sc, &dir)?;
+        report::validate::binned_csv(sc, &dir)?;
+    }
+    if out.join("navigation/trials.csv").exists() {
+        report::validate::trials_csv(sc, &out.join("navigation"))?;
+    }
+    if out.join("arena/trials.csv").exists() {
+        report::validate::arena_trials_csv(sc, &out.join("arena"))?;
+    }
+    report::validate::timings_csv(out)?;
+    let mut done = Vec::new();
+    if out.join("dataset/unevenness_hist.csv").exists() {
+        let tau = tau_from_summary(out)?;
+        report::unevenness_figure_from_csv(&out.join("dataset"), tau)?;
+        done.push("dataset/unevenness.png");
+    }
+    if out.join("learning/runs.csv").exists() {
+        let tau = if imported {
+            dataset::load_imported(sc)?.index.tau_unevenness_m
+        } else {
+            tau_from_summary(out)?
+        };
+        report::tables_from_csv(&out.join("learning"), sc.dataset.n_bins)?;
+        report::evidence_from_csv(&out.join("learning"), sc.dataset.n_bins)?;
+        report::binned_figure_from_csv(&out.join("learning"), tau)?;
+        if sc.prior.fitted() {
+            report::prior_report::prior_fit_figure_from_csv(&out.join("learning"))?;
+            done.push("learning/prior_fit.png");
+        }
+        done.extend([
+            "learning/evidence.csv",
+            "learning/table1.csv",
+            "learning/table1.md",
+            "learning/table2.csv",
+            "learning/table2.md",
+            "learning/binned.png",
+        ]);
+    }
+    if out.join("navigation/trials.csv").exists() {
+        report::summary_from_csv(&out.join("navigation"), &sc.known_nav_methods())?;
+        done.extend(["navigation/summary.csv", "navigation/navigation.png"]);
+    }
+    if calibrated {
+        report::prior_report::calibration_figure_from_csv(&out.join("arena"))?;
+        done.push("arena/vehicle_calibration.png");
+    }
+    if out.join("arena/trials.csv").exists() {
+        report::arena_report::summary_from_csv(&out.join("arena"), &sc.known_nav_methods())?;
+        done.extend(["arena/summary.csv", "arena/arena.png"]);
+    }
+    if done.is_empty() {
+        return Err(Error::bad_input(
+            out,
+            "nothing to report: no dataset/unevenness_hist.csv, learning/runs.csv or navigation/trials.csv (run `pietra run` first)",
+        ));
+    }
+    report::results_page::write_results_page(sc, out, &machine())?;
+    done.push("results.md");
+    println!(
+        "pietra report: redrew from the CSVs in {}: {}",
+        out.display(),
+        done.join(", ")
+    );
+    Ok(())
+}

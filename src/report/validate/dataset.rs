@@ -1,0 +1,93 @@
+//! The dataset's CSVs (`dataset/`) and an arena's calibration CSVs (`arena/`).
+
+use super::*;
+use crate::config::Scenario;
+use crate::dataset::command_speeds;
+use crate::error::{Error, Result};
+use crate::report::prior_report::{SLOPE_CALIBRATION_COLUMNS, VEG_CALIBRATION_COLUMNS};
+use crate::report::schema::{DATASET_SUMMARY, UNEVENNESS_HIST};
+use crate::storage::CsvFile;
+use std::path::Path;
+
+/// `dataset/summary.csv` (the ID threshold `report` draws with) and `unevenness_hist.csv`: the
+/// three splits, counts, bin edges and densities in range.
+pub fn dataset_csvs(sc: &Scenario, dir: &Path) -> Result<()> {
+    let splits = ["train", "val", "test"];
+    let summary = CsvFile::read(&dir.join("summary.csv"))?;
+    check_columns(&summary, &spec(&DATASET_SUMMARY, sc))?;
+    if summary.rows.is_empty() {
+        return Err(Error::bad_input(&summary.path, "has no rows"));
+    }
+    let hist = CsvFile::read(&dir.join("unevenness_hist.csv"))?;
+    let mut hist_spec = spec(&UNEVENNESS_HIST, sc);
+    hist_spec[0].1 = one_of(&splits);
+    check_columns(&hist, &hist_spec)?;
+    if hist.rows.is_empty() {
+        return Err(Error::bad_input(&hist.path, "has no rows"));
+    }
+    Ok(())
+}
+
+/// An arena's `vehicle_calibration.csv` and `slope_calibration.csv`: every (height or slope,
+/// command speed) of the scenario's calibration once, at the scenario's density and friction,
+/// speeds ratios in [0, 1].
+pub fn calibration_csvs(sc: &Scenario, dir: &Path) -> Result<()> {
+    let Some(a) = &sc.arena else {
+        return Ok(());
+    };
+    let speeds: Vec<String> = command_speeds(a).iter().map(|v| v.to_string()).collect();
+    let friction = sc
+        .vehicle
+        .vegetation_friction
+        .unwrap_or(sc.vehicle.friction);
+    let veg = CsvFile::read(&dir.join("vehicle_calibration.csv"))?;
+    check_columns(
+        &veg,
+        &named(
+            VEG_CALIBRATION_COLUMNS,
+            [
+                num(0.0, 2.0),
+                num(a.bush_stem_density, a.bush_stem_density),
+                num(friction, friction),
+                one_of(&speeds),
+                num(0.0, 1.0),
+            ],
+        ),
+    )?;
+    let slope = CsvFile::read(&dir.join("slope_calibration.csv"))?;
+    check_columns(
+        &slope,
+        &named(
+            SLOPE_CALIBRATION_COLUMNS,
+            [
+                num(0.0, 60.0),
+                one_of(&speeds),
+                num(0.0, 1.0),
+                num(0.0, 1.0),
+                num(0.0, 90.0),
+            ],
+        ),
+    )?;
+    for (csv, col, grid, what) in [
+        (
+            &veg,
+            "height_m",
+            &a.calibration.heights_m,
+            "vegetation drive",
+        ),
+        (&slope, "slope_deg", &a.calibration.slopes_deg, "ramp drive"),
+    ] {
+        let (cx, cv) = (csv.col(col)?, csv.col("command_m_s")?);
+        let keys = csv
+            .rows
+            .iter()
+            .map(|r| Ok(format!("{} at {} m/s", csv.num(&r[cx])?, r[cv])))
+            .collect::<Result<Vec<String>>>()?;
+        let want: Vec<String> = grid
+            .iter()
+            .flat_map(|x| speeds.iter().map(move |v| format!("{x} at {v} m/s")))
+            .collect();
+        check_complete(csv, &keys, &want, what)?;
+    }
+    Ok(())
+}
