@@ -114,7 +114,7 @@ pub(super) fn shard_done(
 }
 
 /// What a generate shard did.
-pub(super) fn generate_shard(s: &GenerateSummary) -> String {
+pub(super) fn maps_done(s: &GenerateSummary) -> String {
     format!(
         ": maps {:?}; {} made, {} trials run, {} physics steps",
         s.maps, s.maps_made, s.trials_run, s.physics_steps
@@ -122,7 +122,7 @@ pub(super) fn generate_shard(s: &GenerateSummary) -> String {
 }
 
 /// What a learn shard did.
-pub(super) fn learn_shard(o: &LearnOutcome) -> String {
+pub(super) fn trainings_done(o: &LearnOutcome) -> String {
     format!(
         "/learning: {} trainings ({} run now, {} reused)",
         o.runs.len(),
@@ -132,7 +132,7 @@ pub(super) fn learn_shard(o: &LearnOutcome) -> String {
 }
 
 /// What a navigate shard did.
-pub(super) fn navigate_shard(o: &NavOutcome) -> String {
+pub(super) fn trials_done(o: &NavOutcome) -> String {
     format!(
         "/navigation: {} trials ({} run now, {} reused), {} CVaR map sets built",
         o.results.len(),

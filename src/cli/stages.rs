@@ -30,7 +30,7 @@ pub(super) fn run_generate(
     let summary = dataset::generate(sc, out, bars, shard)?;
     let t_sim = t0.elapsed().as_secs_f64();
     let (Some(d), None) = (&summary.dataset, shard) else {
-        let did = print::generate_shard(&summary);
+        let did = print::maps_done(&summary);
         let shard = shard.expect("only a shard writes no index");
         print::shard_done("generate", shard, sc, out, &did, t0.elapsed().as_secs_f64());
         return Ok(());
@@ -88,7 +88,7 @@ pub(super) fn run_learn(
     let t_train = t0.elapsed().as_secs_f64();
     if let Some(shard) = shard {
         let wall = t0.elapsed().as_secs_f64();
-        print::shard_done("learn", shard, sc, out, &print::learn_shard(&o), wall);
+        print::shard_done("learn", shard, sc, out, &print::trainings_done(&o), wall);
         return Ok(());
     }
     let summary = report::write_learning_report(out, &o)?;
@@ -124,7 +124,7 @@ pub(super) fn run_navigate(
     let t_trials = t0.elapsed().as_secs_f64();
     if let Some(shard) = shard {
         let wall = t0.elapsed().as_secs_f64();
-        print::shard_done("navigate", shard, sc, out, &print::navigate_shard(&o), wall);
+        print::shard_done("navigate", shard, sc, out, &print::trials_done(&o), wall);
         return Ok(());
     }
     let summary = report::write_navigation_report(out, &o)?;
