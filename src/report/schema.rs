@@ -182,6 +182,9 @@ pub fn names<const N: usize>(schema: &[(&'static str, Col); N]) -> [&'static str
     schema.map(|(n, _)| n)
 }
 
+/// The user models' table file in `learning/`.
+pub const EXTERNAL_FILE: &str = "external.csv";
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -197,6 +200,3 @@ mod tests {
         }
     }
 }
-
-/// The user models' table file in `learning/`.
-pub const EXTERNAL_FILE: &str = "external.csv";
