@@ -1,8 +1,13 @@
 """Driver of scripts/compare-baselines.sh: quiet-machine checks, interleaved Rust and Python
-runs, contamination checks, results/speed/compare.csv and compare.md."""
+runs, contamination checks, results/speed/compare.csv and compare.md.
+
+Usage: compare_baselines.py [ROUNDS] [PARTS], PARTS a comma-separated subset of
+`pytorch,engines` (default both)."""
 
 import csv
 import datetime
+import json
+import math
 import os
 import re
 import subprocess
@@ -10,6 +15,18 @@ import sys
 import time
 
 ROUNDS = int(sys.argv[1]) if len(sys.argv) > 1 else 2
+PARTS = (sys.argv[2] if len(sys.argv) > 2 else "pytorch,engines").split(",")
+TASK_DIR = os.environ.get("PIETRA_ENGINE_TASK", "target/engine-task")
+
+
+def locked_version(crate):
+    """The version Cargo.lock pins for `crate`."""
+    m = re.search(r'name = "' + re.escape(crate) + r'"\nversion = "([^"]+)"', open("Cargo.lock").read())
+    return m.group(1) if m else "unknown"
+
+
+RAPIER = locked_version("rapier3d")
+EXAMPLE = os.path.join(os.environ.get("CARGO_TARGET_DIR", "target"), "release", "examples", "engine_speed")
 PY = sys.executable
 BUSY_SHARE = 0.05  # of one core, averaged over a measurement: more than this from others = contaminated
 TRIES = 4
@@ -100,24 +117,89 @@ def rust(bench, filt):
     return out
 
 
+def pytorch_round(rows):
+    out = rust("train", "train_step_batch512")
+    for name in ("vanilla_no_flow", "evora_radial_flow8"):
+        rows.append(("train_step/" + name, "rust", 1, criterion_median(out, "train_step_batch512/" + name)))
+    for threads in (1, 2):
+        for flow in (False, True):
+            cmd = [PY, "benches/baselines/train_step.py", "--threads", str(threads)] + (["--flow"] if flow else [])
+            line = repeat(cmd).strip().splitlines()[-1].split(",")
+            rows.append(("train_step/" + line[1], "pytorch", threads, float(line[3])))
+    out = rust("plan", "mppi_solve_1024x50")
+    rows.append(("mppi_command", "rust", 1, criterion_median(out, "mppi_solve_1024x50")))
+    for threads in (1, 2):
+        line = repeat([PY, "benches/baselines/mppi_step.py", "--threads", str(threads)]).strip().splitlines()[-1].split(",")
+        rows.append(("mppi_command", "pytorch_mppi", threads, float(line[3])))
+
+
+ENGINE_NOTES = {
+    "rapier3d": "rapier's TGS solver, 8 substeps, our default (rapier's own default of 4, the "
+    "rapier3d_4_substeps row, under-resolves tyre friction on climbs: docs/simulator.md); the car a reduced-coordinate multibody; rigid "
+    "contacts with Coulomb friction; heightfield with internal-edge fixing",
+    "mujoco": "MuJoCo's soft convex contacts (default solref / solimp, pyramidal friction cone), "
+    "Newton solver (up to 100 iterations), implicitfast integrator, no substeps; "
+    "generalised coordinates",
+    "pybullet": "Bullet's sequential-impulse LCP (50 iterations), no substeps; Featherstone "
+    "multibody; the suspension spring a joint force set each step; velocity and position motors "
+    "as constraints",
+}
+
+
+def engine_round(rows, drives):
+    """Ours, MuJoCo's and PyBullet's car on the same task, one after the other."""
+    runs = [("rapier3d", [EXAMPLE, "time"]), ("rapier3d_4_substeps", [EXAMPLE, "time", "4"])]
+    for e in ("mujoco", "pybullet"):
+        runs.append((e, [PY, "benches/baselines/engine_car.py", "--engine", e, "--dir", TASK_DIR]))
+    for engine, cmd in runs:
+        r = json.loads([x for x in repeat(cmd).splitlines() if x.startswith("{")][-1])
+        impl = {"rapier3d": "rust", "rapier3d_4_substeps": "rust_4_substeps"}.get(engine, engine)
+        # Milliseconds per 1,000 physics steps (the csv's unit is ms throughout).
+        rows.append(("car_1000_steps", impl, 1, 1e6 * r["wall_s"] / r["steps"]))
+        rows.append(("car_1000_engine_steps", impl, 1, 1e6 * r["engine_wall_s"] / r["steps"]))
+        drives.setdefault(engine, r)
+
+
+def engine_table(f, med, drives):
+    f.write(
+        "\n## The car on one rock map, three engines\n\n"
+        f"{drives['rapier3d']['sim_s']:.0f} s of simulated driving ({len(drives['rapier3d']['drives'])} "
+        f"drives) at the same {drives['rapier3d']['dt_s']} s step, one thread each; "
+        "steps/s and the real-time factor from the median time per step of the whole loop "
+        "(the controller, the engine's step, reading the pose: in Python for MuJoCo and PyBullet); "
+        "engine-only from the time inside the step call alone.\n\n"
+        "| engine | version | us per step | steps/s | real-time factor | engine-only us per step | "
+        "engine-only steps/s | mean path (m) | mean end distance from ours (m) | "
+        "terrain error at nodes (m) |\n|---|---|---|---|---|---|---|---|---|---|\n"
+    )
+    ours = drives["rapier3d"]["drives"]
+    dt_us = 1e6 * drives["rapier3d"]["dt_s"]
+    for engine in ("rapier3d", "rapier3d_4_substeps", "mujoco", "pybullet"):
+        impl = {"rapier3d": "rust", "rapier3d_4_substeps": "rust_4_substeps"}.get(engine, engine)
+        us, eng = med[("car_1000_steps", impl, 1)], med[("car_1000_engine_steps", impl, 1)]
+        r = drives[engine]
+        path = sum(d["path_m"] for d in r["drives"]) / len(r["drives"])
+        gap = sum(math.dist(a["end"][:2], b["end"][:2]) for a, b in zip(r["drives"], ours)) / len(ours)
+        err = r.get("terrain_error_m")
+        f.write(
+            f"| {engine} | {r.get('version', RAPIER)} | {us:.1f} | {1e6 / us:,.0f} | {dt_us / us:.1f} | "
+            f"{eng:.1f} | {1e6 / eng:,.0f} | "
+            f"{path:.2f} | {gap:.2f} | {'-' if err is None else f'{err:.1e}'} |\n"
+        )
+    f.write("\nModels:\n\n")
+    for engine, note in ENGINE_NOTES.items():
+        f.write(f"- {engine}: {note}.\n")
+
+
 def main():
-    rows = []
+    rows, drives = [], {}
     wait_quiet()
     for r in range(ROUNDS):
         print(f"round {r + 1} of {ROUNDS}", flush=True)
-        out = rust("train", "train_step_batch512")
-        for name in ("vanilla_no_flow", "evora_radial_flow8"):
-            rows.append(("train_step/" + name, "rust", 1, criterion_median(out, "train_step_batch512/" + name)))
-        for threads in (1, 2):
-            for flow in (False, True):
-                cmd = [PY, "benches/baselines/train_step.py", "--threads", str(threads)] + (["--flow"] if flow else [])
-                line = repeat(cmd).strip().splitlines()[-1].split(",")
-                rows.append(("train_step/" + line[1], "pytorch", threads, float(line[3])))
-        out = rust("plan", "mppi_solve_1024x50")
-        rows.append(("mppi_command", "rust", 1, criterion_median(out, "mppi_solve_1024x50")))
-        for threads in (1, 2):
-            line = repeat([PY, "benches/baselines/mppi_step.py", "--threads", str(threads)]).strip().splitlines()[-1].split(",")
-            rows.append(("mppi_command", "pytorch_mppi", threads, float(line[3])))
+        if "pytorch" in PARTS:
+            pytorch_round(rows)
+        if "engines" in PARTS:
+            engine_round(rows, drives)
     # Median over rounds of each (bench, impl, threads).
     grouped = {}
     for b, i, t, v in rows:
@@ -138,6 +220,8 @@ def main():
         f.write("| bench | impl | threads | median (ms) | x Rust's time |\n|---|---|---|---|---|\n")
         for (b, i, t), v in sorted(med.items()):
             f.write(f"| {b} | {i} | {t} | {v:.3f} | {v / med[(b, 'rust', 1)]:.2f} |\n")
+        if drives:
+            engine_table(f, med, drives)
     print(open("results/speed/compare.md").read())
 
 
