@@ -11,15 +11,9 @@ use std::time::Instant;
 
 use pietra::Split;
 use pietra::config::{SimConfig, TerrainConfig, TrialConfig, VehicleConfig};
-use pietra::sim::{CarState, Command, Driver, EndReason, Episode, StepLog, run_episode};
-use pietra::terrain::{Map, SpawnPose, generate_map};
-
-struct Constant(Command);
-impl Driver for Constant {
-    fn command(&mut self, _t: f64, _s: &CarState) -> Command {
-        self.0
-    }
-}
+use pietra::sim::checks::{climb_speed, drive, plane, window_mean as mean};
+use pietra::sim::{CarState, Command, Driver, EndReason, run_episode};
+use pietra::terrain::generate_map;
 
 /// A steering sinusoid at 2 m/s, the dataset drives' kind.
 struct Sinusoid;
@@ -30,51 +24,6 @@ impl Driver for Sinusoid {
             steer_rad: 20f64.to_radians() * (std::f64::consts::TAU * t / 6.0).sin(),
         }
     }
-}
-
-fn plane(slope_x: f64, slope_y: f64) -> Map {
-    let (n, cell) = (301, 0.2);
-    let mut m = Map::flat(0, Split::Train, n, n, cell);
-    for iy in 0..n {
-        for ix in 0..n {
-            m.elevation_m[iy * n + ix] =
-                (slope_x * ix as f64 * cell + slope_y * iy as f64 * cell) as f32;
-        }
-    }
-    m
-}
-
-fn drive(map: &Map, sim: &SimConfig, speed: f64, steer_deg: f64, time_s: f64) -> Episode {
-    let trials = TrialConfig {
-        time_limit_s: time_s,
-        stuck_time_s: 1e9,
-        ..TrialConfig::default()
-    };
-    let spawn = SpawnPose {
-        x_m: 30.0,
-        y_m: 30.0,
-        yaw_rad: 0.0,
-    };
-    let mut d = Constant(Command {
-        speed_mps: speed,
-        steer_rad: steer_deg.to_radians(),
-    });
-    run_episode(map, &VehicleConfig::default(), sim, &trials, spawn, &mut d)
-}
-
-fn mean(e: &Episode, t0: f32, t1: f32, f: impl Fn(&StepLog) -> f32) -> f64 {
-    let v: Vec<f64> = e
-        .log
-        .iter()
-        .filter(|s| s.t_s >= t0 && s.t_s <= t1)
-        .map(|s| f(s) as f64)
-        .collect();
-    v.iter().sum::<f64>() / v.len().max(1) as f64
-}
-
-fn climb(sim: &SimConfig) -> f64 {
-    let e = drive(&plane(25f64.to_radians().tan(), 0.0), sim, 2.0, 0.0, 8.0);
-    mean(&e, 4.0, 8.0, |s| s.vel_body_mps[0])
 }
 
 /// One row: the check, the measured values, the limit, whether it passed.
@@ -92,7 +41,7 @@ fn checks(sim: &SimConfig, reference_climb: f64) -> bool {
     let speeds: Vec<f64> = [1.0, 2.0, 4.0]
         .iter()
         .map(|&v| {
-            mean(&drive(&flat, sim, v, 0.0, 8.0), 4.0, 8.0, |s| {
+            mean(&drive(&flat, sim, v, 0.0, 0.3, 8.0), 4.0, 8.0, |s| {
                 s.vel_body_mps[0]
             }) / v
         })
@@ -108,7 +57,7 @@ fn checks(sim: &SimConfig, reference_climb: f64) -> bool {
     let yaws: Vec<f64> = [5.0f64, 10.0, -10.0]
         .iter()
         .map(|&d| {
-            let w = mean(&drive(&flat, sim, 2.0, d, 8.0), 4.0, 8.0, |s| {
+            let w = mean(&drive(&flat, sim, 2.0, d, 0.0, 8.0), 4.0, 8.0, |s| {
                 s.angvel_rps[2]
             });
             w / (2.0 * d.to_radians().tan() / l)
@@ -124,7 +73,7 @@ fn checks(sim: &SimConfig, reference_climb: f64) -> bool {
     let ups: Vec<f64> = [0.0f64, 10.0, 20.0, 25.0]
         .iter()
         .map(|&d| {
-            let e = drive(&plane(d.to_radians().tan(), 0.0), sim, 2.0, 0.0, 8.0);
+            let e = drive(&plane(d.to_radians().tan(), 0.0), sim, 2.0, 0.0, 0.0, 8.0);
             mean(&e, 4.0, 8.0, |s| s.vel_body_mps[0])
         })
         .collect();
@@ -138,7 +87,7 @@ fn checks(sim: &SimConfig, reference_climb: f64) -> bool {
     let rolls: Vec<f64> = [5.0f64, 10.0, 15.0]
         .iter()
         .map(|&d| {
-            let e = drive(&plane(0.0, d.to_radians().tan()), sim, 0.0, 0.0, 4.0);
+            let e = drive(&plane(0.0, d.to_radians().tan()), sim, 0.0, 0.0, 0.0, 4.0);
             mean(&e, 3.0, 4.0, |s| s.rpy_rad[0]).abs().to_degrees() - d
         })
         .collect();
@@ -149,7 +98,7 @@ fn checks(sim: &SimConfig, reference_climb: f64) -> bool {
         "within 2 deg",
         ok_roll,
     );
-    let c = climb(sim) / reference_climb;
+    let c = climb_speed(sim) / reference_climb;
     let ok_climb = (c - 1.0).abs() < 0.05;
     row(
         "25 deg climb / dt 0.01 at 16 substeps",
@@ -202,7 +151,7 @@ fn main() {
         eprintln!("usage: sim_settings DT_S:SUBSTEPS ... (e.g. 0.01:8 0.02:8; dt in (0, 0.05])");
         std::process::exit(2);
     };
-    let reference = climb(&SimConfig {
+    let reference = climb_speed(&SimConfig {
         dt_s: 0.01,
         solver_iterations: 16,
         ..SimConfig::default()

@@ -2,63 +2,12 @@
 
 use pietra::Split;
 use pietra::config::{SimConfig, TrialConfig, VehicleConfig};
-use pietra::sim::{CarState, Command, Driver, Episode, run_episode};
+use pietra::sim::checks::{self, Constant, plane, window_mean as mean};
+use pietra::sim::{Command, Episode, run_episode};
 use pietra::terrain::{Map, SpawnPose};
 
-struct Constant(Command);
-impl Driver for Constant {
-    fn command(&mut self, _t: f64, _s: &CarState) -> Command {
-        self.0
-    }
-}
-
-fn plane(slope_x: f64, slope_y: f64) -> Map {
-    let (n, cell) = (301, 0.2);
-    let mut m = Map::flat(0, Split::Train, n, n, cell);
-    for iy in 0..n {
-        for ix in 0..n {
-            m.elevation_m[iy * n + ix] =
-                (slope_x * ix as f64 * cell + slope_y * iy as f64 * cell) as f32;
-        }
-    }
-    m
-}
-
 fn drive(map: &Map, speed: f64, steer_deg: f64, yaw: f64, time_s: f64) -> Episode {
-    let trials = TrialConfig {
-        time_limit_s: time_s,
-        stuck_time_s: 1e9,
-        ..TrialConfig::default()
-    };
-    let spawn = SpawnPose {
-        x_m: 30.0,
-        y_m: 30.0,
-        yaw_rad: yaw,
-    };
-    let mut d = Constant(Command {
-        speed_mps: speed,
-        steer_rad: steer_deg.to_radians(),
-    });
-    run_episode(
-        map,
-        &VehicleConfig::default(),
-        &SimConfig::default(),
-        &trials,
-        spawn,
-        &mut d,
-    )
-}
-
-/// Mean of a quantity over the log entries with t in [t0, t1].
-fn mean(e: &Episode, t0: f32, t1: f32, f: impl Fn(&pietra::sim::StepLog) -> f32) -> f64 {
-    let v: Vec<f64> = e
-        .log
-        .iter()
-        .filter(|s| s.t_s >= t0 && s.t_s <= t1)
-        .map(|s| f(s) as f64)
-        .collect();
-    assert!(!v.is_empty());
-    v.iter().sum::<f64>() / v.len() as f64
+    checks::drive(map, &SimConfig::default(), speed, steer_deg, yaw, time_s)
 }
 
 #[test]
@@ -156,28 +105,11 @@ fn nothing_goes_non_finite_on_a_rough_map() {
 fn default_solver_iterations_resolve_friction_on_a_steep_climb() {
     // Regression: with rapier's default 4 substeps the 25 degree climb lost 15 % of its speed to
     // unconverged friction; the default must stay within 5 % of a 16-substep reference.
-    let m = plane(25f64.to_radians().tan(), 0.0);
     let speed = |iters: usize| {
-        let trials = TrialConfig {
-            time_limit_s: 8.0,
-            stuck_time_s: 1e9,
-            ..TrialConfig::default()
-        };
-        let sim = SimConfig {
+        checks::climb_speed(&SimConfig {
             solver_iterations: iters,
             ..SimConfig::default()
-        };
-        let spawn = SpawnPose {
-            x_m: 30.0,
-            y_m: 30.0,
-            yaw_rad: 0.0,
-        };
-        let mut d = Constant(Command {
-            speed_mps: 2.0,
-            steer_rad: 0.0,
-        });
-        let e = run_episode(&m, &VehicleConfig::default(), &sim, &trials, spawn, &mut d);
-        mean(&e, 4.0, 8.0, |s| s.vel_body_mps[0])
+        })
     };
     let (default, reference) = (speed(SimConfig::default().solver_iterations), speed(16));
     eprintln!("25 deg climb: default {default:.3} m/s, 16 iterations {reference:.3} m/s");

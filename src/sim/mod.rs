@@ -3,6 +3,7 @@
 //! the two are related by `rapier (X, Y, Z) = map (x, z, -y)` (a proper rotation).
 
 mod car;
+pub mod checks;
 mod episode;
 pub mod vegetation;
 mod world;
