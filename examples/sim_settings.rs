@@ -36,7 +36,8 @@ fn row(check: &str, values: &[f64], limit: &str, pass: bool) {
     );
 }
 
-fn checks(sim: &SimConfig, reference_climb: f64) -> bool {
+/// The flat-ground checks: speed tracking and the yaw rate.
+fn flat_checks(sim: &SimConfig) -> bool {
     let flat = plane(0.0, 0.0);
     let speeds: Vec<f64> = [1.0, 2.0, 4.0]
         .iter()
@@ -70,6 +71,11 @@ fn checks(sim: &SimConfig, reference_climb: f64) -> bool {
         "within 3 %",
         ok_yaw,
     );
+    ok_speed && ok_yaw
+}
+
+/// The slope checks: uphill speeds, side-slope roll, the 25 degree climb.
+fn slope_checks(sim: &SimConfig, reference_climb: f64) -> bool {
     let ups: Vec<f64> = [0.0f64, 10.0, 20.0, 25.0]
         .iter()
         .map(|&d| {
@@ -106,7 +112,7 @@ fn checks(sim: &SimConfig, reference_climb: f64) -> bool {
         "within 5 %",
         ok_climb,
     );
-    ok_speed && ok_yaw && ok_up && ok_roll && ok_climb
+    ok_up && ok_roll && ok_climb
 }
 
 /// Physics steps per second and the real-time factor on the rock map, with the end of each drive.
@@ -162,7 +168,7 @@ fn main() {
             sim.dt_s, sim.solver_iterations
         );
         println!("| check | measured | required | |\n|---|---|---|---|");
-        let ok = checks(sim, reference);
+        let ok = flat_checks(sim) & slope_checks(sim, reference);
         let (steps_s, rtf, finite) = speed(sim);
         row(
             "rock map 20, 4 drives of 20 s: finite",
