@@ -13,7 +13,7 @@ use std::time::Instant;
 use pietra::Split;
 use pietra::config::{SimConfig, TerrainConfig, TrialConfig, VehicleConfig};
 use pietra::sim::checks::{climb_speed, drive, plane, window_mean};
-use pietra::sim::{CarState, Command, Driver, EndReason, run_episode};
+use pietra::sim::{CarState, Command, Driver, EndReason, ground_collider, run_episode};
 use pietra::terrain::{Map, SpawnPose, generate_map};
 use rapier3d::control::{DynamicRayCastVehicleController, WheelTuning};
 use rapier3d::prelude::*;
@@ -40,26 +40,6 @@ fn to_map(v: Vector) -> [f64; 3] {
     [v.x as f64, -v.z as f64, v.y as f64]
 }
 
-fn ground(m: &Map, friction: f32) -> Collider {
-    let (nx, ny) = (m.nx, m.ny);
-    let mut data = vec![0.0f32; nx * ny];
-    for c in 0..nx {
-        for r in 0..ny {
-            data[r + c * ny] = m.node(c, ny - 1 - r);
-        }
-    }
-    let heights = parry3d::utils::Array2::new(ny, nx, data);
-    let (sx, sy) = (m.size_x_m() as f32, m.size_y_m() as f32);
-    ColliderBuilder::heightfield_with_flags(
-        heights,
-        Vector::new(sx, 1.0, sy),
-        HeightFieldFlags::FIX_INTERNAL_EDGES,
-    )
-    .translation(Vector::new(sx / 2.0, 0.0, -sy / 2.0))
-    .friction(friction)
-    .build()
-}
-
 impl RayCar {
     fn new(m: &Map, substeps: usize, x: f64, y: f64, yaw: f64) -> RayCar {
         let (sim, v) = (SimConfig::default(), VehicleConfig::default());
@@ -67,7 +47,7 @@ impl RayCar {
         pw.gravity = Vector::new(0.0, -9.81, 0.0);
         pw.integration_parameters.dt = sim.dt_s as f32;
         pw.integration_parameters.num_solver_iterations = substeps;
-        pw.colliders.insert(ground(m, v.friction as f32));
+        pw.colliders.insert(ground_collider(m, v.friction));
         let z0 = m.height_at(x, y) + v.belly_clearance_m + v.chassis_height_m / 2.0 + 0.05;
         let body = RigidBodyBuilder::dynamic()
             .pose(Pose::from_parts(

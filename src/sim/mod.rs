@@ -12,4 +12,4 @@ pub use car::{Car, CarState, Command, wheel_offsets};
 pub use episode::{
     Driver, EndReason, Episode, SinusoidDriver, StepLog, Stepper, WaypointDriver, run_episode,
 };
-pub use world::SimWorld;
+pub use world::{SimWorld, ground_collider};

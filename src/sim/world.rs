@@ -61,6 +61,35 @@ pub(crate) fn to_map(v: Vector) -> [f64; 3] {
     [v.x as f64, -v.z as f64, v.y as f64]
 }
 
+/// The ground collider of `map`: a rapier heightfield with `FIX_INTERNAL_EDGES` (RAPIER.md) whose
+/// tyre-ground friction is `friction`, colliding with the car only.
+pub fn ground_collider(map: &Map, friction: f64) -> Collider {
+    // Heights: rows along rapier Z (= -map y), columns along X, column-major. Row r sits at
+    // rapier z = -size_y + r * cell, i.e. map row iy = ny - 1 - r.
+    let (nx, ny) = (map.nx, map.ny);
+    let mut data = vec![0.0f32; nx * ny];
+    for c in 0..nx {
+        for r in 0..ny {
+            data[r + c * ny] = map.node(c, ny - 1 - r);
+        }
+    }
+    let heights = parry3d::utils::Array2::new(ny, nx, data);
+    let (sx, sy) = (map.size_x_m() as f32, map.size_y_m() as f32);
+    ColliderBuilder::heightfield_with_flags(
+        heights,
+        Vector::new(sx, 1.0, sy),
+        HeightFieldFlags::FIX_INTERNAL_EDGES,
+    )
+    .translation(Vector::new(sx / 2.0, 0.0, -sy / 2.0))
+    .friction(friction as f32)
+    .collision_groups(InteractionGroups::new(
+        GROUND,
+        CAR,
+        InteractionTestMode::And,
+    ))
+    .build()
+}
+
 impl SimWorld {
     /// Builds a world with `map` as a heightfield (with `FIX_INTERNAL_EDGES`, RAPIER.md) whose
     /// tyre-ground friction is `friction`.
@@ -69,31 +98,7 @@ impl SimWorld {
         pw.gravity = Vector::new(0.0, -9.81, 0.0);
         pw.integration_parameters.dt = sim.dt_s as f32;
         pw.integration_parameters.num_solver_iterations = sim.solver_iterations;
-        // Heights: rows along rapier Z (= -map y), columns along X, column-major. Row r sits at
-        // rapier z = -size_y + r * cell, i.e. map row iy = ny - 1 - r.
-        let (nx, ny) = (map.nx, map.ny);
-        let mut data = vec![0.0f32; nx * ny];
-        for c in 0..nx {
-            for r in 0..ny {
-                data[r + c * ny] = map.node(c, ny - 1 - r);
-            }
-        }
-        let heights = parry3d::utils::Array2::new(ny, nx, data);
-        let (sx, sy) = (map.size_x_m() as f32, map.size_y_m() as f32);
-        let ground = ColliderBuilder::heightfield_with_flags(
-            heights,
-            Vector::new(sx, 1.0, sy),
-            HeightFieldFlags::FIX_INTERNAL_EDGES,
-        )
-        .translation(Vector::new(sx / 2.0, 0.0, -sy / 2.0))
-        .friction(friction as f32)
-        .collision_groups(InteractionGroups::new(
-            GROUND,
-            CAR,
-            InteractionTestMode::And,
-        ))
-        .build();
-        let ground = pw.colliders.insert(ground);
+        let ground = pw.colliders.insert(ground_collider(map, friction));
         SimWorld {
             pw,
             ground,
