@@ -371,23 +371,17 @@ struct Pair {
 }
 
 /// Both cars on the same drives over quick's first four test maps: endings, paths, agreement.
-fn drives(n: usize, per_map: usize) {
+fn drives(n: usize, split: Split, maps: std::ops::Range<usize>, per_map: usize) {
     let tc = TrialConfig {
         time_limit_s: 20.0,
         ..TrialConfig::default()
     };
     let (sim, v) = (SimConfig::default(), VehicleConfig::default());
-    let mut rows = Vec::new();
-    for map_id in 20..24 {
-        let m = generate_map(
-            &TerrainConfig::default(),
-            2024,
-            map_id,
-            Split::Test,
-            per_map,
-        );
+    let (mut rows, label) = (Vec::new(), format!("{split:?} maps {maps:?}"));
+    for map_id in maps {
+        let m = generate_map(&TerrainConfig::default(), 2024, map_id, split, per_map);
         for (j, s) in m.spawns.iter().enumerate() {
-            let k = (map_id - 20) * per_map + j;
+            let k = map_id * per_map + j;
             let e = run_episode(&m, &v, &sim, &tc, *s, &mut Sinusoid(k));
             let last = e.log.last().map(|l| l.pos_m).unwrap_or([0.0; 3]);
             let path: f64 = e
@@ -411,7 +405,7 @@ fn drives(n: usize, per_map: usize) {
     }
     let count = |f: &dyn Fn(&Pair) -> bool| rows.iter().filter(|r| f(r)).count();
     println!(
-        "\n{} drives of at most 20 s on test maps 20-23 of the quick seed:\n",
+        "\n{} drives of at most 20 s on the quick seed's {label}:\n",
         rows.len()
     );
     println!("| ending | multibody car (ours) | ray-cast car |\n|---|---|---|");
@@ -454,5 +448,6 @@ fn main() {
     flat_checks(n);
     slope_checks(n);
     rock_map(n);
-    drives(n, 10);
+    drives(n, Split::Train, 0..4, 10);
+    drives(n, Split::Test, 20..24, 10);
 }
