@@ -13,7 +13,9 @@ use std::time::Instant;
 use pietra::Split;
 use pietra::config::{SimConfig, TerrainConfig, TrialConfig, VehicleConfig};
 use pietra::sim::checks::{climb_speed, drive, plane, window_mean};
-use pietra::sim::{CarState, Command, Driver, EndReason, ground_collider, run_episode};
+use pietra::sim::{
+    Car, CarState, Command, Driver, EndReason, SimWorld, ground_collider, run_episode,
+};
 use pietra::terrain::{Map, SpawnPose, generate_map};
 use rapier3d::control::{DynamicRayCastVehicleController, WheelTuning};
 use rapier3d::prelude::*;
@@ -270,34 +272,57 @@ fn slope_checks(n: usize) {
     print_row("climb limit: speed at 30, 35, 40 deg", &steep, &rs);
 }
 
-/// Steps/s and each drive's end on the rock map, 20 s of the comparison's sinusoid.
+/// Both cars' physics steps/s on the same drives of the rock map (the comparison's sinusoid).
 fn rock_map(n: usize) {
     let m = generate_map(&TerrainConfig::default(), 2024, 20, Split::Test, 4);
-    let (mut steps, mut wall) = (0usize, 0.0);
-    let mut ends = Vec::new();
+    let inside = |p: [f64; 3]| {
+        p[0] > 2.0 && p[1] > 2.0 && p[0] < m.size_x_m() - 2.0 && p[1] < m.size_y_m() - 2.0
+    };
+    let steer = |i: usize| {
+        let t = i as f64 * SimConfig::default().dt_s;
+        20f64.to_radians() * (std::f64::consts::TAU * t / 6.0).sin()
+    };
+    let (mut ray, mut ours) = ((0usize, 0.0), (0usize, 0.0));
+    let sim = SimConfig {
+        solver_iterations: n,
+        ..SimConfig::default()
+    };
+    let v = VehicleConfig::default();
     for s in &m.spawns {
         let mut car = RayCar::new(&m, n, s.x_m, s.y_m, s.yaw_rad);
         let t0 = Instant::now();
         for i in 0..2000 {
-            let t = i as f64 * car.dt;
-            car.step(
-                2.0,
-                20f64.to_radians() * (std::f64::consts::TAU * t / 6.0).sin(),
-            );
-            steps += 1;
-            let p = car.state().pos;
-            if p[0] < 2.0 || p[1] < 2.0 || p[0] > m.size_x_m() - 2.0 || p[1] > m.size_y_m() - 2.0 {
+            car.step(2.0, steer(i));
+            ray.0 += 1;
+            if !inside(car.state().pos) {
                 break;
             }
         }
-        wall += t0.elapsed().as_secs_f64();
-        let p = car.state().pos;
-        ends.push(format!("({:.2}, {:.2})", p[0], p[1]));
+        ray.1 += t0.elapsed().as_secs_f64();
+        let mut w = SimWorld::new(&m, &sim, v.friction);
+        let mut car = Car::spawn(&mut w, &v, s.x_m, s.y_m, s.yaw_rad, |x, y| {
+            m.height_at(x, y)
+        });
+        let t0 = Instant::now();
+        for i in 0..2000 {
+            let c = Command {
+                speed_mps: 2.0,
+                steer_rad: steer(i),
+            };
+            car.apply(&mut w, c, sim.dt_s);
+            w.step();
+            ours.0 += 1;
+            if !inside(car.state(&w).pos_m) {
+                break;
+            }
+        }
+        ours.1 += t0.elapsed().as_secs_f64();
     }
+    let (r, o) = (ray.0 as f64 / ray.1, ours.0 as f64 / ours.1);
     println!(
-        "\nrock map 20: {:.0} physics steps/s on one thread; drives end at {}",
-        steps as f64 / wall,
-        ends.join(", ")
+        "\nrock map 20, the same 4 drives, one thread, one after the other: ray-cast car {r:.0} \
+         physics steps/s, multibody car (ours) {o:.0}: {:.1}x",
+        r / o
     );
 }
 
