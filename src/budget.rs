@@ -140,7 +140,9 @@ pub fn navigate(sc: &Scenario, threads: usize) -> Need {
     let t = &sc.terrain;
     let maps = n.maps.min(t.n_test + sc.user_maps.len()) as f64;
     let cells = (t.size_m / n.cell_m).ceil().powi(2);
-    let set = cells * n.n_yaw as f64 * (16.0 * n.alphas.len() as f64 + 1.0);
+    // Per slot: four CVaR values per alpha, as many of the prior's (a source on the physics
+    // prior), four learned weights and the OOD flag.
+    let set = cells * n.n_yaw as f64 * (32.0 * n.alphas.len() as f64 + 17.0);
     let sources = n.methods.len() as f64;
     let steps = (n.horizon_s / n.dt_s).ceil();
     // Controls, noise, states and costs of every rollout, twice (warm start and scratch).
@@ -162,7 +164,8 @@ pub fn navigate(sc: &Scenario, threads: usize) -> Need {
             + maps * map_nodes * 9.0
             + builds * build
             + workers * (mppi + map_nodes * 4.0 * F32 + 4096.0 * 1024.0 * F32),
-        disk: sources * maps * set + trials * log_rows * 64.0,
+        // A log row: 22 floats in the trial file and about 200 characters in its CSV.
+        disk: sources * maps * set + trials * log_rows * 300.0,
     }
 }
 
@@ -272,8 +275,8 @@ mod tests {
     }
 
     /// The estimates docs/reliability.md quotes for this map, at 1 and 2 threads.
-    const DOC_GB_1_THREAD: f64 = 14.7;
-    const DOC_GB_2_THREADS: f64 = 29.1;
+    const DOC_GB_1_THREAD: f64 = 15.4;
+    const DOC_GB_2_THREADS: f64 = 29.7;
 
     /// A 409.6 m map at 0.1 m on the smoke settings is refused on a 24 GB machine at 2 threads
     /// (measured against real peaks in `tests/reliability.rs`).

@@ -140,9 +140,10 @@ pub fn file_stem(name: &str) -> String {
 }
 
 /// The navigation methods, by the names summary.csv uses, in its order. The first six are the
-/// paper's and the default; "Uniform prior" (the same PMF everywhere: a terrain-blind planner)
-/// is an optional extra baseline.
-pub const NAV_METHODS: [&str; 7] = [
+/// paper's and, with the two [`REFERENCES`], the default; "Uniform prior" (the same PMF
+/// everywhere) is an optional extra baseline, and "PIETRA heads-only" (PIETRA's model planning
+/// with its decoders' softmax alone, no posterior) an optional diagnostic.
+pub const NAV_METHODS: [&str; 10] = [
     "PIETRA",
     "PIETRA+avoid",
     "EVORA",
@@ -150,4 +151,18 @@ pub const NAV_METHODS: [&str; 7] = [
     "Vanilla",
     "Physics prior",
     "Uniform prior",
+    "Oracle",
+    "Terrain-blind",
+    "PIETRA heads-only",
 ];
+
+/// The navigation benchmark's references, navigated beside the methods on the same tasks and
+/// never ranked among them: the ceiling ("Oracle": a plain network trained on the test maps'
+/// own trials as well) and the floor ("Terrain-blind": MPPI on a flat map, full traction and
+/// zero attitude everywhere). What lies between them is what the benchmark can tell apart.
+pub const REFERENCES: [&str; 2] = ["Oracle", "Terrain-blind"];
+
+/// Whether navigation method `name` is one of the [`REFERENCES`].
+pub fn is_reference(name: &str) -> bool {
+    REFERENCES.contains(&name)
+}

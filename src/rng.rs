@@ -24,6 +24,8 @@ pub enum Stage {
     Navigate = 5,
     /// Start-goal pairs of a navigation map.
     NavPairs = 6,
+    /// The navigation benchmark's oracle training.
+    Oracle = 7,
 }
 
 /// SplitMix64 finaliser: a bijective mixer with good avalanche, used to derive child seeds.

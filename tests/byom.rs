@@ -357,7 +357,12 @@ fn vanilla_as_a_user_model_gets_vanillas_rows_maps_and_trials() {
             .map(|l| {
                 let rest = l.split_once(',').unwrap().1;
                 match file {
-                    "navigation/trials.csv" => rest.rsplit_once(',').unwrap().0.to_string(),
+                    // Without the model column (the model's key differs).
+                    "navigation/trials.csv" => {
+                        let mut c: Vec<&str> = rest.split(',').collect();
+                        c.remove(16);
+                        c.join(",")
+                    }
                     _ => rest.to_string(),
                 }
             })

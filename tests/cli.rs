@@ -658,6 +658,8 @@ fn nav_outputs(dir: &Path) -> BTreeMap<String, Vec<u8>> {
         "summary.csv",
         "cvar_maps.csv",
         "navigation.png",
+        "paired.csv",
+        "headroom.csv",
     ] {
         m.insert(
             f.to_string(),
@@ -686,8 +688,8 @@ fn smoke_navigate_end_to_end_is_deterministic_resumable_and_names_its_methods() 
     let (na, nb) = (nav_outputs(&a), nav_outputs(&b));
     assert_eq!(
         na.len(),
-        4 + 6 + 12,
-        "four tables/figures, six trial logs, six recordings and their sidecars"
+        6 + 8 + 16,
+        "six tables/figures, eight trial logs, eight recordings and their sidecars"
     );
     for (k, v) in &na {
         assert!(nb[k] == *v, "{k} differs between 1 and 2 threads");
@@ -717,11 +719,20 @@ fn smoke_navigate_end_to_end_is_deterministic_resumable_and_names_its_methods() 
             "EVORA",
             "PI",
             "Vanilla",
-            "Physics prior"
+            "Physics prior",
+            "Oracle",
+            "Terrain-blind"
         ]
     );
+    // The references are marked, the methods not.
+    let cref = h.iter().position(|c| c == "reference").unwrap();
+    for r in &rows {
+        let is_ref = r[0] == "Oracle" || r[0] == "Terrain-blind";
+        assert_eq!(r[cref], if is_ref { "1" } else { "0" }, "{r:?}");
+    }
     let (th, trials) = read_csv(&a.join("navigation/trials.csv"));
-    assert_eq!(trials.len(), 6);
+    assert_eq!(trials.len(), 8);
+    paired_csv_is_the_recount_of_the_trials(&a);
     let col = |n: &str| th.iter().position(|c| c == n).unwrap();
     for r in &trials {
         let ok = r[col("success")] == "1";
@@ -757,7 +768,7 @@ fn smoke_navigate_end_to_end_is_deterministic_resumable_and_names_its_methods() 
         recs.iter()
             .all(|p| pietra::storage::sidecar_path(p).exists())
     );
-    assert_eq!(recs.len(), 6, "{recs:?}");
+    assert_eq!(recs.len(), 8, "{recs:?}");
     assert!(
         recs.iter()
             .all(|p| std::fs::metadata(p).unwrap().len() > 10_000)
@@ -766,7 +777,7 @@ fn smoke_navigate_end_to_end_is_deterministic_resumable_and_names_its_methods() 
     // Resumption: nothing re-runs, outputs identical; a corrupt trial file is redone.
     let o = navigate(&a, 2);
     let text = String::from_utf8_lossy(&o.stdout);
-    assert!(text.contains("0 run now, 6 reused"), "{text}");
+    assert!(text.contains("0 run now, 8 reused"), "{text}");
     assert!(nav_outputs(&a) == na);
     let trial = a.join("navigation/trials/EVORA_a0.4_m002_p00.bin");
     let mut bytes = std::fs::read(&trial).unwrap();
@@ -775,11 +786,17 @@ fn smoke_navigate_end_to_end_is_deterministic_resumable_and_names_its_methods() 
     std::fs::write(&trial, bytes).unwrap();
     let o = navigate(&a, 2);
     let text = String::from_utf8_lossy(&o.stdout);
-    assert!(text.contains("1 run now, 5 reused"), "{text}");
+    assert!(text.contains("1 run now, 7 reused"), "{text}");
     assert!(nav_outputs(&a) == na);
 
-    // `report` redraws summary and figure from trials.csv alone.
-    for f in ["summary.csv", "navigation.png"] {
+    // `report` redraws summary, figure and the paired tables from trials.csv alone.
+    let redrawn = [
+        "summary.csv",
+        "navigation.png",
+        "paired.csv",
+        "headroom.csv",
+    ];
+    for f in redrawn {
         std::fs::remove_file(a.join("navigation").join(f)).unwrap();
     }
     std::fs::remove_dir_all(a.join("navigation/trials")).unwrap();
@@ -791,7 +808,7 @@ fn smoke_navigate_end_to_end_is_deterministic_resumable_and_names_its_methods() 
         a.to_str().unwrap(),
     ]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    for f in ["summary.csv", "navigation.png"] {
+    for f in redrawn {
         assert!(
             std::fs::read(a.join("navigation").join(f)).unwrap() == na[f],
             "{f} differs when redrawn"
@@ -878,4 +895,78 @@ fn impossible_start_goal_pairs_stop_the_suite_before_any_training() {
         !out.join("learning").exists(),
         "learn ran before the pairs were checked"
     );
+}
+
+/// `navigation/paired.csv` of run `dir` equals a recount from its trials.csv here and the one
+/// `scripts/paired_tasks.py --csv` makes: counts exactly, the sign test's p to its 4 printed digits.
+fn paired_csv_is_the_recount_of_the_trials(dir: &Path) {
+    let (th, trials) = read_csv(&dir.join("navigation/trials.csv"));
+    let col = |n: &str| th.iter().position(|c| c == n).unwrap();
+    let mut methods: Vec<String> = Vec::new();
+    let mut solved: BTreeMap<(String, String, String, String), bool> = BTreeMap::new();
+    for r in &trials {
+        if !methods.contains(&r[col("method")]) {
+            methods.push(r[col("method")].clone());
+        }
+        let g = |n: &str| r[col(n)].clone();
+        let key = (g("method"), g("alpha"), g("map"), g("pair"));
+        solved.insert(key, r[col("success")] == "1");
+    }
+    let (ph, paired) = read_csv(&dir.join("navigation/paired.csv"));
+    let pc = |n: &str| ph.iter().position(|c| c == n).unwrap();
+    let n = methods.len();
+    assert_eq!(
+        paired.len(),
+        n * (n - 1) / 2 * 2,
+        "one alpha and 'all' per pair"
+    );
+    for r in &paired {
+        let (a, b, alpha) = (&r[pc("a")], &r[pc("b")], &r[pc("alpha")]);
+        let mut c = [0usize; 5]; // tasks, both, only a, only b, neither
+        for ((m, al, map, pair), &x) in &solved {
+            if m != a || (alpha != "all" && al != alpha) {
+                continue;
+            }
+            let Some(&y) = solved.get(&(b.clone(), al.clone(), map.clone(), pair.clone())) else {
+                continue;
+            };
+            c[0] += 1;
+            c[match (x, y) {
+                (true, true) => 1,
+                (true, false) => 2,
+                (false, true) => 3,
+                (false, false) => 4,
+            }] += 1;
+        }
+        let got = ["tasks", "both", "only_a", "only_b", "neither"]
+            .map(|k| r[pc(k)].parse::<usize>().unwrap());
+        assert_eq!(got, c, "{r:?}");
+        assert_eq!(c[0], 1, "the smoke run drives one task per method");
+    }
+    let py = Command::new("python3")
+        .arg(root().join("scripts/paired_tasks.py"))
+        .arg(dir)
+        .arg("--csv")
+        .output()
+        .expect("python3 runs scripts/paired_tasks.py");
+    assert!(
+        py.status.success(),
+        "{}",
+        String::from_utf8_lossy(&py.stderr)
+    );
+    let text = String::from_utf8(py.stdout).unwrap();
+    let mut lines = text.lines();
+    assert_eq!(lines.next().unwrap(), ph.join(","));
+    for (r, line) in paired.iter().zip(lines.by_ref()) {
+        let cells: Vec<&str> = line.split(',').collect();
+        let p = r.len() - 1;
+        assert_eq!(
+            cells[..p],
+            r[..p].iter().map(String::as_str).collect::<Vec<_>>()
+        );
+        let (x, y): (f64, f64) = (cells[p].parse().unwrap(), r[p].parse().unwrap());
+        // paired.csv prints 4 significant digits.
+        assert!((x - y).abs() <= 5e-4 * x.abs(), "{line} vs {r:?}");
+    }
+    assert_eq!(lines.next(), None, "the script prints as many rows");
 }

@@ -55,6 +55,11 @@ fn fit_none_with_the_plateau_warm_up_reproduces_the_smoke_outputs_made_before_th
     let t = tempfile::tempdir().unwrap();
     let sc = smoke_variant(t.path(), "smoke", |s| {
         s.replace("[learning]\n", "[learning]\nwarmup = \"plateau\"\n")
+            .replace("[terrain]\n", "[terrain]\ntest_scale = 1.5\n")
+            .replace(
+                "[navigation]\n",
+                "[navigation]\nmethods = [\"PIETRA\", \"PIETRA+avoid\", \"EVORA\", \"PI\", \"Vanilla\", \"Physics prior\"]\n",
+            )
             + "\n[prior]\nfit = \"none\"\n"
     });
     // Over a fitted run's folder: its fit's table and figure go with it.
@@ -98,12 +103,29 @@ fn fit_none_with_the_plateau_warm_up_reproduces_the_smoke_outputs_made_before_th
             "{path} differs from the output made before the fit"
         );
     }
-    // (The recordings, reproducible now, were not in the manifest.)
+    // (The recordings, reproducible now, were not in the manifest; the references' files are
+    // the copied folder's, whose run had the default methods.)
+    let reference_files = |k: &str| {
+        ["Oracle", "Terrain-blind", "navigation/oracle/"]
+            .iter()
+            .any(|r| k.contains(r))
+    };
     let added: Vec<&String> = now
         .keys()
         .filter(|k| !before.contains_key(*k) && !k.starts_with("navigation/recordings/"))
+        .filter(|k| !reference_files(k))
         .collect();
-    assert_eq!(added, ["learning/prior_errors.csv"], "new files");
+    assert_eq!(
+        added,
+        [
+            "learning/prior_errors.csv",
+            "navigation/handover.csv",
+            "navigation/paired.csv",
+            "navigation/stuck_auroc.csv",
+            "navigation/stuck_causes.csv",
+        ],
+        "new files"
+    );
 }
 
 #[test]

@@ -187,7 +187,7 @@ pub(super) fn navigate_files(o: &NavOutcome) {
         println!("  Rerun recording: {}", r.display());
     }
     println!(
-        "  wrote trials.csv, summary.csv, navigation.png, cvar_maps.csv, logs/, trials/, cvar_maps/"
+        "  wrote trials.csv, summary.csv, paired.csv, headroom.csv, navigation.png, cvar_maps.csv, logs/, trials/, cvar_maps/, oracle/"
     );
 }
 

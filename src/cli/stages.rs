@@ -296,8 +296,11 @@ fn ensure_learning(
     bars: &Bars,
 ) -> Result<()> {
     let needs_models = sc.navigation.methods.iter().any(|m| {
-        crate::navigate::nav_method(m)
-            .is_some_and(|(s, _)| matches!(s, crate::navigate::Source::Model(_)))
+        crate::navigate::nav_method(m).is_some_and(|(s, _)| {
+            use crate::navigate::Source;
+            // The oracle takes Vanilla's selected run where learning has one.
+            matches!(s, Source::Model(_) | Source::Heads(_) | Source::Oracle)
+        })
     });
     if !needs_models || learning_done(sc, out, d) {
         return Ok(());

@@ -23,7 +23,8 @@ pub struct RerunConfig {
 #[serde(deny_unknown_fields, default)]
 pub struct NavigationConfig {
     /// Methods: PIETRA, PIETRA+avoid, EVORA (always with OOD avoidance, as in its paper), PI,
-    /// Vanilla, Physics prior (the default: all six), and optionally Uniform prior.
+    /// Vanilla, Physics prior, and the references Oracle and Terrain-blind (the default: these
+    /// eight), and optionally Uniform prior.
     pub methods: Vec<String>,
     /// Risk tolerances alpha of the CVaR (paper: 0.4, 0.6, 0.8).
     pub alphas: Vec<f64>,
@@ -116,7 +117,11 @@ impl NavigationConfig {
 impl Default for NavigationConfig {
     fn default() -> Self {
         Self {
-            methods: NAV_METHODS[..6].iter().map(|s| s.to_string()).collect(),
+            methods: NAV_METHODS[..6]
+                .iter()
+                .chain(&crate::method::REFERENCES)
+                .map(|s| s.to_string())
+                .collect(),
             alphas: vec![0.4, 0.6, 0.8],
             maps: 10,
             pairs_per_map: 10,
@@ -347,9 +352,11 @@ impl super::Scenario {
         let file = self.source.display().to_string();
         for (i, m) in self.navigation.methods.iter().enumerate() {
             let model = m.strip_suffix("+avoid").unwrap_or(m);
+            let model = model.strip_suffix(" heads-only").unwrap_or(model);
             let user = self.user_nav_method(m).is_some();
             if !user
                 && !model.ends_with(" prior")
+                && !crate::method::is_reference(model)
                 && !self.learning.methods.iter().any(|x| x == model)
             {
                 return Err(Error::config(

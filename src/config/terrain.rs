@@ -21,7 +21,9 @@ pub struct TerrainConfig {
     pub n_val: usize,
     /// Number of generated test maps (paper: 10).
     pub n_test: usize,
-    /// Elevation multiplier of the test maps, inducing the distribution shift.
+    /// Elevation multiplier of the test maps, inducing the distribution shift. The default,
+    /// 1.3, is the scale whose test split on the paper protocol has the ID share the paper's own
+    /// Table 1 and 2 imply (docs/dataset.md, "The test shift the paper's numbers imply").
     pub test_scale: f64,
     /// Number of long sinusoids in the rolling ground.
     pub ground_waves: usize,
@@ -59,7 +61,7 @@ impl Default for TerrainConfig {
             n_train: 10,
             n_val: 10,
             n_test: 10,
-            test_scale: 1.5,
+            test_scale: 1.3,
             ground_waves: 3,
             ground_wavelength_m: [12.0, 35.0],
             ground_amplitude_m: [0.05, 0.10],

@@ -32,6 +32,14 @@ pub enum Source {
     Uniform,
     /// A user's ONNX model: entry `i` of the scenario's `[[models]]`.
     User(usize),
+    /// The ceiling reference: a plain network trained on the training and the test maps'
+    /// trials, ID and OOD (`navigate::oracle`).
+    Oracle,
+    /// The floor reference: a flat map (full traction, zero attitude everywhere).
+    Flat,
+    /// A learned evidential method's selected model planning with its heads' softmax alone
+    /// (no posterior, no prior): a diagnostic.
+    Heads(Method),
 }
 
 impl Source {
@@ -43,6 +51,9 @@ impl Source {
             Source::Physics => "Physics prior".to_string(),
             Source::Uniform => "Uniform prior".to_string(),
             Source::User(i) => models[i].name.clone(),
+            Source::Oracle => "Oracle".to_string(),
+            Source::Flat => "Terrain-blind".to_string(),
+            Source::Heads(m) => format!("{} heads-only", m.name()),
         }
     }
 }
@@ -124,6 +135,9 @@ pub fn nav_method(name: &str) -> Option<(Source, bool)> {
         "Vanilla" => (Source::Model(Method::Vanilla), false),
         "Physics prior" => (Source::Physics, false),
         "Uniform prior" => (Source::Uniform, false),
+        "Oracle" => (Source::Oracle, false),
+        "Terrain-blind" => (Source::Flat, false),
+        "PIETRA heads-only" => (Source::Heads(Method::Pietra), false),
         _ => return None,
     })
 }
@@ -321,6 +335,8 @@ pub struct TrialTask<'a> {
     pub avoid: bool,
     /// The model the CVaR map came from (its run key), recorded in the result.
     pub model_key: &'a str,
+    /// The dataset's footprint (the stuck diagnosis measures the terrain with it).
+    pub layout: &'a FeatureLayout,
 }
 
 /// Runs one trial of `task` as `drive` says; `trace` sampled rollouts per step are kept for
@@ -334,6 +350,7 @@ pub fn run_trial(drive: &Drive, task: &TrialTask, trace: usize) -> (TrialResult,
         pair,
         avoid,
         model_key,
+        layout,
     } = *task;
     let cfg = MppiConfig::from_scenario(n, drive.vehicle, avoid);
     // Common random numbers: the noise depends on the task (map, pair), not on the method.
@@ -405,6 +422,11 @@ pub fn run_trial(drive: &Drive, task: &TrialTask, trace: usize) -> (TrialResult,
         final_distance_m: (last[0] - goal[0]).hypot(last[1] - goal[1]),
         ood_fraction: in_ood as f32 / log.len().max(1) as f32,
         log,
+        stuck: (ep.end == crate::sim::EndReason::Stuck)
+            .then(|| {
+                super::stuck::diagnose(&ep.log, n.stuck_time_s, terrain, drive.vehicle, layout)
+            })
+            .flatten(),
     };
     (res, driver.traces().to_vec())
 }

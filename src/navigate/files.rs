@@ -54,8 +54,32 @@ pub fn selected_runs(out: &Path) -> Result<BTreeMap<Method, String>> {
 /// fingerprint of that training's files: its [`crate::learn::job_fingerprint`] of
 /// the learning stage's `learn_fp`.
 pub fn load_selected(out: &Path, key: &str, learn_fp: u64) -> Result<SelectedModel> {
-    let path = model_file(out, key);
     let fp = crate::learn::job_fingerprint(learn_fp, key);
+    load_model_at(&model_file(out, key), key, fp)
+}
+
+/// Where the oracle of model key `key` is cached.
+pub(super) fn oracle_path(out: &Path, key: &str) -> PathBuf {
+    out.join("navigation")
+        .join("oracle")
+        .join(format!("{}.bin", slug(key)))
+}
+
+/// Writes the oracle `t` (trained with normalisation `norm`) at `path` under fingerprint `fp`.
+pub(super) fn save_oracle(
+    path: &Path,
+    t: &Trained,
+    norm: &(Vec<f32>, Vec<f32>),
+    fp: u64,
+) -> Result<()> {
+    let meta = serde_json::json!({"method": t.method.name(), "norm_mean": norm.0, "norm_std": norm.1, "epochs": t.epochs, "val_error": t.best_val, "min_train_log_q": null});
+    crate::model::save_model(path, &t.net, &t.net_config, meta, fp)
+}
+
+/// The model file at `path` (run key `key`) with its method and normalisation, checked
+/// against the fingerprint `fp`.
+pub(super) fn load_model_at(path: &Path, key: &str, fp: u64) -> Result<SelectedModel> {
+    let path = path.to_path_buf();
     let (net, net_config, meta) = load_model(&path, Some(fp))?;
     let bad = |what: &str| Error::bad_input(&path, format!("model metadata lacks {what}"));
     let method = meta["method"]
@@ -101,6 +125,9 @@ pub(super) fn cvar_path(out: &Path, source: &str, map_id: usize) -> PathBuf {
         .join(format!("{}_m{map_id:03}.bin", slug(source)))
 }
 
+/// The CVaR-map file's layout version: 2 added the learned weights and the prior's values.
+const MAPSET_FORMAT: u64 = 2;
+
 pub(super) fn save_mapset(
     path: &Path,
     s: &MapSet,
@@ -109,17 +136,24 @@ pub(super) fn save_mapset(
     fp: u64,
 ) -> Result<()> {
     let m0 = &s.maps[0];
-    let meta = serde_json::json!({"model": key, "nx": m0.nx, "ny": m0.ny, "n_yaw": m0.n_yaw, "alphas": alphas});
+    let meta = serde_json::json!({"model": key, "format": MAPSET_FORMAT, "nx": m0.nx, "ny": m0.ny, "n_yaw": m0.n_yaw, "alphas": alphas});
     let mut c = Container::new("cvar-maps", fp, meta);
+    let n = m0.nx * m0.ny * m0.n_yaw;
     for (i, m) in s.maps.iter().enumerate() {
-        c.push(
-            &format!("values_{i}"),
-            m.nx * m.ny * m.n_yaw,
-            4,
-            Data::F32(m.values.clone()),
-        );
+        c.push(&format!("values_{i}"), n, 4, Data::F32(m.values.clone()));
+        if !m.prior_values.is_empty() {
+            c.push(
+                &format!("prior_{i}"),
+                n,
+                4,
+                Data::F32(m.prior_values.clone()),
+            );
+        }
     }
-    c.push("ood", m0.nx * m0.ny * m0.n_yaw, 1, Data::U8(m0.ood.clone()));
+    c.push("ood", n, 1, Data::U8(m0.ood.clone()));
+    if !m0.weight.is_empty() {
+        c.push("weight", n, 4, Data::F32(m0.weight.clone()));
+    }
     c.write(path)
 }
 
@@ -137,6 +171,9 @@ pub(super) fn load_mapset(
             "made by other settings or another model",
         ));
     }
+    if c.meta["format"] != serde_json::json!(MAPSET_FORMAT) {
+        return Err(Error::bad_input(path, "written by an older version"));
+    }
     let dim = |k: &str| {
         c.meta[k]
             .as_u64()
@@ -146,6 +183,14 @@ pub(super) fn load_mapset(
     let (nx, ny, n_yaw) = (dim("nx")?, dim("ny")?, dim("n_yaw")?);
     let n = nx * ny * n_yaw;
     let ood = c.u8s("ood", Some(n), 1, path)?.to_vec();
+    // The optional blocks: absent where the source has no evidence or no physics prior.
+    let optional = |name: &str| -> Result<Vec<f32>> {
+        Ok(match c.has(name) {
+            true => c.f32s(name, Some(n), 4, path)?.to_vec(),
+            false => Vec::new(),
+        })
+    };
+    let weight = optional("weight")?;
     let maps = (0..n_alphas)
         .map(|i| {
             Ok(CvarMap {
@@ -155,6 +200,8 @@ pub(super) fn load_mapset(
                 n_yaw,
                 values: c.f32s(&format!("values_{i}"), Some(n), 4, path)?.to_vec(),
                 ood: ood.clone(),
+                weight: weight.clone(),
+                prior_values: optional(&format!("prior_{i}"))?,
             })
         })
         .collect::<Result<Vec<_>>>()?;

@@ -17,8 +17,10 @@
 
 mod domain;
 mod files;
+pub mod oracle;
 mod plan;
 mod run;
+pub mod stuck;
 pub mod trial;
 
 pub use domain::{
@@ -77,9 +79,10 @@ pub fn method_cvar_maps(
         )
     })?;
     let prior = plan::Prior::of(sc, d)?;
-    let sources = plan::Sources::of(sc, out, d, &[method.to_string()], (0, &[]))?;
+    let sources = plan::Sources::of(sc, (out, d), &[method.to_string()], (0, &[]), &prior)?;
     let need = BTreeSet::from([source]);
-    let builder = plan::SetBuilder::new((out, d), Drive::of(sc), (&sources, &prior), &need)?;
+    let builder =
+        plan::SetBuilder::new((out, d), Drive::of(sc), (&sources, &prior), (&need, false))?;
     let a32: Vec<f32> = alphas.iter().map(|&a| a as f32).collect();
     Ok((builder.build(source, terrain, &a32)?.maps, avoid))
 }
@@ -222,6 +225,7 @@ mod tests {
             pair,
             avoid: false,
             model_key: "physics-prior",
+            layout: &FeatureLayout::new(&sc.dataset, &sc.vehicle),
         };
         let drive = Drive::of(&sc);
         let (a, traces) = run_trial(&drive, &task, 4);

@@ -7,12 +7,15 @@ use std::path::Path;
 
 use super::domain::*;
 use super::files::*;
+use super::oracle;
 use super::trial::{Pair, Trial};
 use crate::bins::ParamBins;
-use crate::config::{ModelConfig, ModelKind, RecordSpec, Scenario};
+use crate::config::{LearningConfig, ModelConfig, ModelKind, RecordSpec, Scenario};
 use crate::dataset::{Dataset, FeatureLayout, load_map};
 use crate::error::{Error, Result};
+use crate::learn::Job;
 use crate::learn::{self, model_file};
+use crate::plan::CvarMap;
 use crate::plan::{MapModel, cvar_maps, map_inputs, maps_from_pmfs};
 use crate::prior::{PhysicsPrior, fit_prior};
 use crate::shard::Shard;
@@ -67,6 +70,10 @@ impl Terrains {
 pub(super) struct Sources<'a> {
     /// The scenario's `[[models]]` (labels and method names).
     pub models: &'a [ModelConfig],
+    /// The scenario's `[learning]` settings and seed (the oracle trains with them).
+    pub learning: (&'a LearningConfig, u64),
+    /// The oracle's training job, where the oracle is one of the sources.
+    pub oracle: Option<Job>,
     /// Each source's model key.
     pub keys: BTreeMap<Source, String>,
     /// Each source's files' fingerprint.
@@ -79,31 +86,45 @@ pub(super) struct Sources<'a> {
 
 impl<'a> Sources<'a> {
     /// The sources of `methods` (navigation method names of `sc`) on `maps`, their models
-    /// taken from the run folder `out` (its dataset `d`), under the stage fingerprint `fp`.
+    /// taken from the run folder `out` (its dataset `d`), under the stage fingerprint `fp`
+    /// (the oracle's under the learning stage's fingerprint of `prior` as well).
     pub fn of(
         sc: &'a Scenario,
-        out: &Path,
-        d: &Dataset,
+        (out, d): (&Path, &Dataset),
         methods: &[String],
         (fp, maps): (u64, &[usize]),
+        prior: &Prior,
     ) -> Result<Sources<'a>> {
         let set: BTreeSet<Source> = methods
             .iter()
             .filter_map(|m| nav_source(&sc.models, m).map(|x| x.0))
             .collect();
-        let runs = if set.iter().any(|s| matches!(s, Source::Model(_))) {
+        let runs = if set
+            .iter()
+            .any(|s| matches!(s, Source::Model(_) | Source::Heads(_) | Source::Oracle))
+        {
             selected_runs(out)?
         } else {
             BTreeMap::new()
         };
+        let oracle = set.contains(&Source::Oracle).then(|| {
+            let vanilla = runs.get(&Method::Vanilla).map(String::as_str);
+            oracle::oracle_job(&sc.learning, vanilla)
+        });
         let mut keys = BTreeMap::new();
         let mut fps = BTreeMap::new();
         let mut users = BTreeMap::new();
         for &s in &set {
-            let key = source_key(&sc.models, out, &runs, s)?;
+            let key = match (&oracle, s) {
+                (Some(job), Source::Oracle) => oracle::oracle_key(job),
+                _ => source_key(&sc.models, out, &runs, s)?,
+            };
             let sum = match s {
                 Source::Model(_) => model_checksum(out, &key)?,
+                // The same model file as the method's, another use of it.
+                Source::Heads(_) => model_checksum(out, &key)? ^ 0x4845_4144_5321,
                 Source::User(i) => onnx_checksum(sc, i)?,
+                Source::Oracle => learn::job_fingerprint(prior.learn_fp, &key),
                 _ => 0,
             };
             if let Source::User(i) = s {
@@ -116,6 +137,8 @@ impl<'a> Sources<'a> {
         let units = super::set_units(&set, maps);
         Ok(Sources {
             models: &sc.models,
+            learning: (&sc.learning, sc.scenario.seed),
+            oracle,
             keys,
             fps,
             users,
@@ -174,8 +197,10 @@ fn source_key(
     Ok(match s {
         Source::Physics => "physics-prior".to_string(),
         Source::Uniform => "uniform-prior".to_string(),
+        Source::Flat => "flat-map".to_string(),
+        Source::Oracle => "oracle".to_string(),
         Source::User(i) => format!("onnx:{}", models[i].name),
-        Source::Model(m) => runs.get(&m).cloned().ok_or_else(|| {
+        Source::Model(m) | Source::Heads(m) => runs.get(&m).cloned().ok_or_else(|| {
             Error::bad_input(
                 out.join("learning").join("runs.csv"),
                 format!(
@@ -256,7 +281,7 @@ impl<'a> Plan<'a> {
         let methods = sc.known_nav_methods();
         let specs = record_specs(n, &methods, &maps);
         check_record_maps(&sc.source, &specs, &maps)?;
-        let sources = Sources::of(sc, out, d, &n.methods, (fp, &maps))?;
+        let sources = Sources::of(sc, (out, d), &n.methods, (fp, &maps), &prior)?;
         let trials = trials(n, &methods, &maps)
             .into_iter()
             .filter(|t| shard.is_none_or(|s| s.owns(sources.unit_of(t))))
@@ -298,6 +323,7 @@ fn check_record_maps(file: &Path, specs: &[RecordSpec], maps: &[usize]) -> Resul
 pub(super) struct SetBuilder<'a> {
     drive: Drive<'a>,
     models: BTreeMap<Method, SelectedModel>,
+    oracle: Option<SelectedModel>,
     users: BTreeMap<usize, (&'a LoadedModel, Option<f64>)>,
     phys: &'a PhysicsPrior,
     layout: &'a FeatureLayout,
@@ -306,17 +332,19 @@ pub(super) struct SetBuilder<'a> {
 
 impl<'a> SetBuilder<'a> {
     /// A builder for the sources `need` of `sources`, from the run folder `out` (its dataset
-    /// `d`) with `prior`.
+    /// `d`) with `prior`; the oracle, where needed, is loaded from its cache or trained (and
+    /// cached when `cache`).
     pub fn new(
         (out, d): (&Path, &'a Dataset),
         drive: Drive<'a>,
         (sources, prior): (&'a Sources<'_>, &'a Prior),
-        need: &BTreeSet<Source>,
+        (need, cache): (&BTreeSet<Source>, bool),
     ) -> Result<SetBuilder<'a>> {
         let layout = &d.index.layout;
         let mut b = SetBuilder {
             drive,
             models: BTreeMap::new(),
+            oracle: None,
             users: BTreeMap::new(),
             phys: &prior.phys,
             layout,
@@ -324,9 +352,10 @@ impl<'a> SetBuilder<'a> {
         };
         for &s in need {
             match s {
-                Source::Model(m) => {
-                    let sel = load_selected(out, &sources.keys[&s], prior.learn_fp)?;
-                    b.models.insert(m, sel);
+                Source::Model(m) | Source::Heads(m) => {
+                    if let std::collections::btree_map::Entry::Vacant(e) = b.models.entry(m) {
+                        e.insert(load_selected(out, &sources.keys[&s], prior.learn_fp)?);
+                    }
                 }
                 Source::User(i) => {
                     let m = &sources.users[&i];
@@ -338,7 +367,10 @@ impl<'a> SetBuilder<'a> {
                     };
                     b.users.insert(i, (m, th));
                 }
-                Source::Physics | Source::Uniform => {}
+                Source::Oracle => {
+                    b.oracle = Some(oracle_model((out, d), (sources, prior), cache)?);
+                }
+                Source::Physics | Source::Uniform | Source::Flat => {}
             }
         }
         Ok(b)
@@ -365,8 +397,29 @@ impl<'a> SetBuilder<'a> {
                 maps: maps_from_pmfs(inputs.grid, &p.pmf, self.phys, alphas, ood),
             });
         }
+        if s == Source::Flat {
+            return Ok(MapSet {
+                maps: flat_maps(terrain, grid, alphas.len()),
+            });
+        }
+        let heads;
         let sel = match s {
             Source::Model(m) => Some(&self.models[&m]),
+            Source::Oracle => self.oracle.as_ref(),
+            Source::Heads(m) => {
+                // The model's network as a plain one: its decoders' softmax, no posterior.
+                let x = &self.models[&m];
+                heads = SelectedModel {
+                    key: x.key.clone(),
+                    trained: crate::train::Trained::from_net(
+                        Method::Vanilla,
+                        x.trained.net.clone(),
+                        x.trained.net_config.clone(),
+                    ),
+                    norm: x.norm.clone(),
+                };
+                Some(&heads)
+            }
             _ => None,
         };
         let mm = MapModel {
@@ -381,4 +434,42 @@ impl<'a> SetBuilder<'a> {
             maps: cvar_maps(terrain, &mm, self.layout, vehicle, self.phys, grid, alphas),
         })
     }
+}
+
+/// The floor's CVaR maps on `terrain`: full traction, zero roll and pitch, nothing OOD, the
+/// same at every one of `n_alphas` risk levels (the grid of [`cvar_maps`]).
+fn flat_maps(terrain: &Map, (cell_m, n_yaw): (f64, usize), n_alphas: usize) -> Vec<CvarMap> {
+    let nx = (terrain.size_x_m() / cell_m).floor() as usize;
+    let ny = (terrain.size_y_m() / cell_m).floor() as usize;
+    let flat = CvarMap::uniform(nx, ny, cell_m, n_yaw, [1.0, 1.0, 0.0, 0.0]);
+    vec![flat; n_alphas]
+}
+
+/// The oracle of `sources` (its job and fingerprint): the cached network when its file
+/// verifies, else trained on [`oracle::oracle_data`] (and cached when `cache`).
+fn oracle_model(
+    (out, d): (&Path, &Dataset),
+    (sources, prior): (&Sources<'_>, &Prior),
+    cache: bool,
+) -> Result<SelectedModel> {
+    let job = sources.oracle.as_ref().expect("the oracle is a source");
+    let key = &sources.keys[&Source::Oracle];
+    let fp = sources.fps[&Source::Oracle];
+    let path = oracle_path(out, key);
+    if let Ok(m) = load_model_at(&path, key, fp) {
+        return Ok(m);
+    }
+    let data = oracle::oracle_data(d, &prior.phys.bins, &prior.phys);
+    let (learning, seed) = sources.learning;
+    crate::interrupt::check()?;
+    let trained = oracle::train_oracle(learning, seed, job, &data);
+    crate::interrupt::check()?;
+    if cache {
+        save_oracle(&path, &trained, &data.norm, fp)?;
+    }
+    Ok(SelectedModel {
+        key: key.clone(),
+        trained,
+        norm: data.norm,
+    })
 }

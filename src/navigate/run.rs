@@ -126,7 +126,12 @@ impl Plan<'_> {
             .filter(|(_, c)| c.is_none())
             .map(|((s, _), _)| *s)
             .collect();
-        let builder = SetBuilder::new((self.out, self.d), self.drive, (src, &self.prior), &need)?;
+        let builder = SetBuilder::new(
+            (self.out, self.d),
+            self.drive,
+            (src, &self.prior),
+            (&need, true),
+        )?;
         let built = cached.iter().filter(|c| c.is_none()).count();
         progress.begin("cvar maps", built as u64);
         let sets: Vec<MapSet> = units
@@ -169,6 +174,7 @@ impl Plan<'_> {
             pair: self.terrains.pairs[&t.map_id][t.pair],
             avoid,
             model_key: self.sources.key_of(t),
+            layout: &self.d.index.layout,
         }
     }
 

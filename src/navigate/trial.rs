@@ -9,6 +9,8 @@ use crate::plan::PlanStep;
 use crate::sim::EndReason;
 use crate::storage::{Container, Data};
 
+use super::stuck::StuckCause;
+
 pub(crate) use crate::method::file_stem as slug;
 
 /// One closed-loop trial.
@@ -71,6 +73,8 @@ pub struct TrialResult {
     pub ood_fraction: f32,
     /// The log, one row per replanning step.
     pub log: Vec<PlanStep>,
+    /// Why it got stuck (a `stuck` ending only).
+    pub stuck: Option<StuckCause>,
 }
 
 impl TrialResult {
@@ -80,7 +84,7 @@ impl TrialResult {
     }
 }
 
-const LOG_COLS: usize = 11;
+const LOG_COLS: usize = PlanStep::COLUMNS.len();
 
 pub(crate) fn trial_path(out: &Path, t: &Trial) -> PathBuf {
     out.join("navigation")
@@ -109,17 +113,12 @@ pub(crate) fn save_trial(path: &Path, r: &TrialResult, fp: u64) -> Result<()> {
             r.pair.goal[1] as f32,
         ]),
     );
-    let log: Vec<f32> = r
-        .log
-        .iter()
-        .flat_map(|s| {
-            // One spare column (zero), kept so the files stay as they are.
-            let mut row = [0.0f32; LOG_COLS];
-            row[..PlanStep::COLUMNS.len()].copy_from_slice(&s.values());
-            row
-        })
-        .collect();
+    let log: Vec<f32> = r.log.iter().flat_map(|s| s.values()).collect();
     c.push("log", r.log.len(), LOG_COLS, Data::F32(log));
+    if let Some(st) = &r.stuck {
+        c.push("stuck_cause", 1, 1, Data::U8(vec![st.cause]));
+        c.push("stuck", 1, 8, Data::F32(st.values().to_vec()));
+    }
     c.write(path)
 }
 
@@ -140,8 +139,22 @@ pub(crate) fn load_trial(path: &Path, t: &Trial, model_key: &str, fp: u64) -> Re
     let log = c
         .f32s("log", None, LOG_COLS, path)?
         .chunks_exact(LOG_COLS)
-        .map(|r| PlanStep::from_values(r[..10].try_into().expect("LOG_COLS >= 10")))
+        .map(|r| PlanStep::from_values(r.try_into().expect("rows of LOG_COLS")))
         .collect();
+    let stuck = match end {
+        EndReason::Stuck => {
+            let cause = c.u8s("stuck_cause", Some(1), 1, path)?[0];
+            let v: [f32; 8] = c
+                .f32s("stuck", Some(1), 8, path)?
+                .try_into()
+                .expect("shape checked");
+            Some(
+                StuckCause::from_values(cause, &v)
+                    .ok_or_else(|| Error::bad_input(path, "unknown stuck cause"))?,
+            )
+        }
+        _ => None,
+    };
     // Through f32 like a fresh result (see `run_trial`), so both print the same.
     Ok(TrialResult {
         trial: t.clone(),
@@ -158,5 +171,6 @@ pub(crate) fn load_trial(path: &Path, t: &Trial, model_key: &str, fp: u64) -> Re
         final_distance_m: m[4],
         ood_fraction: m[5],
         log,
+        stuck,
     })
 }

@@ -51,22 +51,41 @@ pub fn cvar_maps(
     }
     let inputs = map_inputs(terrain, layout, vehicle, phys, (cell_m, n_yaw), model.norm);
     let grid = inputs.grid;
-    let (pmf, log_q) = match model.trained {
-        None => (inputs.prior, None),
-        Some(t) => {
-            let data = Prepared::unlabelled(inputs.x, f, inputs.prior, b, model.norm.clone());
-            let idx: Vec<usize> = (0..inputs.n).collect();
-            let p = predict(t, &data, &idx);
-            (p.pmf, Some(p.log_q))
-        }
+    let Some(t) = model.trained else {
+        return maps_from_pmfs(grid, &inputs.prior, phys, alphas, None);
     };
-    maps_from_pmfs(
+    // A posterior on the physics prior keeps the prior's own CVaR values beside its own.
+    let prior_maps = (t.method.prior() == crate::method::PriorKind::Physics)
+        .then(|| maps_from_pmfs(grid, &inputs.prior, phys, alphas, None));
+    let data = Prepared::unlabelled(inputs.x, f, inputs.prior, b, model.norm.clone());
+    let idx: Vec<usize> = (0..inputs.n).collect();
+    let p = predict(t, &data, &idx);
+    let mut maps = maps_from_pmfs(
         grid,
-        &pmf,
+        &p.pmf,
         phys,
         alphas,
-        model.ood_log_q.zip(log_q.as_deref()),
-    )
+        model.ood_log_q.zip(Some(p.log_q.as_slice())),
+    );
+    let weight: Vec<f32> = match t.method.evidential() {
+        true => p.log_n.iter().map(|&l| learned_weight(l, b)).collect(),
+        false => Vec::new(),
+    };
+    for (i, m) in maps.iter_mut().enumerate() {
+        m.weight = weight.clone();
+        if let Some(pm) = &prior_maps {
+            m.prior_values = pm[i].values.clone();
+        }
+    }
+    maps
+}
+
+/// The posterior's weight on the network's PMF, n / (n + n_prior), of log evidence `log_n`
+/// against the prior's `n_prior` pseudo-counts (one per bin), computed as a logistic so that
+/// it stays finite at either clamp (+-30).
+pub fn learned_weight(log_n: f32, n_prior: usize) -> f32 {
+    let z = log_n as f64 - (n_prior as f64).ln();
+    (1.0 / (1.0 + (-z).exp())) as f32
 }
 
 /// The cell grid of a map's CVaR maps.
@@ -230,5 +249,69 @@ mod tests {
         for slot in 0..maps[0].nx * maps[0].ny * maps[0].n_yaw {
             assert_eq!(maps[0].at(slot), want);
         }
+    }
+
+    #[test]
+    fn a_posterior_map_keeps_its_weights_and_the_priors_own_values() {
+        use crate::model::{EvidentialNet, NetConfig};
+        use crate::train::{Method, Trained};
+        use rand::SeedableRng;
+        let mut terrain = Map::flat(0, Split::Test, 61, 61, 0.1); // 6 m x 6 m
+        for (i, h) in terrain.elevation_m.iter_mut().enumerate() {
+            *h = 0.05 * ((i % 61) as f32 * 0.3).sin();
+        }
+        let (d, v) = (DatasetConfig::default(), VehicleConfig::default());
+        let layout = FeatureLayout::new(&d, &v);
+        let phys = PhysicsPrior::new(&PriorConfig::default(), ParamBins::from_config(&d));
+        let norm = (vec![0.0; layout.len()], vec![1.0; layout.len()]);
+        let cfg = NetConfig {
+            n_features: layout.len(),
+            encoder_hidden: vec![16],
+            latent_dim: 4,
+            decoder_hidden: 8,
+            n_bins: 12,
+            flow_layers: 2,
+            scaler_hidden: 8,
+            log_budget_offset: 0.0,
+        };
+        let mut r = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+        let net = EvidentialNet::new(&cfg, &mut r, &crate::model::device(false));
+        let alphas = [0.4f32, 0.8];
+        let grid = (1.0, 13);
+        let prior_only = MapModel {
+            trained: None,
+            uniform: false,
+            norm: &norm,
+            ood_log_q: None,
+        };
+        let want = cvar_maps(&terrain, &prior_only, &layout, &v, &phys, grid, &alphas);
+        for method in [Method::Pietra, Method::Evora, Method::Vanilla] {
+            let t = Trained::from_net(method, net.clone(), cfg.clone());
+            let mm = MapModel {
+                trained: Some(&t),
+                ..prior_only
+            };
+            let maps = cvar_maps(&terrain, &mm, &layout, &v, &phys, grid, &alphas);
+            for (m, w) in maps.iter().zip(&want) {
+                // PIETRA's "prior-only" values are the physics prior source's, bit for bit.
+                match method {
+                    Method::Pietra => assert_eq!(m.prior_values, w.values),
+                    _ => assert!(m.prior_values.is_empty()),
+                }
+                // The weights: one per slot and parameter in (0, 1) for the evidential ones.
+                match method.evidential() {
+                    true => {
+                        assert_eq!(m.weight.len(), m.values.len());
+                        assert!(m.weight.iter().all(|&x| x > 0.0 && x < 1.0));
+                    }
+                    false => assert!(m.weight.is_empty()),
+                }
+            }
+        }
+        // The weight is n / (n + n_prior), finite at the clamps.
+        assert!((learned_weight(12f32.ln(), 12) - 0.5).abs() < 1e-6);
+        assert!((learned_weight(24f32.ln(), 12) - 2.0 / 3.0).abs() < 1e-6);
+        assert_eq!(learned_weight(30.0, 12), 1.0);
+        assert!(learned_weight(-30.0, 12) > 0.0);
     }
 }

@@ -20,6 +20,12 @@ pub struct CvarMap {
     pub values: Vec<f32>,
     /// `[iy][ix][yaw]`: 1 where the prediction counts as out of distribution.
     pub ood: Vec<u8>,
+    /// `[iy][ix][yaw][4]`: the learned weight n_k / (n_k + n_prior) of an evidential model's
+    /// posterior per parameter (empty for a source without evidence).
+    pub weight: Vec<f32>,
+    /// `[iy][ix][yaw][4]`: the CVaR values of the physics prior alone at the same slots and
+    /// alpha, for a model whose posterior falls back to it (empty otherwise).
+    pub prior_values: Vec<f32>,
 }
 
 impl CvarMap {
@@ -37,6 +43,8 @@ impl CvarMap {
                 .take(nx * ny * n_yaw * 4)
                 .collect(),
             ood: vec![0; nx * ny * n_yaw],
+            weight: Vec::new(),
+            prior_values: Vec::new(),
         }
     }
 
@@ -73,6 +81,8 @@ impl CvarMap {
             n_yaw,
             values,
             ood: vec![0; n],
+            weight: Vec::new(),
+            prior_values: Vec::new(),
         }
     }
 
@@ -88,6 +98,24 @@ impl CvarMap {
     pub fn at(&self, i: usize) -> [f32; 4] {
         let v = &self.values[i * 4..i * 4 + 4];
         [v[0], v[1], v[2], v[3]]
+    }
+
+    /// The learned weights at slot `i` (NaN where the map has none).
+    #[inline]
+    pub fn weight_at(&self, i: usize) -> [f32; 4] {
+        match self.weight.get(i * 4..i * 4 + 4) {
+            Some(v) => [v[0], v[1], v[2], v[3]],
+            None => [f32::NAN; 4],
+        }
+    }
+
+    /// The physics prior's CVaR values at slot `i` (NaN where the map has none).
+    #[inline]
+    pub fn prior_at(&self, i: usize) -> [f32; 4] {
+        match self.prior_values.get(i * 4..i * 4 + 4) {
+            Some(v) => [v[0], v[1], v[2], v[3]],
+            None => [f32::NAN; 4],
+        }
     }
 
     /// Sets the values of every yaw bin of cell `(ix, iy)`.

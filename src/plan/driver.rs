@@ -8,7 +8,7 @@ use super::mppi::Mppi;
 use crate::sim::{CarState, Command, Driver};
 
 /// The car and the command at one replanning step.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy)]
 pub struct PlanStep {
     /// Simulated time.
     pub t_s: f32,
@@ -22,11 +22,27 @@ pub struct PlanStep {
     pub cmd_speed_mps: f32,
     /// Commanded steering angle.
     pub cmd_steer_rad: f32,
+    /// The CVaR map's four values at the car's slot (cell and heading bin; NaN off the map):
+    /// traction psi1, psi2, roll and pitch in radians.
+    pub cvar: [f32; 4],
+    /// The learned weight n_k / (n_k + n_prior) per parameter at the slot (NaN for a source
+    /// without evidence).
+    pub weight: [f32; 4],
+    /// The physics prior's CVaR values at the slot (NaN for a source not on that prior).
+    pub prior_cvar: [f32; 4],
+}
+
+/// Bit for bit: a missing value (NaN) equals itself, so a trial run twice compares equal.
+impl PartialEq for PlanStep {
+    fn eq(&self, other: &Self) -> bool {
+        let bits = |s: &PlanStep| s.values().map(f32::to_bits);
+        bits(self) == bits(other)
+    }
 }
 
 impl PlanStep {
     /// The columns of a step row ([`PlanStep::values`]), as `navigation/logs/*.csv` heads them.
-    pub const COLUMNS: [&'static str; 10] = [
+    pub const COLUMNS: [&'static str; 22] = [
         "t_s",
         "x_m",
         "y_m",
@@ -37,12 +53,25 @@ impl PlanStep {
         "speed_mps",
         "cmd_speed_mps",
         "cmd_steer_rad",
+        "cvar_psi1",
+        "cvar_psi2",
+        "cvar_roll_rad",
+        "cvar_pitch_rad",
+        "weight_psi1",
+        "weight_psi2",
+        "weight_psi3",
+        "weight_psi4",
+        "prior_cvar_psi1",
+        "prior_cvar_psi2",
+        "prior_cvar_roll_rad",
+        "prior_cvar_pitch_rad",
     ];
 
     /// The step as a row of [`PlanStep::COLUMNS`].
-    pub fn values(&self) -> [f32; 10] {
+    pub fn values(&self) -> [f32; 22] {
         let (p, r) = (self.pos_m, self.rpy_rad);
-        [
+        let mut v = [0.0f32; 22];
+        v[..10].copy_from_slice(&[
             self.t_s,
             p[0],
             p[1],
@@ -53,11 +82,16 @@ impl PlanStep {
             self.speed_mps,
             self.cmd_speed_mps,
             self.cmd_steer_rad,
-        ]
+        ]);
+        v[10..14].copy_from_slice(&self.cvar);
+        v[14..18].copy_from_slice(&self.weight);
+        v[18..22].copy_from_slice(&self.prior_cvar);
+        v
     }
 
     /// Inverse of [`PlanStep::values`].
-    pub fn from_values(v: &[f32; 10]) -> PlanStep {
+    pub fn from_values(v: &[f32; 22]) -> PlanStep {
+        let four = |i: usize| [v[i], v[i + 1], v[i + 2], v[i + 3]];
         PlanStep {
             t_s: v[0],
             pos_m: [v[1], v[2], v[3]],
@@ -65,6 +99,9 @@ impl PlanStep {
             speed_mps: v[7],
             cmd_speed_mps: v[8],
             cmd_steer_rad: v[9],
+            cvar: four(10),
+            weight: four(14),
+            prior_cvar: four(18),
         }
     }
 }
@@ -156,6 +193,8 @@ impl Driver for MppiDriver<'_> {
             };
             self.next_plan_s += self.period_s;
             let f = |a: [f64; 3]| [a[0] as f32, a[1] as f32, a[2] as f32];
+            let slot = self.map.index(state[0], state[1], state[2]);
+            let at = |g: &dyn Fn(usize) -> [f32; 4]| slot.map_or([f32::NAN; 4], g);
             self.log.push(PlanStep {
                 t_s: t_s as f32,
                 pos_m: f(s.pos_m),
@@ -163,6 +202,9 @@ impl Driver for MppiDriver<'_> {
                 speed_mps: s.vel_body_mps[0] as f32,
                 cmd_speed_mps: v,
                 cmd_steer_rad: delta,
+                cvar: at(&|i| self.map.at(i)),
+                weight: at(&|i| self.map.weight_at(i)),
+                prior_cvar: at(&|i| self.map.prior_at(i)),
             });
             if self.trace_samples > 0 {
                 let mut samples = vec![Vec::new(); self.trace_samples];

@@ -110,6 +110,7 @@ pub fn write_arena_report(sc: &Scenario, out: &Path, results: &[TrialResult]) ->
             f(r.max_pitch_deg as f64, 2),
             f(r.final_distance_m as f64, 3),
             f(r.ood_fraction as f64, 4),
+            r.stuck.map_or("none", |s| s.name()).to_string(),
         ]);
     }
     t.write(&dir.join("trials.csv"))?;

@@ -125,14 +125,7 @@ fn learning_claims(dir: &Path, exclude: &[String]) -> Result<Vec<Claim>> {
     });
     let abl = ["PP+UPI", "PP", "Phys-if-OOD", "EVORA"];
     let t2_overall = by_method(&t2, "overall_mean")?;
-    let a = values(&t2_overall, &abl);
-    out.push(Claim {
-        text: "Ablation order PIETRA (PP+UPI) < PP < Phys-if-OOD < EVORA (Table 2, overall)",
-        measured: a
-            .as_ref()
-            .map_or_else(|| missing(&t2_overall, &abl), |v| listed(&abl, v, 3)),
-        holds: a.map(|v| ascending(&v)),
-    });
+    out.push(ablation_claim(&t2_overall, &abl));
     out.push(far_ood_claim(&dir.join("binned.csv"))?);
     let names = ["PIETRA", "PI", "Vanilla", "EVORA"];
     let t1_std = by_method(&t1, "overall_std")?;
@@ -152,8 +145,41 @@ fn learning_claims(dir: &Path, exclude: &[String]) -> Result<Vec<Claim>> {
     Ok(out)
 }
 
+/// The ablation order on Table 2's rows `abl`: on all of them, or where some are not in the run
+/// (the arena trains PIETRA and EVORA only) on the order of those present, at least two, with
+/// the absent ones named.
+fn ablation_claim(t2_overall: &BTreeMap<String, f64>, abl: &[&str]) -> Claim {
+    let text = "Ablation order PIETRA (PP+UPI) < PP < Phys-if-OOD < EVORA (Table 2, overall)";
+    if let Some(v) = values(t2_overall, abl) {
+        return Claim {
+            text,
+            measured: listed(abl, &v, 3),
+            holds: Some(ascending(&v)),
+        };
+    }
+    let present: Vec<&str> = abl
+        .iter()
+        .copied()
+        .filter(|n| t2_overall.get(*n).is_some_and(|v| v.is_finite()))
+        .collect();
+    let v = values(t2_overall, &present).unwrap_or_default();
+    Claim {
+        text,
+        measured: match present.len() >= 2 {
+            true => format!(
+                "on the rows present: {} ({})",
+                listed(&present, &v, 3),
+                missing(t2_overall, abl)
+            ),
+            false => missing(t2_overall, abl),
+        },
+        holds: (present.len() >= 2).then(|| ascending(&v)),
+    }
+}
+
 /// In the most uneven bin of `binned.csv`, PIETRA is nearer the physics prior than the uniform
-/// one and EVORA nearer the uniform prior than the physics one.
+/// one, EVORA nearer the uniform prior than the physics one, and the uniform prior's error is
+/// above the physics prior's.
 fn far_ood_claim(path: &Path) -> Result<Claim> {
     let csv = CsvFile::read(path)?;
     let (cm, cb, ce) = (csv.col("method")?, csv.col("bin")?, csv.col("error_mean")?);
@@ -173,26 +199,38 @@ fn far_ood_claim(path: &Path) -> Result<Claim> {
     let names = ["PIETRA", "Physics prior", "EVORA", "Uniform prior"];
     let v = values(&m, &names);
     Ok(Claim {
-        text: "Far OOD, PIETRA falls back to the physics prior and EVORA to the uniform prior (most uneven bin of binned.csv: each nearer its own prior)",
+        text: "Far OOD, PIETRA falls back to the physics prior and EVORA to the uniform prior, whose error is the higher (most uneven bin of binned.csv: each nearer its own prior, uniform prior above physics prior)",
         measured: v
             .as_ref()
             .map_or_else(|| missing(&m, &names), |v| listed(&names, v, 3)),
         holds: v.map(|v| {
-            (v[0] - v[1]).abs() < (v[0] - v[3]).abs() && (v[2] - v[3]).abs() < (v[2] - v[1]).abs()
+            (v[0] - v[1]).abs() < (v[0] - v[3]).abs()
+                && (v[2] - v[3]).abs() < (v[2] - v[1]).abs()
+                && v[3] > v[1]
         }),
     })
 }
 
 /// Success rates by (method, alpha) of `navigation/summary.csv`.
 fn success(path: &Path, exclude: &[String]) -> Result<BTreeMap<String, BTreeMap<String, f64>>> {
+    by_alpha(path, exclude, "success_rate")
+}
+
+/// Column `column` by (method, alpha) of `navigation/summary.csv`, the references left out.
+fn by_alpha(
+    path: &Path,
+    exclude: &[String],
+    column: &str,
+) -> Result<BTreeMap<String, BTreeMap<String, f64>>> {
     let csv = read_without(path, exclude)?;
-    let (cm, ca, cs) = (
-        csv.col("method")?,
-        csv.col("alpha")?,
-        csv.col("success_rate")?,
-    );
+    let (cm, ca, cs) = (csv.col("method")?, csv.col("alpha")?, csv.col(column)?);
     let mut by_alpha: BTreeMap<String, BTreeMap<String, f64>> = BTreeMap::new();
-    for r in &csv.rows {
+    // The references are never ranked among the methods.
+    for r in csv
+        .rows
+        .iter()
+        .filter(|r| !crate::method::is_reference(&r[cm]))
+    {
         by_alpha
             .entry(format!("alpha {}", r[ca]))
             .or_default()
@@ -255,6 +293,7 @@ fn navigation_claims(path: &Path, exclude: &[String]) -> Result<Vec<Claim>> {
             measured: best.join("; "),
             holds,
         },
+        time_claim(&by_alpha(path, exclude, "time_to_goal_mean")?),
         nav_claim(
             "PIETRA avoiding OOD terrain succeeds more than EVORA (every alpha)",
             &s,
@@ -268,6 +307,36 @@ fn navigation_claims(path: &Path, exclude: &[String]) -> Result<Vec<Claim>> {
             |v, _| ascending(v),
         ),
     ])
+}
+
+/// PIETRA's mean time to goal over its successful trials is the shortest of the methods with
+/// successes, at every alpha (not measured at an alpha where PIETRA has none).
+fn time_claim(t: &BTreeMap<String, BTreeMap<String, f64>>) -> Claim {
+    let mut measured = Vec::new();
+    let mut holds = Some(true);
+    for (alpha, m) in t {
+        let others = m
+            .iter()
+            .filter(|(n, v)| *n != "PIETRA" && v.is_finite())
+            .min_by(|a, b| a.1.total_cmp(b.1));
+        match (m.get("PIETRA").filter(|v| v.is_finite()), others) {
+            (Some(p), Some((name, best))) => {
+                measured.push(format!(
+                    "{alpha}: PIETRA {p:.1} s, fastest other {name} {best:.1} s"
+                ));
+                holds = holds.map(|h| h && p <= best);
+            }
+            _ => {
+                measured.push(format!("{alpha}: no successful PIETRA trial or no other"));
+                holds = None;
+            }
+        }
+    }
+    Claim {
+        text: "PIETRA reaches the goal fastest (mean time to goal of the successful trials, every alpha; ties count)",
+        measured: measured.join("; "),
+        holds,
+    }
 }
 
 /// The arena claims from `arena/summary.csv` (the paper's hardware experiment: PIETRA 19/20,
@@ -354,7 +423,7 @@ mod tests {
         write(
             d,
             "navigation/summary.csv",
-            "method,alpha,success_rate\nPIETRA,0.4,0.5\nPIETRA+avoid,0.4,0.2\nEVORA,0.4,0.3\nPI,0.4,0.4\nVanilla,0.4,0.4\nPhysics prior,0.4,0.5\n",
+            "method,alpha,success_rate,time_to_goal_mean\nPIETRA,0.4,0.5,45.0\nPIETRA+avoid,0.4,0.2,50.0\nEVORA,0.4,0.3,nan\nPI,0.4,0.4,44.0\nVanilla,0.4,0.4,47.0\nPhysics prior,0.4,0.5,46.0\nOracle,0.4,0.9,40.0\nTerrain-blind,0.4,0.1,41.0\n",
         );
         let s = claims_section(d, &[]).unwrap();
         let row = |start: &str| -> String {
@@ -375,6 +444,40 @@ mod tests {
         assert!(row("PIETRA avoiding").ends_with("| does not hold |"));
         // Vanilla = PI is not strictly below.
         assert!(row("Vanilla < PI").ends_with("| does not hold |"));
+        // PI is faster than PIETRA; the references (never ranked) are faster still.
+        let time = row("PIETRA reaches the goal fastest");
+        assert!(time.contains("fastest other PI 44.0 s") && time.ends_with("| does not hold |"));
+        // Far OOD: each method nearer its prior, but the uniform prior below the physics prior
+        // fails the second half.
+        write(
+            d,
+            "learning/binned.csv",
+            "method,bin,error_mean\nPIETRA,1,0.9\nPhysics prior,1,1.0\nEVORA,1,0.8\nUniform prior,1,0.75\n",
+        );
+        let far = claims_section(d, &[]).unwrap();
+        assert!(
+            far.contains("uniform prior above physics prior) | PIETRA 0.900"),
+            "{far}"
+        );
+        assert!(
+            far.lines()
+                .any(|l| l.starts_with("| Far OOD") && l.ends_with("| does not hold |"))
+        );
+        // The ablation order on the rows present (the arena has no PP or UPI).
+        write(
+            d,
+            "learning/table2.csv",
+            &format!(
+                "{TABLE_HEAD}\nPP+UPI,0.5,0,0,0,0,0\nPhys-if-OOD,0.58,0,0,0,0,0\nEVORA,1.2,0,0,0,0,0\n"
+            ),
+        );
+        let abl = claims_section(d, &[]).unwrap();
+        assert!(
+            abl.lines().any(|l| l.starts_with("| Ablation order")
+                && l.contains("on the rows present: PP+UPI 0.500, Phys-if-OOD 0.580, EVORA 1.200 (not in this run: PP)")
+                && l.ends_with("| holds |")),
+            "{abl}"
+        );
         // Without ID samples the ID claim is not measured.
         let id_nan = std::fs::read_to_string(d.join("learning/table1.csv"))
             .unwrap()

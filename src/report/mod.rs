@@ -7,7 +7,9 @@ mod claims;
 mod dataset_report;
 mod figures;
 mod learning_report;
+mod nav_diagnostics;
 mod navigation_report;
+pub mod paired;
 pub mod prior_report;
 #[cfg(feature = "rerun")]
 pub mod rerun;

@@ -10,7 +10,7 @@ use super::figures::{NavSeries, draw_navigation};
 use super::schema::{TRIALS, names};
 use super::table::{Table, f, mean_std};
 use crate::error::{Error, Result};
-use crate::navigate::NavOutcome;
+use crate::navigate::{NavOutcome, TrialResult};
 use crate::plan::PlanStep;
 use crate::sim::EndReason;
 use crate::storage::CsvFile;
@@ -31,7 +31,7 @@ pub fn write_navigation_report(out: &Path, o: &NavOutcome) -> Result<String> {
     let mut t = Table::new(&names(&TRIALS));
     for r in &o.results {
         let ok = r.success();
-        t.row(vec![
+        let mut row = vec![
             r.trial.method.clone(),
             format!("{}", r.trial.alpha),
             r.trial.map_id.to_string(),
@@ -54,7 +54,10 @@ pub fn write_navigation_report(out: &Path, o: &NavOutcome) -> Result<String> {
             f(r.pair.goal[0], 3),
             f(r.pair.goal[1], 3),
             r.model_key.clone(),
-        ]);
+        ];
+        row.extend(stuck_cells(r));
+        row.extend(handover_cells(r));
+        t.row(row);
         let mut log = Table::new(&PlanStep::COLUMNS);
         for s in &r.log {
             log.row(s.values().iter().map(|&v| f(v as f64, 4)).collect());
@@ -90,6 +93,51 @@ pub fn write_navigation_report(out: &Path, o: &NavOutcome) -> Result<String> {
     m.write(&dir.join("cvar_maps.csv"))?;
     summary_from_csv(&dir, &o.methods)
 }
+
+/// The stuck diagnosis's cells of trials.csv ("none" and NaN for a trial not stuck).
+fn stuck_cells(r: &TrialResult) -> Vec<String> {
+    let mut v = vec![r.stuck.map_or("none", |s| s.name()).to_string()];
+    let digits = [3, 3, 2, 4, 2, 2, 3, 2];
+    let values = r.stuck.map_or([f32::NAN; 8], |s| s.values());
+    v.extend(values.iter().zip(digits).map(|(&x, d)| f(x as f64, d)));
+    v
+}
+
+/// The hand-over along the driven path: the mean learned weight per parameter over the
+/// replanning steps on the map, and the share of those steps where the CVaR differs from the
+/// physics prior's by more than [`OFF_PRIOR`] on some parameter (NaN where the source has no
+/// weights or no prior values).
+fn handover_cells(r: &TrialResult) -> Vec<String> {
+    let mean = |k: usize| {
+        let w: Vec<f64> = r
+            .log
+            .iter()
+            .map(|s| s.weight[k] as f64)
+            .filter(|w| w.is_finite())
+            .collect();
+        match w.is_empty() {
+            true => f64::NAN,
+            false => w.iter().sum::<f64>() / w.len() as f64,
+        }
+    };
+    let mut v: Vec<String> = (0..4).map(|k| f(mean(k), 4)).collect();
+    let on: Vec<bool> = r
+        .log
+        .iter()
+        .filter(|s| s.prior_cvar.iter().chain(&s.cvar).all(|x| x.is_finite()))
+        .map(|s| (0..4).any(|k| (s.cvar[k] - s.prior_cvar[k]).abs() > OFF_PRIOR[k]))
+        .collect();
+    let share = match on.is_empty() {
+        true => f64::NAN,
+        false => on.iter().filter(|&&x| x).count() as f64 / on.len() as f64,
+    };
+    v.push(f(share, 4));
+    v
+}
+
+/// How far a CVaR value must lie from the physics prior's to count as the model's own: 0.05
+/// of traction (psi1, psi2) and 2 degrees of roll or pitch.
+pub const OFF_PRIOR: [f32; 4] = [0.05, 0.05, 0.034_906_6, 0.034_906_6];
 
 /// One (method, alpha) cell of trials.csv.
 #[derive(Default)]
@@ -138,10 +186,14 @@ fn group_trials(csv: &CsvFile, order: &[String]) -> Result<BTreeMap<(usize, Stri
     Ok(groups)
 }
 
-/// summary.csv and navigation.png from trials.csv alone (used by `navigate` and `report`);
-/// returns a printable summary.
+/// summary.csv, navigation.png, paired.csv and headroom.csv from trials.csv alone (used by
+/// `navigate` and `report`); returns a printable summary.
 pub fn summary_from_csv(dir: &Path, order: &[String]) -> Result<String> {
-    let groups = group_trials(&CsvFile::read(&dir.join("trials.csv"))?, order)?;
+    let trials = CsvFile::read(&dir.join("trials.csv"))?;
+    let groups = group_trials(&trials, order)?;
+    super::paired::write_power(dir, &trials, order)?;
+    super::nav_diagnostics::write_stuck_tables(dir, &trials, order)?;
+    super::nav_diagnostics::handover_table(&trials, order)?.write(&dir.join("handover.csv"))?;
     let mut header = vec![
         "method",
         "alpha",
@@ -153,7 +205,7 @@ pub fn summary_from_csv(dir: &Path, order: &[String]) -> Result<String> {
     ];
     let fail_cols: Vec<String> = FAILURES.iter().map(|e| format!("n_{}", e.name())).collect();
     header.extend(fail_cols.iter().map(String::as_str));
-    header.push("path_length_mean_m");
+    header.extend(["path_length_mean_m", "reference"]);
     let mut t = Table::new(&header);
     let mut series: Vec<NavSeries> = Vec::new();
     let mut text = String::new();
@@ -183,6 +235,7 @@ pub fn summary_from_csv(dir: &Path, order: &[String]) -> Result<String> {
                 .map(|e| fails.get(e.name()).copied().unwrap_or(0).to_string()),
         );
         row.push(f(mean_std(lengths).0, 2));
+        row.push(u8::from(crate::method::is_reference(method)).to_string());
         t.row(row);
         if series.last().is_none_or(|(m, _)| m != method) {
             series.push((method.clone(), Vec::new()));

@@ -230,6 +230,7 @@ fn navigation_section(path: &Path) -> Result<String> {
             "n_attitude_limit",
             "n_left_map",
             "n_rollover",
+            "reference",
         ],
         &[
             "method",
@@ -243,9 +244,163 @@ fn navigation_section(path: &Path) -> Result<String> {
             "attitude limit",
             "left map",
             "rollover",
+            "reference",
         ],
         |_| true,
     )?);
+    let dir = path.parent().unwrap_or(Path::new("."));
+    s.push_str(&power_section(dir)?);
+    Ok(s)
+}
+
+/// The benchmark's power: the headroom between the references per alpha
+/// (`navigation/headroom.csv`, where the run has both) and every pair of sources over all
+/// alphas (`navigation/paired.csv`).
+fn power_section(dir: &Path) -> Result<String> {
+    let mut s = String::new();
+    let headroom = dir.join("headroom.csv");
+    if headroom.exists() {
+        s.push_str("\n### Headroom\n\n`navigation/headroom.csv`: success rates of the ceiling (Oracle), the floor (Terrain-blind) and the best prior, and the differences in success points.\n\n");
+        s.push_str(&md_table(
+            &CsvFile::read(&headroom)?,
+            &[
+                "alpha",
+                "oracle_success_rate",
+                "floor_success_rate",
+                "best_prior",
+                "best_prior_success_rate",
+                "ceiling_minus_floor_points",
+                "ceiling_minus_best_prior_points",
+            ],
+            &[
+                "alpha",
+                "oracle",
+                "floor",
+                "best prior",
+                "its success",
+                "oracle - floor",
+                "oracle - best prior",
+            ],
+            |_| true,
+        )?);
+    }
+    let paired = dir.join("paired.csv");
+    if paired.exists() {
+        let csv = CsvFile::read(&paired)?;
+        let ca = csv.col("alpha")?;
+        s.push_str("\n### Paired tasks\n\n`navigation/paired.csv`, over all alphas: tasks both drove, solved by both, by A only, by B only, by neither, and the two-sided exact sign test on the discordant tasks (per alpha in the file).\n\n");
+        s.push_str(&md_table(
+            &csv,
+            &[
+                "a", "b", "tasks", "both", "only_a", "only_b", "neither", "p_sign",
+            ],
+            &[
+                "A",
+                "B",
+                "tasks",
+                "both",
+                "only A",
+                "only B",
+                "neither",
+                "p (sign test)",
+            ],
+            |r| r[ca] == "all",
+        )?);
+    }
+    s.push_str(&diagnostics_section(dir)?);
+    Ok(s)
+}
+
+/// The stuck causes, the AUROC of the CVaR values as warnings of an immobilisation, and the
+/// hand-over along the paths, where the run has them.
+fn diagnostics_section(dir: &Path) -> Result<String> {
+    let mut s = String::new();
+    let causes = dir.join("stuck_causes.csv");
+    if causes.exists() {
+        let csv = CsvFile::read(&causes)?;
+        let cn = csv.col("n_trials")?;
+        s.push_str("\n### Why trials end stuck\n\n`navigation/stuck_causes.csv` (the causes with at least one trial; rules in docs/navigation.md): the mean body contact share, wheel spin, footprint unevenness, slope under the car and steepest face ahead of a front wheel at the stuck pose.\n\n");
+        s.push_str(&md_table(
+            &csv,
+            &[
+                "method",
+                "cause",
+                "n_trials",
+                "body_contact_mean",
+                "wheel_spin_mps_mean",
+                "unevenness_m_mean",
+                "slope_deg_mean",
+                "face_deg_mean",
+            ],
+            &[
+                "method",
+                "cause",
+                "trials",
+                "body contact",
+                "wheel spin (m/s)",
+                "unevenness (m)",
+                "slope (deg)",
+                "face (deg)",
+            ],
+            |r| r[cn] != "0",
+        )?);
+    }
+    let au = dir.join("stuck_auroc.csv");
+    if au.exists() {
+        s.push_str("\n### Do the CVaR values warn of an immobilisation\n\n`navigation/stuck_auroc.csv`: AUROC of each CVaR risk (1 - traction, roll, pitch) on the replanning steps of the 3 s before each immobilisation against as many steps of the source's successful trials (0.5: no warning).\n\n");
+        s.push_str(&md_table(
+            &CsvFile::read(&au)?,
+            &[
+                "method",
+                "n_stuck",
+                "n_warning_steps",
+                "auroc_psi1",
+                "auroc_psi2",
+                "auroc_psi3",
+                "auroc_psi4",
+            ],
+            &[
+                "method",
+                "stuck",
+                "warning steps",
+                "psi1",
+                "psi2",
+                "roll",
+                "pitch",
+            ],
+            |_| true,
+        )?);
+    }
+    let ho = dir.join("handover.csv");
+    if ho.exists() {
+        let csv = CsvFile::read(&ho)?;
+        let cw = csv.col("weight_psi1_mean")?;
+        s.push_str("\n### Hand-over along the paths\n\n`navigation/handover.csv` (the evidential sources): the learned weight n / (n + n_prior) per parameter along the driven paths, and the share of the path where the CVaR differs from the physics prior's by more than 0.05 traction or 2 degrees.\n\n");
+        s.push_str(&md_table(
+            &csv,
+            &[
+                "method",
+                "alpha",
+                "n_trials",
+                "weight_psi1_mean",
+                "weight_psi2_mean",
+                "weight_psi3_mean",
+                "weight_psi4_mean",
+                "frac_cvar_off_prior",
+            ],
+            &[
+                "method",
+                "alpha",
+                "trials",
+                "w psi1",
+                "w psi2",
+                "w roll",
+                "w pitch",
+                "off prior",
+            ],
+            |r| r[cw] != "nan",
+        )?);
+    }
     Ok(s)
 }
 

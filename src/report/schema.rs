@@ -62,10 +62,12 @@ pub enum Col {
     Evidence,
     /// An epoch count of the evidence phases (whole, finite).
     EvidenceEpochs,
+    /// Any finite number or `nan` (a quantity the row does not have).
+    FiniteOrNan,
 }
 
 /// `navigation/trials.csv`.
-pub const TRIALS: [(&str, Col); 18] = [
+pub const TRIALS: [(&str, Col); 32] = [
     ("method", Col::NavMethod),
     ("alpha", Col::Alpha),
     ("map", Col::Map),
@@ -84,10 +86,24 @@ pub const TRIALS: [(&str, Col); 18] = [
     ("goal_x_m", Col::Finite),
     ("goal_y_m", Col::Finite),
     ("model", Col::Text),
+    ("stuck_cause", Col::Text),
+    ("stuck_body_contact", Col::FractionOrNan),
+    ("stuck_wheel_spin_mps", Col::NonNegativeOrNan),
+    ("stuck_wheels_touching", Col::NonNegativeOrNan),
+    ("stuck_unevenness_m", Col::NonNegativeOrNan),
+    ("stuck_slope_deg", Col::NonNegativeOrNan),
+    ("stuck_face_deg", Col::FiniteOrNan),
+    ("stuck_vegetation_m", Col::NonNegativeOrNan),
+    ("stuck_since_s", Col::NonNegativeOrNan),
+    ("weight_psi1_mean", Col::FractionOrNan),
+    ("weight_psi2_mean", Col::FractionOrNan),
+    ("weight_psi3_mean", Col::FractionOrNan),
+    ("weight_psi4_mean", Col::FractionOrNan),
+    ("frac_cvar_off_prior", Col::FractionOrNan),
 ];
 
 /// `arena/trials.csv`.
-pub const ARENA_TRIALS: [(&str, Col); 14] = [
+pub const ARENA_TRIALS: [(&str, Col); 15] = [
     ("method", Col::NavMethod),
     ("trial", Col::ArenaTrial),
     ("map", Col::Map),
@@ -102,6 +118,7 @@ pub const ARENA_TRIALS: [(&str, Col); 14] = [
     ("max_pitch_deg", Col::Degrees),
     ("final_distance_m", Col::NonNegative),
     ("ood_fraction", Col::Fraction),
+    ("stuck_cause", Col::Text),
 ];
 
 /// `learning/runs.csv`: the sweep point, the errors, the evidence statistics (in

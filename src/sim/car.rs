@@ -42,6 +42,11 @@ pub struct CarState {
     pub contacts: u8,
     /// Current (rate-limited) bicycle steering angle.
     pub steer_rad: f64,
+    /// Whether the chassis box touches the ground (high-centred on a rock or a face).
+    pub body_contact: bool,
+    /// Mean over the four wheels of the wheel's spin relative to the chassis times its radius:
+    /// the ground speed the wheels would drive at without slip.
+    pub wheel_spin_mps: f64,
 }
 
 impl CarState {
@@ -362,6 +367,19 @@ impl Car {
                 contacts |= 1 << i;
             }
         }
+        let body_contact = rb.colliders().iter().any(|c| {
+            pw.narrow_phase
+                .contact_pair(*c, world.ground)
+                .is_some_and(|p| p.has_any_active_contact())
+        });
+        let wc = rb.angvel();
+        let wheel_spin_mps = self
+            .wheel_bodies
+            .iter()
+            .map(|h| (pw.bodies[*h].angvel() - wc).length() as f64)
+            .sum::<f64>()
+            / 4.0
+            * self.cfg.wheel_radius_m;
         CarState {
             pos_m: to_map(rb.translation()),
             rpy_rad: [roll, pitch, yaw],
@@ -370,6 +388,8 @@ impl Car {
             tilt_rad: (up.z as f64).clamp(-1.0, 1.0).acos(),
             contacts,
             steer_rad: self.steer_rad,
+            body_contact,
+            wheel_spin_mps,
         }
     }
 

@@ -78,6 +78,11 @@ pub struct StepLog {
     pub cmd_steer_rad: f32,
     /// Wheel contact bits.
     pub contacts: u8,
+    /// Whether the chassis touches the ground ([`CarState::body_contact`]; not stored in
+    /// trajectories).
+    pub body_contact: bool,
+    /// The wheels' spin speed ([`CarState::wheel_spin_mps`]; not stored in trajectories).
+    pub wheel_spin_mps: f32,
 }
 
 impl StepLog {
@@ -133,6 +138,8 @@ impl StepLog {
             cmd_speed_mps: cmd.speed_mps as f32,
             cmd_steer_rad: cmd.steer_rad as f32,
             contacts: s.contacts,
+            body_contact: s.body_contact,
+            wheel_spin_mps: s.wheel_spin_mps as f32,
         }
     }
 }

@@ -278,6 +278,11 @@ impl Container {
             .ok_or_else(|| Error::bad_input(path, format!("array '{name}' is missing")))
     }
 
+    /// Whether the container has an array `name`.
+    pub fn has(&self, name: &str) -> bool {
+        self.arrays.iter().any(|a| a.name == name)
+    }
+
     /// The f32 array `name`, checked to have `cols` columns (any number of rows if `rows` is None).
     pub fn f32s(
         &self,

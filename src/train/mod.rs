@@ -145,13 +145,11 @@ impl Prepared {
         }
     }
 
-    /// Prepares `d` with the scenario's bins and physics prior.
+    /// Prepares `d` with the scenario's bins and physics prior: training on the training maps'
+    /// ID samples, validation on the validation maps' ID samples, test on every test sample.
     pub fn new(d: &Dataset, bins: &ParamBins, phys: &PhysicsPrior) -> Prepared {
         use crate::config::Split;
-        let s = &d.samples;
-        let n = s.len();
-        let f = d.index.layout.len();
-        let b = bins.0[0].n;
+        let n = d.samples.len();
         let train: Vec<usize> = (0..n)
             .filter(|&i| d.split[i] == Split::Train && d.is_id(i))
             .collect();
@@ -159,6 +157,21 @@ impl Prepared {
             .filter(|&i| d.split[i] == Split::Val && d.is_id(i))
             .collect();
         let test: Vec<usize> = (0..n).filter(|&i| d.split[i] == Split::Test).collect();
+        Prepared::with_splits(d, bins, phys, [train, val, test])
+    }
+
+    /// Prepares `d` with the sample indices `[train, val, test]`; the features are normalised
+    /// with the statistics of `train`.
+    pub fn with_splits(
+        d: &Dataset,
+        bins: &ParamBins,
+        phys: &PhysicsPrior,
+        [train, val, test]: [Vec<usize>; 3],
+    ) -> Prepared {
+        let s = &d.samples;
+        let n = s.len();
+        let f = d.index.layout.len();
+        let b = bins.0[0].n;
         // Normalisation statistics from the training split only.
         let mut mean = vec![0.0f64; f];
         let mut sq = vec![0.0f64; f];
@@ -399,6 +412,10 @@ pub struct Prediction {
     pub log_q: Vec<f32>,
     /// Log evidence averaged over the four parameters, `[n]` (NaN for plain networks).
     pub log_evidence: Vec<f32>,
+    /// Log evidence per parameter, `[n, 4]`: ln n_k = ln q + ln N + ln s_k, clamped to +-30 as
+    /// the posterior clamps it (NaN for plain networks). The posterior weighs the network's
+    /// PMF by n_k / (n_k + n_prior) against the prior's.
+    pub log_n: Vec<f32>,
 }
 
 /// Samples per forward pass when evaluating without gradients. A sample's outputs do not
@@ -431,20 +448,24 @@ pub fn predict_in_chunks(t: &Trained, data: &Prepared, idx: &[usize], chunk: usi
                 t.method.evidential(),
                 t.method.evidence_scales(),
             );
-            let (mut log_q, mut log_ev) = (Vec::new(), Vec::new());
+            let (mut log_q, mut log_ev, mut log_n) = (Vec::new(), Vec::new(), Vec::new());
             if t.method.evidential() {
                 let lq = model::values(out.log_q.clone().expect("density"));
                 let ls = out.log_scale.clone().map(model::values);
                 for (i, &q) in lq.iter().enumerate() {
-                    let mean_scale = ls
-                        .as_ref()
-                        .map_or(0.0, |s| s[i * 4..i * 4 + 4].iter().sum::<f32>() / 4.0);
+                    let scale = |k: usize| ls.as_ref().map_or(0.0, |s| s[i * 4 + k]);
+                    let mean_scale = (0..4).map(scale).sum::<f32>() / 4.0;
                     log_ev.push((q as f64 + budget + mean_scale as f64).clamp(-30.0, 30.0) as f32);
+                    for k in 0..4 {
+                        let v = q as f64 + budget + scale(k) as f64;
+                        log_n.push(v.clamp(-30.0, 30.0) as f32);
+                    }
                 }
                 log_q = lq;
             } else {
                 log_q.extend(std::iter::repeat_n(f32::NAN, chunk.len()));
                 log_ev.extend(std::iter::repeat_n(f32::NAN, chunk.len()));
+                log_n.extend(std::iter::repeat_n(f32::NAN, 4 * chunk.len()));
             }
             let pmf = model::values(mean_of(method_posterior(
                 t.method,
@@ -456,6 +477,7 @@ pub fn predict_in_chunks(t: &Trained, data: &Prepared, idx: &[usize], chunk: usi
                 pmf,
                 log_q,
                 log_evidence: log_ev,
+                log_n,
             }
         })
         .collect();
@@ -463,11 +485,13 @@ pub fn predict_in_chunks(t: &Trained, data: &Prepared, idx: &[usize], chunk: usi
         pmf: Vec::with_capacity(idx.len() * 4 * data.n_bins),
         log_q: Vec::with_capacity(idx.len()),
         log_evidence: Vec::with_capacity(idx.len()),
+        log_n: Vec::with_capacity(idx.len() * 4),
     };
     for p in parts {
         all.pmf.extend(p.pmf);
         all.log_q.extend(p.log_q);
         all.log_evidence.extend(p.log_evidence);
+        all.log_n.extend(p.log_n);
     }
     all
 }

@@ -121,6 +121,7 @@ fn kind(c: Col, sc: &Scenario) -> Kind {
         Col::FractionOrNan => num_or_nan(0.0, 1.0),
         Col::Evidence => num_or_nan(f64::MIN, big),
         Col::EvidenceEpochs => int(0.0, big),
+        Col::FiniteOrNan => num_or_nan(f64::MIN, big),
     }
 }
 
