@@ -139,10 +139,30 @@ pub fn navigate(sc: &Scenario, threads: usize) -> Need {
     let n = &sc.navigation;
     let t = &sc.terrain;
     let maps = n.maps.min(t.n_test + sc.user_maps.len()) as f64;
-    let cells = (t.size_m / n.cell_m).ceil().powi(2);
-    // Per slot: four CVaR values per alpha, as many of the prior's (a source on the physics
-    // prior), four learned weights and the OOD flag.
-    let set = cells * n.n_yaw as f64 * (32.0 * n.alphas.len() as f64 + 17.0);
+    // An arena's maps have the arena's size, not the rock maps'.
+    let cells = match &sc.arena {
+        Some(a) => (a.size_x_m / n.cell_m).ceil() * (a.size_y_m / n.cell_m).ceil(),
+        None => (t.size_m / n.cell_m).ceil().powi(2),
+    };
+    // Per slot: four CVaR values per alpha and the OOD flag; an evidential model's maps also
+    // keep four learned weights, and one on the physics prior as many values of the prior's.
+    let a = n.alphas.len() as f64;
+    let per_slot: f64 = n
+        .methods
+        .iter()
+        .map(|m| {
+            let learned = crate::method::Method::parse(m.strip_suffix("+avoid").unwrap_or(m));
+            let extra = learned.filter(|l| l.evidential()).map_or(0.0, |l| {
+                16.0 + if l.prior() == crate::method::PriorKind::Physics {
+                    16.0 * a
+                } else {
+                    0.0
+                }
+            });
+            16.0 * a + 1.0 + extra
+        })
+        .sum();
+    let sets = cells * n.n_yaw as f64 * per_slot;
     let sources = n.methods.len() as f64;
     let steps = (n.horizon_s / n.dt_s).ceil();
     // Controls, noise, states and costs of every rollout, twice (warm start and scratch).
@@ -160,12 +180,12 @@ pub fn navigate(sc: &Scenario, threads: usize) -> Need {
     let build = poses * ((2.0 * f + N_PRIOR_INPUTS as f64 + 12.0 * b + 4.0) * F32 + 8.0);
     let builds = workers.min(sources * maps);
     Need {
-        memory: sources * maps * set
+        memory: maps * sets
             + maps * map_nodes * 9.0
             + builds * build
             + workers * (mppi + map_nodes * 4.0 * F32 + 4096.0 * 1024.0 * F32),
         // A log row: 22 floats in the trial file and about 200 characters in its CSV.
-        disk: sources * maps * set + trials * log_rows * 300.0,
+        disk: maps * sets + trials * log_rows * 300.0,
     }
 }
 
@@ -275,8 +295,8 @@ mod tests {
     }
 
     /// The estimates docs/reliability.md quotes for this map, at 1 and 2 threads.
-    const DOC_GB_1_THREAD: f64 = 15.4;
-    const DOC_GB_2_THREADS: f64 = 29.7;
+    const DOC_GB_1_THREAD: f64 = 15.0;
+    const DOC_GB_2_THREADS: f64 = 29.3;
 
     /// A 409.6 m map at 0.1 m on the smoke settings is refused on a 24 GB machine at 2 threads
     /// (measured against real peaks in `tests/reliability.rs`).

@@ -251,6 +251,7 @@ pub fn navigate<'py>(
                 pair: pair_pts,
                 avoid,
                 model_key: method,
+                layout: &FeatureLayout::new(&sc.dataset, &sc.vehicle),
             };
             let r = run_trial(&Drive::of(&sc), &task, 0).0;
             // An interrupted trial ended early: not a result.
@@ -259,7 +260,8 @@ pub fn navigate<'py>(
         },
     )?;
     let rows: Vec<f32> = r.log.iter().flat_map(|s| s.values()).collect();
-    let log = Array2::from_shape_vec((r.log.len(), 10), rows).map_err(shape_err)?;
+    let cols = pietra::plan::PlanStep::COLUMNS.len();
+    let log = Array2::from_shape_vec((r.log.len(), cols), rows).map_err(shape_err)?;
     let d = PyDict::new(py);
     d.set_item("end", r.end.name())?;
     d.set_item("success", r.success())?;

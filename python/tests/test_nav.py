@@ -65,7 +65,9 @@ def test_navigate_is_the_stages_trial_for_every_method(nav_run: pathlib.Path) ->
                         "ood_fraction"):
                 assert same_as_printed(r[col], row[col]), (method, col)
             assert r["log"].shape == log.shape
-            assert np.array_equal(np.round(r["log"].astype(np.float64), 4), log), method
+            # NaN where the source has no weights or no prior values, in both.
+            got = np.round(r["log"].astype(np.float64), 4)
+            assert np.array_equal(got, log, equal_nan=True), method
 
 
 def test_cvar_maps_are_the_stages(nav_run: pathlib.Path) -> None:

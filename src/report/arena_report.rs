@@ -237,6 +237,7 @@ pub fn summary_from_csv(dir: &Path, order: &[String]) -> Result<String> {
         "share_floor",
         "n_success",
         "n_non_finite",
+        "reference",
     ]);
     let mut series: Vec<NavSeries> = Vec::new();
     let mut text = String::new();
@@ -267,6 +268,7 @@ pub fn summary_from_csv(dir: &Path, order: &[String]) -> Result<String> {
             f(share("floor"), 4),
             count("success").to_string(),
             count("non_finite").to_string(),
+            u8::from(crate::method::is_reference(m)).to_string(),
         ]);
         series.push((m.clone(), vec![(0.5, rate, tm, ts)]));
         text.push_str(&format!(
