@@ -99,11 +99,12 @@ def test_sigint_stops_a_smoke_run_mid_navigation_and_the_rerun_equals_an_uninter
     smoke_reference: pathlib.Path, tmp_path: pathlib.Path
 ) -> None:
     out = tmp_path / "run"
-    delay, msg = _interrupt(["run", "run", SMOKE, str(out)], lambda ph, d, t: ph == "trials" and d >= 1 and t == 6)
+    delay, msg = _interrupt(["run", "run", SMOKE, str(out)], lambda ph, d, t: ph == "trials" and d >= 1 and t == 8)
     assert "stopped" in msg and "resume" in msg, msg
     _no_half_files(out)
     done = list((out / "navigation" / "trials").glob("*"))
-    assert 0 < len(done) < 6 * 2, f"{len(done)} trial files: the stop was not mid-stage"
+    # Eight trials (the six methods and the two references), a file and its sidecar or not.
+    assert 0 < len(done) < 8 * 2, f"{len(done)} trial files: the stop was not mid-stage"
     r = pietra.run("run", SMOKE, out)
     for f in ("learning/runs.csv", "navigation/trials.csv", "navigation/summary.csv"):
         assert (out / f).read_bytes() == (smoke_reference / f).read_bytes(), f
