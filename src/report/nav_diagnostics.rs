@@ -14,7 +14,7 @@ use std::collections::BTreeMap;
 use std::path::Path;
 
 use super::learning_report::auroc;
-use super::table::{Table, f};
+use super::table::{Table, f, mean_std};
 use crate::error::Result;
 use crate::method::file_stem;
 use crate::navigate::stuck::{CAUSES, StuckCause};
@@ -99,11 +99,7 @@ fn causes_table(stuck: &BTreeMap<&str, Vec<(String, Stuck)>>, order: &[String]) 
             let mut row = vec![m.clone(), cause.to_string(), of.len().to_string()];
             for k in 0..7 {
                 let v: Vec<f64> = of.iter().map(|s| s.values[k]).collect();
-                let mean = match v.is_empty() {
-                    true => f64::NAN,
-                    false => v.iter().sum::<f64>() / v.len() as f64,
-                };
-                row.push(f(mean, 3));
+                row.push(f(mean_std(&v).0, 3));
             }
             t.row(row);
         }
@@ -191,13 +187,9 @@ fn auroc_table(
         for k in 0..4 {
             let neg_k = pick(&neg[k]);
             let score: Vec<f32> = pos[k].iter().chain(&neg_k).copied().collect();
-            // `auroc` ranks the positives' scores above the negatives'.
+            // `auroc` ranks the positives' scores above the negatives' (NaN without both).
             let label: Vec<bool> = (0..score.len()).map(|i| i < pos[k].len()).collect();
-            let a = match pos[k].is_empty() || neg_k.is_empty() {
-                true => f64::NAN,
-                false => auroc(&score, &label),
-            };
-            row.push(f(a, 4));
+            row.push(f(auroc(&score, &label), 4));
         }
         t.row(row);
     }
@@ -249,11 +241,7 @@ pub fn handover_table(trials: &CsvFile, order: &[String]) -> Result<Table> {
                     .into_iter()
                     .filter(|x| x.is_finite())
                     .collect();
-                let mean = match v.is_empty() {
-                    true => f64::NAN,
-                    false => v.iter().sum::<f64>() / v.len() as f64,
-                };
-                row.push(f(mean, 4));
+                row.push(f(mean_std(&v).0, 4));
             }
             t.row(row);
         }

@@ -115,10 +115,7 @@ fn handover_cells(r: &TrialResult) -> Vec<String> {
             .map(|s| s.weight[k] as f64)
             .filter(|w| w.is_finite())
             .collect();
-        match w.is_empty() {
-            true => f64::NAN,
-            false => w.iter().sum::<f64>() / w.len() as f64,
-        }
+        mean_std(&w).0
     };
     let mut v: Vec<String> = (0..4).map(|k| f(mean(k), 4)).collect();
     let on: Vec<bool> = r

@@ -201,18 +201,21 @@ pub fn write_power(dir: &Path, csv: &CsvFile, order: &[String]) -> Result<()> {
     Ok(())
 }
 
+/// The columns of `navigation/headroom.csv`.
+pub const HEADROOM_COLUMNS: [&str; 7] = [
+    "alpha",
+    "oracle_success_rate",
+    "floor_success_rate",
+    "best_prior",
+    "best_prior_success_rate",
+    "ceiling_minus_floor_points",
+    "ceiling_minus_best_prior_points",
+];
+
 /// Per alpha: the oracle's, the floor's and the best prior's success rates and the headroom in
 /// success points (100 x the difference of rates).
 fn headroom(o: &Outcomes, names: &BTreeSet<&str>) -> Table {
-    let mut t = Table::new(&[
-        "alpha",
-        "oracle_success_rate",
-        "floor_success_rate",
-        "best_prior",
-        "best_prior_success_rate",
-        "ceiling_minus_floor_points",
-        "ceiling_minus_best_prior_points",
-    ]);
+    let mut t = Table::new(&HEADROOM_COLUMNS);
     for a in &o.alphas {
         let rate = |m: &str| o.rate(m, a).unwrap_or(f64::NAN);
         let (ceil, floor) = (rate("Oracle"), rate("Terrain-blind"));

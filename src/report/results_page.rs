@@ -263,15 +263,7 @@ fn power_section(dir: &Path) -> Result<String> {
         s.push_str("\n### Headroom\n\n`navigation/headroom.csv`: success rates of the ceiling (Oracle), the floor (Terrain-blind) and the best prior, and the differences in success points.\n\n");
         s.push_str(&md_table(
             &CsvFile::read(&headroom)?,
-            &[
-                "alpha",
-                "oracle_success_rate",
-                "floor_success_rate",
-                "best_prior",
-                "best_prior_success_rate",
-                "ceiling_minus_floor_points",
-                "ceiling_minus_best_prior_points",
-            ],
+            &super::paired::HEADROOM_COLUMNS,
             &[
                 "alpha",
                 "oracle",
