@@ -5,13 +5,13 @@
 //! ones gathered in a [`Drive`].
 
 use crate::config::{
-    ArenaConfig, ModelConfig, NavigationConfig, RecordSpec, Scenario, SimConfig, Split,
-    TrialConfig, VehicleConfig, fnv1a64, user_nav_method,
+    ArenaConfig, CostToGoKind, ModelConfig, NavigationConfig, RecordSpec, Scenario, SimConfig,
+    Split, TrialConfig, VehicleConfig, fnv1a64, user_nav_method,
 };
 use crate::dataset::N_PRIOR_INPUTS;
 use crate::dataset::{Dataset, FeatureLayout, extract_patch};
 use crate::error::{Result, Setting};
-use crate::plan::{CvarMap, Mppi, MppiConfig, MppiDriver, PlanTrace};
+use crate::plan::{CostToGo, CvarMap, Mppi, MppiConfig, MppiDriver, PlanTrace};
 use crate::prior::PhysicsPrior;
 use crate::rng::{self, Stage};
 use crate::sim::run_episode;
@@ -360,7 +360,20 @@ pub fn run_trial(drive: &Drive, task: &TrialTask, trace: usize) -> (TrialResult,
         (trial.map_id as u64) << 32 | trial.pair as u64,
     );
     let goal = [pair.goal[0] as f32, pair.goal[1] as f32];
-    let mut driver = MppiDriver::new(Mppi::new(cfg, seed), cmap, goal, 1.0 / n.replan_hz)
+    let mppi = match n.cost_to_go {
+        CostToGoKind::Straight => Mppi::new(cfg, seed),
+        CostToGoKind::Grid => {
+            let f = CostToGo::grid(
+                cmap,
+                goal,
+                cfg.roll_max_rad,
+                cfg.pitch_max_rad,
+                cfg.bounds_margin_m,
+            );
+            Mppi::new(cfg, seed).with_cost_to_go(f)
+        }
+    };
+    let mut driver = MppiDriver::new(mppi, cmap, goal, 1.0 / n.replan_hz)
         .with_attitude_limits(
             n.attitude_limit_deg.to_radians(),
             n.pitch_limit_deg().to_radians(),

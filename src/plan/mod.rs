@@ -6,11 +6,13 @@
 //! The closed-loop benchmark that drives the simulated car with these is `navigate`.
 
 mod build;
+mod cost_to_go;
 mod cvar_map;
 mod driver;
 mod mppi;
 
 pub use build::{MapGrid, MapInputs, MapModel, cvar_maps, map_inputs, maps_from_pmfs};
+pub use cost_to_go::CostToGo;
 pub use cvar_map::CvarMap;
 pub use driver::{MppiDriver, PlanStep, PlanTrace};
 pub use mppi::{Mppi, MppiConfig};

@@ -7,6 +7,7 @@
 use rand::SeedableRng;
 use rand_distr::{Distribution, StandardNormal};
 
+use super::cost_to_go::CostToGo;
 use super::cvar_map::{CvarMap, Lookup};
 use crate::rng::Rng;
 
@@ -121,6 +122,8 @@ pub struct Mppi {
     /// Weighted perturbation sum per step (f64).
     update: Vec<[f64; 2]>,
     rng: Rng,
+    /// The cost-to-go field (None: the straight-line distance).
+    field: Option<CostToGo>,
 }
 
 impl Mppi {
@@ -141,6 +144,24 @@ impl Mppi {
             costs,
             update,
             rng: Rng::seed_from_u64(seed),
+            field: None,
+        }
+    }
+
+    /// Plans with the cost-to-go `field` (metres at full speed, towards this solver's goal)
+    /// in place of the straight-line distance: in the distance term, the terminal cost and the
+    /// violation's cost.
+    pub fn with_cost_to_go(mut self, field: CostToGo) -> Self {
+        self.field = Some(field);
+        self
+    }
+
+    /// The remaining distance at `(x, y)`, `d` from the goal: `d`, or the field's value.
+    #[inline(always)]
+    fn togo(&self, x: f32, y: f32, d: f32) -> f32 {
+        match &self.field {
+            None => d,
+            Some(f) => f.at(x, y),
         }
     }
 
@@ -213,10 +234,13 @@ impl Mppi {
         let nom = &self.nominal;
         let eps = &self.eps[k0 * h..(k0 + L) * h];
         for t in 0..h {
-            let mut d2 = [0.0f32; L];
+            let (mut d2, mut g) = ([0.0f32; L], [0.0f32; L]);
             for l in 0..L {
                 let (dx, dy) = (x[l] - goal[0], y[l] - goal[1]);
                 d2[l] = dx * dx + dy * dy;
+            }
+            for l in 0..L {
+                g[l] = self.togo(x[l], y[l], d2[l].sqrt());
             }
             // Branches and gathers, lane by lane; `act` marks the lanes that step on.
             let mut act = [false; L];
@@ -232,12 +256,12 @@ impl Mppi {
                 }
                 let look = if t == 0 { &k.on_map } else { &k.look };
                 let Some(i) = look.index(x[l], y[l], th[l]) else {
-                    (out[l], done[l]) = (cost[l] + self.violation(t, d2[l].sqrt()), true);
+                    (out[l], done[l]) = (cost[l] + self.violation(t, g[l]), true);
                     continue;
                 };
                 let [a, b, roll, pitch] = map.at(i);
                 if t > 0 && (roll > c.roll_max_rad || pitch > c.pitch_max_rad) {
-                    (out[l], done[l]) = (cost[l] + self.violation(t, d2[l].sqrt()), true);
+                    (out[l], done[l]) = (cost[l] + self.violation(t, g[l]), true);
                     continue;
                 }
                 let e = eps[l * h + t];
@@ -274,7 +298,7 @@ impl Mppi {
                 let dist = c.dt_s * p1[l] * v[l];
                 let nsn = sn[l] * cd[l] + cs[l] * sd[l];
                 let ncs = cs[l] * cd[l] - sn[l] * sd[l];
-                let step = cost[l] + (k.step_cost + k.dist_cost * d2[l].sqrt());
+                let step = cost[l] + (k.step_cost + k.dist_cost * g[l]);
                 let step = if ood[l] { step + k.ood_cost } else { step };
                 if act[l] {
                     x[l] += dist * cs[l];
@@ -315,12 +339,13 @@ impl Mppi {
         } else {
             k.look.index(s.x, s.y, s.th)
         };
+        let g = self.togo(s.x, s.y, d2.sqrt());
         let Some(i) = slot else {
-            return Some((s.cost + self.violation(t, d2.sqrt()), false));
+            return Some((s.cost + self.violation(t, g), false));
         };
         let [p1, p2, roll, pitch] = map.at(i);
         if t > 0 && (roll > c.roll_max_rad || pitch > c.pitch_max_rad) {
-            return Some((s.cost + self.violation(t, d2.sqrt()), false));
+            return Some((s.cost + self.violation(t, g), false));
         }
         let [v, delta] = u(t);
         // eq. bicycle with psi1, psi2 replaced by their left-tail CVaR.
@@ -331,25 +356,27 @@ impl Mppi {
         s.th += dth;
         let (sd, cd) = sin_cos_small(dth);
         (s.sn, s.cs) = (s.sn * cd + s.cs * sd, s.cs * cd - s.sn * sd);
-        s.cost += k.step_cost + k.dist_cost * d2.sqrt();
+        s.cost += k.step_cost + k.dist_cost * g;
         if map.ood[i] != 0 {
             s.cost += k.ood_cost;
         }
         None
     }
 
-    /// Cost-to-go at the end of the horizon: the remaining distance at full speed.
+    /// Cost-to-go at the end of the horizon: the remaining distance (straight or the field's)
+    /// at full speed.
     #[inline(always)]
     fn cost_to_go(&self, x: f32, y: f32, goal: [f32; 2]) -> f32 {
         let d = (x - goal[0]).hypot(y - goal[1]);
         if d <= self.cfg.goal_radius_m {
             0.0
         } else {
-            d / self.cfg.v_max
+            self.togo(x, y, d) / self.cfg.v_max
         }
     }
 
-    /// Cost of a rollout that breaks a constraint at step `t`, `d` from the goal: it stops
+    /// Cost of a rollout that breaks a constraint at step `t`, `d` from the goal (straight or
+    /// the field's): it stops
     /// there for the rest of the horizon (time and distance terms), still owes the cost-to-go,
     /// and pays `violation_cost` scaled by the share of the horizon left. So a feasible rollout
     /// beats any violating one, a later violation beats an earlier one, and among violating
@@ -592,7 +619,23 @@ mod tests {
         seed: u64,
         max_s: f32,
     ) -> (Vec<[f32; 3]>, bool) {
-        let mut m = Mppi::new(MppiConfig::default(), seed);
+        drive_with(
+            Mppi::new(MppiConfig::default(), seed),
+            map,
+            start,
+            goal,
+            max_s,
+        )
+    }
+
+    /// [`drive`] with the solver `m`.
+    fn drive_with(
+        mut m: Mppi,
+        map: &CvarMap,
+        start: [f32; 3],
+        goal: [f32; 2],
+        max_s: f32,
+    ) -> (Vec<[f32; 3]>, bool) {
         let c = m.config().clone();
         let mut s = start;
         let mut path = vec![s];
@@ -653,6 +696,33 @@ mod tests {
     }
 
     #[test]
+    fn the_grid_cost_to_go_goes_around_a_disc_dead_ahead_where_the_straight_line_stops() {
+        let mut map = CvarMap::uniform(100, 100, 0.5, 13, [1.0, 1.0, 0.05, 0.05]);
+        let (cx, cy, r) = (25.0f32, 25.0f32, 6.0f32);
+        for iy in 0..100 {
+            for ix in 0..100 {
+                let (x, y) = ((ix as f32 + 0.5) * 0.5, (iy as f32 + 0.5) * 0.5);
+                if (x - cx).hypot(y - cy) < r {
+                    map.set_cell(ix, iy, [1.0, 1.0, 40f32.to_radians(), 0.05]);
+                }
+            }
+        }
+        let (start, goal) = ([8.0f32, 25.0, 0.0], [42.0f32, 25.0]);
+        let (_, straight_ok) = drive(&map, start, goal, 2, 120.0);
+        assert!(!straight_ok, "the straight line's local minimum is gone");
+        let c = MppiConfig::default();
+        let field = CostToGo::grid(&map, goal, c.roll_max_rad, c.pitch_max_rad, 0.0);
+        let m = Mppi::new(c, 2).with_cost_to_go(field);
+        let (path, ok) = drive_with(m, &map, start, goal, 120.0);
+        assert!(ok, "did not reach the goal; ended at {:?}", path.last());
+        let closest = path
+            .iter()
+            .map(|s| (s[0] - cx).hypot(s[1] - cy))
+            .fold(f32::INFINITY, f32::min);
+        assert!(closest >= r - 0.25, "entered the disc ({closest} m)");
+    }
+
+    #[test]
     fn the_plan_never_takes_an_infeasible_route_when_a_feasible_one_exists() {
         // A wall of high pitch across the map except a gap: the optimised nominal plan must be
         // feasible under the solver's own rules.
@@ -707,6 +777,11 @@ mod tests {
 
     #[test]
     fn lockstep_rollouts_cost_exactly_what_single_rollouts_cost() {
+        lockstep_matches_single(false);
+        lockstep_matches_single(true);
+    }
+
+    fn lockstep_matches_single(with_field: bool) {
         let mut map = CvarMap::uniform(60, 60, 0.5, 13, [0.8, 0.9, 0.1, 0.1]);
         for iy in 20..40 {
             for ix in 25..30 {
@@ -723,8 +798,12 @@ mod tests {
             bounds_margin_m: 1.0,
             ..MppiConfig::default()
         };
-        let mut m = Mppi::new(cfg, 11);
         let (state, goal) = ([5.0f32, 14.0, 0.2], [25.0f32, 16.0]);
+        let field = CostToGo::grid(&map, goal, cfg.roll_max_rad, cfg.pitch_max_rad, 1.0);
+        let mut m = Mppi::new(cfg, 11);
+        if with_field {
+            m = m.with_cost_to_go(field);
+        }
         for _ in 0..3 {
             m.solve(&map, state, goal);
         }
