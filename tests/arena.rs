@@ -332,12 +332,13 @@ fn the_arena_suite_runs_end_to_end_and_report_redraws_its_summary() {
     assert_eq!(o.status.code(), Some(2), "{err}");
     assert!(err.contains("trials are missing"), "{err}");
     // Impossible values are refused as in navigation/trials.csv, against the scenario.
-    let stuck = row_where(&trials, "success", "0");
-    let ended = set_cell(&trials, stuck, "success", "1");
+    // A successful trial's row (the smoke arena's trials may all succeed).
+    let stuck = row_where(&trials, "success", "1");
+    let failed = set_cell(&trials, stuck, "success", "0");
     let last = rows.len().to_string();
     let cases = [
         (
-            set_cell(&ended, stuck, "end", "success"),
+            set_cell(&trials, stuck, "time_to_goal_s", "nan"),
             "a success needs a time to goal",
         ),
         (
@@ -362,7 +363,7 @@ fn the_arena_suite_runs_end_to_end_and_report_redraws_its_summary() {
         ),
         (set_cell(&trials, stuck, "trial", &last), "column 'trial'"),
         (
-            set_cell(&trials, stuck, "time_to_goal_s", "3.5"),
+            set_cell(&failed, stuck, "end", "stuck"),
             "for a failed trial",
         ),
     ];

@@ -802,10 +802,22 @@ fn in_the_arena_a_model_without_evidence_drives_as_the_physics_prior() {
             .collect()
     };
     assert_eq!(of("None").len(), 2);
-    // The posterior is the prior to the last bit, and nothing is below the lowest training
-    // evidence: both plan exactly as the physics prior does.
-    assert_eq!(of("None"), of("Physics prior"), "{trials}");
-    assert_eq!(of("None+avoid"), of("Physics prior"), "{trials}");
+    // Nothing is below the lowest training evidence: avoidance changes nothing.
+    assert_eq!(of("None+avoid"), of("None"), "{trials}");
+    // The posterior is the prior (to float rounding: tract's against burn's arithmetic).
+    // The cost-to-go sums the whole map, so rounding anywhere reaches the path: the same
+    // ending and route, times and lengths within 2 %.
+    let cols = |l: &str| l.split(',').map(String::from).collect::<Vec<_>>();
+    for (a, b) in of("None").iter().zip(of("Physics prior")) {
+        let (a, b) = (cols(a), cols(&b));
+        // trial,map,bush_height_m,bush_cover,success,end,time_to_goal_s,path_length_m,route
+        assert_eq!(a[..6], b[..6], "{trials}");
+        assert_eq!(a[8], b[8], "route: {trials}");
+        for k in [6, 7] {
+            let (x, y): (f64, f64) = (a[k].parse().unwrap(), b[k].parse().unwrap());
+            assert!((x - y).abs() <= 0.02 * y.abs().max(1.0), "{trials}");
+        }
+    }
     let summary = std::fs::read_to_string(out.join("arena/summary.csv")).unwrap();
     assert!(
         summary.contains("\nNone,") && summary.contains("\nNone+avoid,"),

@@ -498,10 +498,7 @@ fn at_the_arenas_density_and_friction_vegetation_slows_the_rc_car_the_taller_and
     let a = sc.arena.as_mut().unwrap();
     a.calibration.heights_m = heights.to_vec();
     let a = a.clone();
-    let rig = pietra::dataset::Rig {
-        arena: &a,
-        ..pietra::dataset::Rig::of(&sc).unwrap()
-    };
+    let rig = pietra::dataset::Rig::of(&sc).unwrap();
     let rows = pietra::dataset::vegetation_drives(&rig);
     for v in pietra::dataset::command_speeds(&a) {
         let psi: Vec<f64> = rows

@@ -58,7 +58,7 @@ fn fit_none_with_the_plateau_warm_up_reproduces_the_smoke_outputs_made_before_th
             .replace("[terrain]\n", "[terrain]\ntest_scale = 1.5\n")
             .replace(
                 "[navigation]\n",
-                "[navigation]\nmethods = [\"PIETRA\", \"PIETRA+avoid\", \"EVORA\", \"PI\", \"Vanilla\", \"Physics prior\"]\n",
+                "[navigation]\ncost_to_go = \"straight\"\nmethods = [\"PIETRA\", \"PIETRA+avoid\", \"EVORA\", \"PI\", \"Vanilla\", \"Physics prior\"]\n",
             )
             + "\n[prior]\nfit = \"none\"\n"
     });
@@ -307,6 +307,14 @@ fn bad_prior_settings_exit_2_naming_the_key_and_write_nothing() {
         ("s_max_grid_deg = []", "prior.s_max_grid_deg"),
         ("s_max_grid_deg = [-5.0, 10.0]", "prior.s_max_grid_deg[0]"),
         ("h_max_grid_m = [0.0]", "prior.h_max_grid_m[0]"),
+        (
+            "fit = \"validated\"\n[prior.calibration]\nslopes_deg = []",
+            "prior.calibration.slopes_deg",
+        ),
+        (
+            "fit = \"calibration\"\n[prior.calibration]\nduration_s = 0.5",
+            "prior.calibration.duration_s",
+        ),
     ]
     .into_iter()
     .enumerate()
@@ -447,4 +455,103 @@ fn report_checks_prior_errors_and_the_fits_counts_before_it_writes_anything() {
             "case {i}: {written:?} written before the check"
         );
     }
+}
+
+/// The rows of a CSV as maps from column name to value.
+fn rows_of(path: &Path) -> Vec<BTreeMap<String, String>> {
+    let text = std::fs::read_to_string(path).unwrap();
+    let mut lines = text.lines();
+    let head: Vec<String> = lines.next().unwrap().split(',').map(String::from).collect();
+    lines
+        .map(|l| {
+            head.iter()
+                .cloned()
+                .zip(l.split(',').map(String::from))
+                .collect()
+        })
+        .collect()
+}
+
+#[test]
+fn a_validated_prior_keeps_the_fit_with_the_lower_validation_ood_error() {
+    let t = tempfile::tempdir().unwrap();
+    let sc = smoke_variant(t.path(), "validated", |s| {
+        s + "\n[prior]\nfit = \"validated\"\n[prior.calibration]\nslopes_deg = [0.0, 10.0, 20.0, 30.0, 40.0]\n"
+    });
+    let out = t.path().join("out");
+    let o = out.to_str().unwrap();
+    ok(&run(&["generate", "--scenario", &sc, "--out", o]));
+    // The rock-map car's ramp drive: every slope once, progress falling to nothing on the
+    // steepest ramp (the car climbs about 28 degrees; docs/learning.md).
+    let ramps = rows_of(&out.join("dataset/slope_calibration.csv"));
+    let slopes: Vec<&str> = ramps.iter().map(|r| r["slope_deg"].as_str()).collect();
+    assert_eq!(slopes, ["0", "10", "20", "30", "40"]);
+    let psi1: Vec<f64> = ramps.iter().map(|r| r["psi1"].parse().unwrap()).collect();
+    assert!(psi1[0] > 0.9 && psi1[4] < 0.1, "{psi1:?}");
+    ok(&run(&["learn", "--scenario", &sc, "--out", o]));
+    let l = out.join("learning");
+    let cands = rows_of(&l.join("prior_source.csv"));
+    assert_eq!(cands.len(), 2);
+    assert_eq!(
+        (cands[0]["source"].as_str(), cands[1]["source"].as_str()),
+        ("train", "calibration")
+    );
+    let score = |r: &BTreeMap<String, String>| r["val_ood_mean"].parse::<f64>().unwrap();
+    let want = usize::from(score(&cands[1]) < score(&cands[0]));
+    for (k, c) in cands.iter().enumerate() {
+        assert_eq!(c["chosen"], if k == want { "1" } else { "0" }, "{cands:?}");
+        let mean = 0.5
+            * (c["val_ood_psi1"].parse::<f64>().unwrap()
+                + c["val_ood_psi2"].parse::<f64>().unwrap());
+        assert!((mean - score(c)).abs() < 2e-6, "{c:?}");
+    }
+    // The chosen candidate is the prior every table names, fitted on its own rows.
+    let chosen = &cands[want];
+    let fit = rows_of(&l.join("prior_fit.csv"));
+    assert!(fit.iter().all(|r| r["source"] == chosen["source"]));
+    let n_ramps = ramps.len().to_string();
+    if chosen["source"] == "calibration" {
+        assert!(fit.iter().all(|r| r["n_rows"] == n_ramps));
+    }
+    let priors = rows_of(&l.join("priors.csv"));
+    let phys = priors
+        .iter()
+        .find(|r| r["method"] == "Physics prior")
+        .unwrap();
+    for k in ["s_max_linear_deg", "s_max_angular_deg"] {
+        assert_eq!(phys[k], chosen[k], "{k}");
+    }
+    // prior_errors.csv has both candidates, and the chosen one's errors are the fitted prior's.
+    let errs = rows_of(&l.join("prior_errors.csv"));
+    let pick = |p: &str| -> Vec<String> {
+        errs.iter()
+            .filter(|r| r["prior"] == p)
+            .map(|r| format!("{}/{}/{}", r["split"], r["subset"], r["mean"]))
+            .collect()
+    };
+    let name = format!("candidate_{}", chosen["source"]);
+    assert_eq!(pick(&name), pick("fitted"));
+    assert_eq!(pick("candidate_train").len(), 9);
+    assert_eq!(pick("candidate_calibration").len(), 9);
+    ok(&run(&["report", "--scenario", &sc, "--out", o]));
+    assert!(out.join("dataset/vehicle_calibration.png").exists());
+    // Other calibration settings than the dataset's: learn refuses to fit to the old drive.
+    let other = smoke_variant(t.path(), "validated_other", |s| {
+        s + "\n[prior]\nfit = \"validated\"\n[prior.calibration]\nslopes_deg = [0.0, 20.0]\n"
+    });
+    expect_exit_2(
+        &run(&["learn", "--scenario", &other, "--out", o]),
+        "prior.calibration",
+    );
+    // A calibration fit alone: both slope limits from the ramp rows.
+    let cal = smoke_variant(t.path(), "calibrated", |s| {
+        s + "\n[prior]\nfit = \"calibration\"\n[prior.calibration]\nslopes_deg = [0.0, 10.0, 20.0, 30.0, 40.0]\n"
+    });
+    ok(&run(&["learn", "--scenario", &cal, "--out", o]));
+    let fit = rows_of(&l.join("prior_fit.csv"));
+    assert!(
+        fit.iter()
+            .all(|r| r["source"] == "calibration" && r["n_rows"] == n_ramps)
+    );
+    assert!(!l.join("prior_source.csv").exists());
 }

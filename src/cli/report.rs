@@ -32,9 +32,11 @@ pub(super) fn run_report(sc: &Scenario, out: &Path) -> Result<()> {
         report::validate::dataset_csvs(sc, &out.join("dataset"))?;
     }
     // The calibration drive before the learning tables (the prior's fit counts its rows).
-    let calibrated = sc.arena.is_some() && out.join("arena/vehicle_calibration.csv").exists();
+    let cal_dir = report::prior_report::calibration_dir(sc, out);
+    let calibrated = (sc.arena.is_some() || sc.prior.needs_calibration())
+        && cal_dir.join("vehicle_calibration.csv").exists();
     if calibrated {
-        report::validate::calibration_csvs(sc, &out.join("arena"))?;
+        report::validate::calibration_csvs(sc, &cal_dir)?;
     }
     if out.join("learning/runs.csv").exists() {
         let dir = out.join("learning");
@@ -83,8 +85,12 @@ pub(super) fn run_report(sc: &Scenario, out: &Path) -> Result<()> {
         done.extend(["navigation/summary.csv", "navigation/navigation.png"]);
     }
     if calibrated {
-        report::prior_report::calibration_figure_from_csv(&out.join("arena"))?;
-        done.push("arena/vehicle_calibration.png");
+        report::prior_report::calibration_figure_from_csv(&cal_dir)?;
+        done.push(if sc.arena.is_some() {
+            "arena/vehicle_calibration.png"
+        } else {
+            "dataset/vehicle_calibration.png"
+        });
     }
     if out.join("arena/trials.csv").exists() {
         report::arena_report::summary_from_csv(&out.join("arena"), &sc.known_nav_methods())?;

@@ -38,7 +38,10 @@ pub(super) fn run_generate(
     let bins = ParamBins::from_config(&sc.dataset);
     let rep = report::write_dataset_report(out, d, &bins)?;
     if let Some(cal) = &d.calibration {
-        report::prior_report::write_calibration(&out.join("arena"), cal)?;
+        report::prior_report::write_calibration(
+            &report::prior_report::calibration_dir(sc, out),
+            cal,
+        )?;
     }
     let rerun_file = rerun
         .map(Path::to_path_buf)

@@ -3,7 +3,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::{Check, bounds};
+use super::{CalibrationConfig, Check, bounds};
 use crate::error::Result;
 
 /// `[dataset]`: turning trajectories into samples (MATH.md: bins, targets, ID/OOD).
@@ -70,8 +70,15 @@ pub struct PriorConfig {
     pub h_max_m: f64,
     /// Weight of the uniform PMF mixed into the prior (eq. phys_prior_with_uniform_baseline).
     pub w_unif: f64,
-    /// How the limits are set: "train" (fitted, see above) or "none" (the values above).
+    /// How the limits are set: "train" (fitted, see above), "calibration" (rock maps: the two
+    /// slope limits fitted to a ramp calibration drive, `[prior.calibration]`), "validated"
+    /// (rock maps: both fits, the one with the lower error on the validation split's OOD
+    /// samples kept) or "none" (the values above).
     pub fit: String,
+    /// The rock-map car's ramp calibration drive for `fit = "calibration"` or `"validated"`
+    /// (`dataset::calibration`; its vegetation heights are unused: rock maps have none).
+    #[serde(skip_serializing_if = "CalibrationConfig::is_default")]
+    pub calibration: CalibrationConfig,
     /// The grid of slope limits the fit searches (degrees, each in (0, 90]; default 1 to 90 in
     /// steps of 1: 90 means traction reaches zero only on a vertical face).
     pub s_max_grid_deg: Vec<f64>,
@@ -88,6 +95,7 @@ impl Default for PriorConfig {
             h_max_m: 0.2,
             w_unif: 0.2,
             fit: "train".into(),
+            calibration: CalibrationConfig::default(),
             s_max_grid_deg: (1..=90).map(f64::from).collect(),
             h_max_grid_m: (1..=100).map(|i| f64::from(i) / 100.0).collect(),
         }
@@ -124,9 +132,15 @@ impl PriorConfig {
         }
     }
 
-    /// Whether the limits are fitted (`fit = "train"`).
+    /// Whether the limits are fitted (`fit` other than "none").
     pub fn fitted(&self) -> bool {
-        self.fit == "train"
+        self.fit != "none"
+    }
+
+    /// Whether a rock-map fit needs the ramp calibration drive (`fit = "calibration"` or
+    /// `"validated"`).
+    pub fn needs_calibration(&self) -> bool {
+        self.fit == "calibration" || self.fit == "validated"
     }
 }
 
@@ -198,11 +212,23 @@ impl super::Scenario {
     /// `[prior] fit` and its grids.
     pub(super) fn validate_prior_fit(&self, c: &Check) -> Result<()> {
         let p = &self.prior;
-        if !["train", "none"].contains(&p.fit.as_str()) {
+        if !["train", "calibration", "validated", "none"].contains(&p.fit.as_str()) {
             return Err(c.err(
                 "prior.fit",
-                format!("must be \"train\" or \"none\", got \"{}\"", p.fit),
+                format!(
+                    "must be \"train\", \"calibration\", \"validated\" or \"none\", got \"{}\"",
+                    p.fit
+                ),
             ));
+        }
+        if p.needs_calibration() {
+            if self.arena.is_some() {
+                return Err(c.err(
+                    "prior.fit",
+                    "an arena's limits always come from its calibration drive: use \"train\"",
+                ));
+            }
+            self.validate_calibration(c, "prior.calibration", &p.calibration)?;
         }
         for (key, grid, hi, unit) in [
             ("prior.s_max_grid_deg", &p.s_max_grid_deg, 90.0, "degrees"),

@@ -77,10 +77,9 @@ pub struct NavigationConfig {
     pub lambda: f64,
     /// Weight of the distance-to-goal term per second.
     pub distance_weight: f64,
-    /// The remaining distance the distance term and the cost-to-go use: `"straight"` (the
-    /// paper's straight line to the goal) or `"grid"` (the shortest time to the goal over the
-    /// CVaR map's cells, `plan::CostToGo`).
-    #[serde(skip_serializing_if = "CostToGoKind::is_straight")]
+    /// The remaining distance the distance term and the cost-to-go use: `"grid"` (the default:
+    /// the shortest time to the goal over the CVaR map's cells, `plan::CostToGo`, chosen by the
+    /// planner study, docs/studies.md) or `"straight"` (the paper's straight line to the goal).
     pub cost_to_go: CostToGoKind,
     /// Cost of a rollout step that breaks a constraint or leaves the map.
     pub violation_cost: f64,
@@ -98,23 +97,16 @@ pub struct NavigationConfig {
     pub record_rollouts: usize,
 }
 
-/// What the planner measures the remaining way to the goal with.
+/// What the planner measures the remaining way to the goal with (always part of the stage's
+/// fingerprint: no file of a run from before the setting existed is taken for either).
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum CostToGoKind {
     /// The straight-line distance (the paper's).
-    #[default]
     Straight,
-    /// The shortest time over the CVaR map's cells, in metres at full speed.
+    /// The shortest time over the CVaR map's cells, in metres at full speed (the default).
+    #[default]
     Grid,
-}
-
-impl CostToGoKind {
-    /// Whether it is the straight line (left out of the stage's fingerprint, so the files of
-    /// runs from before the setting existed stay valid).
-    pub fn is_straight(&self) -> bool {
-        *self == CostToGoKind::Straight
-    }
 }
 
 /// One trial to record: method, alpha, map id (as in trials.csv) and pair index.
@@ -169,7 +161,7 @@ impl Default for NavigationConfig {
             noise_correlation: 0.9,
             lambda: 0.5,
             distance_weight: 0.1,
-            cost_to_go: CostToGoKind::Straight,
+            cost_to_go: CostToGoKind::Grid,
             violation_cost: 1000.0,
             ood_cost: 1.0,
             bounds_margin_m: 3.0,

@@ -155,6 +155,13 @@ pub struct CalibrationConfig {
     pub duration_s: f64,
 }
 
+impl CalibrationConfig {
+    /// Whether every setting is the default's (left out of serialised scenarios).
+    pub fn is_default(&self) -> bool {
+        *self == CalibrationConfig::default()
+    }
+}
+
 impl Default for CalibrationConfig {
     fn default() -> Self {
         Self {
@@ -414,7 +421,7 @@ impl super::Scenario {
         }
         self.validate_arena_task(c, a)?;
         c.finite("arena.start_yaw_deg", a.start_yaw_deg)?;
-        self.validate_calibration(c, &a.calibration)
+        self.validate_calibration(c, "arena.calibration", &a.calibration)
     }
 
     /// The fixed start-goal task is a task: start and goal at least the bounds margin from the
@@ -462,12 +469,18 @@ impl super::Scenario {
         Ok(())
     }
 
-    /// `[arena.calibration]`.
-    pub(super) fn validate_calibration(&self, c: &Check, cal: &CalibrationConfig) -> Result<()> {
+    /// `[arena.calibration]` or `[prior.calibration]` (`at`).
+    pub(super) fn validate_calibration(
+        &self,
+        c: &Check,
+        at: &str,
+        cal: &CalibrationConfig,
+    ) -> Result<()> {
         for (key, grid, hi) in [
-            ("arena.calibration.heights_m", &cal.heights_m, 2.0),
-            ("arena.calibration.slopes_deg", &cal.slopes_deg, 60.0),
+            (format!("{at}.heights_m"), &cal.heights_m, 2.0),
+            (format!("{at}.slopes_deg"), &cal.slopes_deg, 60.0),
         ] {
+            let key = key.as_str();
             if grid.is_empty() {
                 return Err(c.err(key, "needs at least one value"));
             }
@@ -483,15 +496,16 @@ impl super::Scenario {
             c.distinct(key, grid)?;
         }
         c.within(
-            "arena.calibration.steer_deg",
+            &format!("{at}.steer_deg"),
             cal.steer_deg,
             1.0,
             self.vehicle.max_steer_deg,
         )?;
-        c.within("arena.calibration.duration_s", cal.duration_s, 1.0, 60.0)?;
+        let key = format!("{at}.duration_s");
+        c.within(&key, cal.duration_s, 1.0, 60.0)?;
         if cal.duration_s <= self.dataset.warmup_s {
             return Err(c.err(
-                "arena.calibration.duration_s",
+                &key,
                 format!(
                     "must be longer than dataset.warmup_s ({} s): its quantities are means after it",
                     self.dataset.warmup_s

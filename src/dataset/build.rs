@@ -298,15 +298,17 @@ impl<'a> Plan<'a> {
         })
     }
 
-    /// An arena's vehicle calibration drives: the file in the folder when it verifies, else
-    /// driven now and written. None for rock maps.
+    /// The vehicle calibration drives (an arena's, or a rock-map car's ramps where the prior's
+    /// fit needs them): the file in the folder when it verifies, else driven now and written.
+    /// None otherwise.
     fn calibration(&self, progress: &dyn Progress) -> Result<Option<Calibration>> {
         let Some(rig) = &self.rig else {
             return Ok(None);
         };
         let (out, fp) = (self.out, self.fp);
         match load_calibration(out, Some(fp)) {
-            Ok(c) => return Ok(Some(c)),
+            Ok(c) if c.key == rig.key() => return Ok(Some(c)),
+            Ok(_) => progress.note("redone: the calibration settings changed; driving it again"),
             Err(e) if calibration_path(out).exists() => {
                 progress.note(&format!("redone: {e}; driving the calibration again"))
             }

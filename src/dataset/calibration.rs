@@ -1,4 +1,6 @@
-//! The vehicle calibration drive of an arena scenario: the "vehicle characteristics" the paper
+//! The vehicle calibration drive of an arena scenario, and the ramp drive of a rock-map car whose
+//! prior is fitted to one (`[prior] fit = "calibration"` or `"validated"`, `[prior.calibration]`,
+//! at `trials.speed_mps`, no vegetation patches). The "vehicle characteristics" the paper
 //! fits its hardware prior to (sec. hw_results: s_max "empirically tuned" to 30 degrees, h_max
 //! to 0.2 m, "slightly greater than the 0.15 m wheel diameter"). The arena's training drives
 //! are flat (floor and turf), so they cannot show how slope or tall vegetation slows the car;
@@ -25,7 +27,9 @@
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
-use crate::config::{ArenaConfig, Scenario, SimConfig, Split, TrialConfig, VehicleConfig};
+use crate::config::{
+    ArenaConfig, CalibrationConfig, Scenario, SimConfig, Split, TrialConfig, VehicleConfig,
+};
 use crate::sim::{CarState, Command, Driver, Episode, run_episode};
 use crate::terrain::{Map, Semantic, SpawnPose};
 
@@ -67,12 +71,20 @@ pub struct Calibration {
     pub veg: Vec<VegRow>,
     /// The ramp drives.
     pub slope: Vec<SlopeRow>,
+    /// The [`Rig::key`] of the settings that drove them (0 on an arena).
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub key: u64,
 }
 
-/// What the calibration drives read of an arena scenario: the car, its physics, the trials'
-/// endings (the drives set their own time and stuck limits), the samples' warm-up (the start
-/// of each measuring window) and the arena (its calibration grids and command speeds).
-#[derive(Debug, Clone, Copy)]
+fn is_zero(k: &u64) -> bool {
+    *k == 0
+}
+
+/// What the calibration drives read of a scenario: the car, its physics, the trials' endings
+/// (the drives set their own time and stuck limits), the samples' warm-up (the start of each
+/// measuring window), the grids and the command speeds, and, on an arena, the bushes' stem
+/// density (the vegetation drives; none on rock maps).
+#[derive(Debug, Clone)]
 pub struct Rig<'a> {
     /// The car.
     pub vehicle: &'a VehicleConfig,
@@ -82,20 +94,52 @@ pub struct Rig<'a> {
     pub trials: &'a TrialConfig,
     /// `dataset.warmup_s`: where each measuring window starts.
     pub warmup_s: f64,
-    /// The arena.
-    pub arena: &'a ArenaConfig,
+    /// The grids, steering angle and drive length.
+    pub cal: &'a CalibrationConfig,
+    /// The command speeds.
+    pub speeds: Vec<f64>,
+    /// The stem density of the vegetation patches (None: no vegetation drives).
+    pub stem_density: Option<f64>,
 }
 
 impl<'a> Rig<'a> {
-    /// The parts of scenario `sc` (None for a rock-map scenario).
+    /// The parts of scenario `sc`: an arena's `[arena.calibration]` at its command speeds, or,
+    /// on rock maps whose `[prior] fit` needs it, `[prior.calibration]` (ramps only) at
+    /// `trials.speed_mps`; None otherwise.
     pub fn of(sc: &'a Scenario) -> Option<Rig<'a>> {
+        let (cal, speeds, stem_density) = match &sc.arena {
+            Some(a) => (&a.calibration, command_speeds(a), Some(a.bush_stem_density)),
+            None if sc.prior.needs_calibration() => {
+                (&sc.prior.calibration, vec![sc.trials.speed_mps], None)
+            }
+            None => return None,
+        };
         Some(Rig {
             vehicle: &sc.vehicle,
             sim: &sc.sim,
             trials: &sc.trials,
             warmup_s: sc.dataset.warmup_s,
-            arena: sc.arena.as_ref()?,
+            cal,
+            speeds,
+            stem_density,
         })
+    }
+
+    /// The settings the drives depend on beyond the data's fingerprint: 0 on an arena (its
+    /// `[arena.calibration]` is part of the data's fingerprint already), else the hash of the
+    /// rock-map drive's settings and speed. The calibration keeps it; a prior fitted to a
+    /// calibration of other settings is refused.
+    pub fn key(&self) -> u64 {
+        if self.stem_density.is_some() {
+            return 0;
+        }
+        let k = serde_json::json!({"calibration": self.cal, "speeds": self.speeds});
+        crate::config::fnv1a64(k.to_string().as_bytes())
+    }
+
+    /// The fastest command speed.
+    fn v_max(&self) -> f64 {
+        self.speeds.iter().copied().fold(0.0, f64::max)
     }
 }
 
@@ -120,17 +164,16 @@ impl Driver for Constant {
 
 /// The radius of the turning drive's circle, `L / tan(delta)`.
 fn turn_radius_m(rig: &Rig) -> f64 {
-    rig.vehicle.wheelbase_m / rig.arena.calibration.steer_deg.to_radians().tan().max(1e-3)
+    rig.vehicle.wheelbase_m / rig.cal.steer_deg.to_radians().tan().max(1e-3)
 }
 
 /// A test piece (a plane rising along +x at `slope_deg`, vegetation `(height, density)` on
 /// every cell or none) long enough for the fastest drive and wide enough for the turning
 /// drive's circle; the car starts one circle radius plus 1 m from the western edge.
 fn piece(rig: &Rig, slope_deg: f64, veg: Option<(f64, f64)>) -> Map {
-    let (cell, a) = (0.05, rig.arena);
-    let v_max = a.drive_speed_mps[1].max(a.drive_speed_mps[0]);
+    let cell = 0.05;
     let r = turn_radius_m(rig);
-    let len = r + 1.0 + v_max * a.calibration.duration_s + 2.0;
+    let len = r + 1.0 + rig.v_max() * rig.cal.duration_s + 2.0;
     let width = 4.0 * r + 2.0;
     let (nx, ny) = (
         (len / cell).ceil() as usize + 1,
@@ -154,7 +197,7 @@ fn piece(rig: &Rig, slope_deg: f64, veg: Option<(f64, f64)>) -> Map {
 
 fn drive(rig: &Rig, map: &Map, speed: f64, steer_rad: f64) -> Episode {
     let trials = TrialConfig {
-        time_limit_s: rig.arena.calibration.duration_s,
+        time_limit_s: rig.cal.duration_s,
         // The drive runs its whole length: a stalled car is what it measures.
         stuck_time_s: f64::INFINITY,
         ..rig.trials.clone()
@@ -209,11 +252,10 @@ fn turning_ratio(e: &Episode, t0: f64, duration: f64, commanded_rps: f64) -> f64
     unit_ratio(turned / (commanded_rps * (duration - t0)))
 }
 
-fn veg_row(rig: &Rig, height_m: f64, speed: f64) -> VegRow {
-    let density = rig.arena.bush_stem_density;
+fn veg_row(rig: &Rig, density: f64, height_m: f64, speed: f64) -> VegRow {
     let map = piece(rig, 0.0, Some((height_m, density)));
     let e = drive(rig, &map, speed, 0.0);
-    let (t0, t1) = (rig.warmup_s, rig.arena.calibration.duration_s);
+    let (t0, t1) = (rig.warmup_s, rig.cal.duration_s);
     let v = rig.vehicle;
     VegRow {
         height_m,
@@ -226,9 +268,9 @@ fn veg_row(rig: &Rig, height_m: f64, speed: f64) -> VegRow {
 
 fn slope_row(rig: &Rig, slope_deg: f64, speed: f64) -> SlopeRow {
     let map = piece(rig, slope_deg, None);
-    let (t0, t1) = (rig.warmup_s, rig.arena.calibration.duration_s);
+    let (t0, t1) = (rig.warmup_s, rig.cal.duration_s);
     let straight = drive(rig, &map, speed, 0.0);
-    let delta = rig.arena.calibration.steer_deg.to_radians();
+    let delta = rig.cal.steer_deg.to_radians();
     let turning = drive(rig, &map, speed, delta);
     let commanded = speed * delta.tan() / rig.vehicle.wheelbase_m;
     let k = slope_deg.to_radians().tan();
@@ -259,20 +301,21 @@ fn grid(xs: &[f64], speeds: &[f64]) -> Vec<(f64, f64)> {
         .collect()
 }
 
-/// The vegetation drives of `rig` (every height at every command speed), in parallel, one
-/// drive per task.
+/// The vegetation drives of `rig` (every height at every command speed; none without a stem
+/// density), in parallel, one drive per task.
 pub fn vegetation_drives(rig: &Rig) -> Vec<VegRow> {
-    let a = rig.arena;
-    grid(&a.calibration.heights_m, &command_speeds(a))
+    let Some(density) = rig.stem_density else {
+        return Vec::new();
+    };
+    grid(&rig.cal.heights_m, &rig.speeds)
         .into_par_iter()
-        .map(|(h, v)| veg_row(rig, h, v))
+        .map(|(h, v)| veg_row(rig, density, h, v))
         .collect()
 }
 
 /// The ramp drives of `rig` (every slope at every command speed).
 pub fn slope_drives(rig: &Rig) -> Vec<SlopeRow> {
-    let a = rig.arena;
-    grid(&a.calibration.slopes_deg, &command_speeds(a))
+    grid(&rig.cal.slopes_deg, &rig.speeds)
         .into_par_iter()
         .map(|(s, v)| slope_row(rig, s, v))
         .collect()
@@ -283,5 +326,6 @@ pub fn run_calibration(rig: &Rig) -> Calibration {
     Calibration {
         veg: vegetation_drives(rig),
         slope: slope_drives(rig),
+        key: rig.key(),
     }
 }

@@ -544,6 +544,15 @@ pub(super) fn prior_errors_on(data: &Prepared, idx: &[usize], physics: bool) -> 
 
 /// The physics prior's error on every split with the scenario's limits `prior` ("scenario")
 /// and, where they were fitted, with the fitted limits ("fitted").
+/// The `prior` column of a `fit = "validated"` candidate in `prior_errors.csv`.
+pub fn candidate_name(source: &str) -> &'static str {
+    if source == "train" {
+        "candidate_train"
+    } else {
+        "candidate_calibration"
+    }
+}
+
 pub(super) fn prior_error_table(
     prior: &PriorConfig,
     bins: ParamBins,
@@ -553,6 +562,10 @@ pub(super) fn prior_error_table(
     let mut rows = vec![("scenario", prior.clone())];
     if !fit.curves.is_empty() {
         rows.push(("fitted", fit.prior.clone()));
+    }
+    // `fit = "validated"`: both candidates as well (one of them is the fitted prior).
+    for c in &fit.candidates {
+        rows.push((candidate_name(c.source), c.prior.clone()));
     }
     rows.into_iter()
         .map(|(name, p)| {

@@ -153,6 +153,8 @@ impl CostToGo {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::plan::mppi::tests::{drive, drive_with};
+    use crate::plan::{Mppi, MppiConfig};
 
     fn flat(n: usize) -> CvarMap {
         CvarMap::uniform(n, n, 1.0, 13, [1.0, 1.0, 0.0, 0.0])
@@ -246,5 +248,32 @@ mod tests {
                 assert!(f.cell(i % 9, i / 9) >= CostToGo::unreachable_m(&m));
             }
         }
+    }
+
+    #[test]
+    fn the_grid_cost_to_go_goes_around_a_disc_dead_ahead_where_the_straight_line_stops() {
+        let mut map = CvarMap::uniform(100, 100, 0.5, 13, [1.0, 1.0, 0.05, 0.05]);
+        let (cx, cy, r) = (25.0f32, 25.0f32, 6.0f32);
+        for iy in 0..100 {
+            for ix in 0..100 {
+                let (x, y) = ((ix as f32 + 0.5) * 0.5, (iy as f32 + 0.5) * 0.5);
+                if (x - cx).hypot(y - cy) < r {
+                    map.set_cell(ix, iy, [1.0, 1.0, 40f32.to_radians(), 0.05]);
+                }
+            }
+        }
+        let (start, goal) = ([8.0f32, 25.0, 0.0], [42.0f32, 25.0]);
+        let (_, straight_ok) = drive(&map, start, goal, 2, 120.0);
+        assert!(!straight_ok, "the straight line's local minimum is gone");
+        let c = MppiConfig::default();
+        let field = CostToGo::grid(&map, goal, c.roll_max_rad, c.pitch_max_rad, 0.0);
+        let m = Mppi::new(c, 2).with_cost_to_go(field);
+        let (path, ok) = drive_with(m, &map, start, goal, 120.0);
+        assert!(ok, "did not reach the goal; ended at {:?}", path.last());
+        let closest = path
+            .iter()
+            .map(|s| (s[0] - cx).hypot(s[1] - cy))
+            .fold(f32::INFINITY, f32::min);
+        assert!(closest >= r - 0.25, "entered the disc ({closest} m)");
     }
 }

@@ -9,6 +9,9 @@ use rand_distr::{Distribution, StandardNormal};
 
 use super::cost_to_go::CostToGo;
 use super::cvar_map::{CvarMap, Lookup};
+use super::trig::{
+    SIN_COS_POLY_MAX, TAN_POLY_MAX, sin_cos_poly, sin_cos_small, tan_poly, tan_small,
+};
 use crate::rng::Rng;
 
 /// Solver settings (paper: 1024 rollouts, 5 s horizon of 0.1 s steps, v in [0, 1] m/s,
@@ -566,53 +569,12 @@ impl Lane {
     }
 }
 
-/// Where [`tan_poly`] is used (|x| up to a little over 30 degrees).
-const TAN_POLY_MAX: f32 = 0.53;
-/// Where [`sin_cos_poly`] is used.
-const SIN_COS_POLY_MAX: f32 = 0.1;
-
-/// tan(x): its Taylor series to x^9 up to 30 degrees (relative error < 1e-5), `f32::tan`
-/// beyond.
-#[inline(always)]
-fn tan_small(x: f32) -> f32 {
-    if x.abs() > TAN_POLY_MAX {
-        return x.tan();
-    }
-    tan_poly(x)
-}
-
-/// The Taylor series of [`tan_small`] (branch-free, for the lanes).
-#[inline(always)]
-fn tan_poly(x: f32) -> f32 {
-    let x2 = x * x;
-    x * (1.0 + x2 * (1.0 / 3.0 + x2 * (2.0 / 15.0 + x2 * (17.0 / 315.0 + x2 * (62.0 / 2835.0)))))
-}
-
-/// sin and cos: Taylor series for |x| <= 0.1 (error below 1e-9), `f32::sin_cos` beyond.
-#[inline(always)]
-fn sin_cos_small(x: f32) -> (f32, f32) {
-    if x.abs() > SIN_COS_POLY_MAX {
-        return x.sin_cos();
-    }
-    sin_cos_poly(x)
-}
-
-/// The Taylor series of [`sin_cos_small`] (branch-free, for the lanes).
-#[inline(always)]
-fn sin_cos_poly(x: f32) -> (f32, f32) {
-    let x2 = x * x;
-    (
-        x * (1.0 - x2 * (1.0 / 6.0 - x2 / 120.0)),
-        1.0 - x2 * (0.5 - x2 / 24.0),
-    )
-}
-
 #[cfg(test)]
-mod tests {
+pub(super) mod tests {
     use super::*;
 
     /// Drives the bicycle of the map itself (the planner's own model) in closed loop at 10 Hz.
-    fn drive(
+    pub(crate) fn drive(
         map: &CvarMap,
         start: [f32; 3],
         goal: [f32; 2],
@@ -629,7 +591,7 @@ mod tests {
     }
 
     /// [`drive`] with the solver `m`.
-    fn drive_with(
+    pub(crate) fn drive_with(
         mut m: Mppi,
         map: &CvarMap,
         start: [f32; 3],
@@ -693,33 +655,6 @@ mod tests {
             closest >= r - 0.25,
             "entered the forbidden region (closest approach {closest} m)"
         );
-    }
-
-    #[test]
-    fn the_grid_cost_to_go_goes_around_a_disc_dead_ahead_where_the_straight_line_stops() {
-        let mut map = CvarMap::uniform(100, 100, 0.5, 13, [1.0, 1.0, 0.05, 0.05]);
-        let (cx, cy, r) = (25.0f32, 25.0f32, 6.0f32);
-        for iy in 0..100 {
-            for ix in 0..100 {
-                let (x, y) = ((ix as f32 + 0.5) * 0.5, (iy as f32 + 0.5) * 0.5);
-                if (x - cx).hypot(y - cy) < r {
-                    map.set_cell(ix, iy, [1.0, 1.0, 40f32.to_radians(), 0.05]);
-                }
-            }
-        }
-        let (start, goal) = ([8.0f32, 25.0, 0.0], [42.0f32, 25.0]);
-        let (_, straight_ok) = drive(&map, start, goal, 2, 120.0);
-        assert!(!straight_ok, "the straight line's local minimum is gone");
-        let c = MppiConfig::default();
-        let field = CostToGo::grid(&map, goal, c.roll_max_rad, c.pitch_max_rad, 0.0);
-        let m = Mppi::new(c, 2).with_cost_to_go(field);
-        let (path, ok) = drive_with(m, &map, start, goal, 120.0);
-        assert!(ok, "did not reach the goal; ended at {:?}", path.last());
-        let closest = path
-            .iter()
-            .map(|s| (s[0] - cx).hypot(s[1] - cy))
-            .fold(f32::INFINITY, f32::min);
-        assert!(closest >= r - 0.25, "entered the disc ({closest} m)");
     }
 
     #[test]
@@ -829,24 +764,6 @@ mod tests {
                     .0;
                 assert_eq!(got.to_bits(), want.to_bits(), "rollout {}", k0 + l);
             }
-        }
-    }
-
-    #[test]
-    fn the_fast_trigonometry_matches_the_library_functions() {
-        for i in -1000..=1000 {
-            let x = i as f32 * 1.2e-3; // +-1.2 rad: both branches
-            let t = tan_small(x);
-            assert!(
-                (t - x.tan()).abs() <= 2e-5 * x.tan().abs().max(1e-3),
-                "tan {x}"
-            );
-            let (s, c) = sin_cos_small(x * 0.2);
-            let (s0, c0) = (x * 0.2).sin_cos();
-            assert!(
-                (s - s0).abs() < 1e-6 && (c - c0).abs() < 1e-6,
-                "sin_cos {x}"
-            );
         }
     }
 

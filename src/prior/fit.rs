@@ -8,8 +8,10 @@
 //! (eq. veg_traction_prior), fitted to psi1. For each limit, [`fit_curve`] evaluates the prior's
 //! mean EMD2 against the measured values of its parameter at every value of a grid, everything
 //! else fixed (`w_unif` included), and selects the grid's argmin (the first value on ties). The
-//! rows are the training split's ID samples on rock maps ([`training_rows`]) and an arena's
-//! calibration drives ([`crate::dataset::Calibration`]); validation and test data never enter.
+//! rows are the training split's ID samples on rock maps ([`training_rows`]) and the calibration
+//! drives ([`crate::dataset::Calibration`]: an arena's, or a rock-map car's ramps); test data
+//! never enter, and validation data only to choose between the training and the calibration
+//! fit (`fit = "validated"`, on the validation split's OOD samples).
 //! The result is a plain function of those rows: the same bytes on every machine.
 
 use super::physics::PhysicsPrior;
@@ -110,6 +112,31 @@ pub struct PriorFit {
     pub prior: PriorConfig,
     /// One curve per fitted limit (none for `fit = "none"`).
     pub curves: Vec<FitCurve>,
+    /// For `fit = "validated"`: both candidates, the training fit first, with their error on
+    /// the validation split's OOD samples; the chosen one is `prior` (empty otherwise).
+    pub candidates: Vec<Candidate>,
+}
+
+/// One candidate source of a `fit = "validated"` prior.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Candidate {
+    /// "train" or "calibration".
+    pub source: &'static str,
+    /// The prior fitted to that source.
+    pub prior: PriorConfig,
+    /// Its mean EMD2 of psi1 and psi2 on the validation split's OOD samples.
+    pub val_ood_psi: [f64; 2],
+    /// Those samples.
+    pub n_samples: usize,
+    /// Whether the rule chose it.
+    pub chosen: bool,
+}
+
+impl Candidate {
+    /// The rule's score: the mean of the two errors.
+    pub fn score(&self) -> f64 {
+        0.5 * (self.val_ood_psi[0] + self.val_ood_psi[1])
+    }
 }
 
 /// The mean EMD2 of `prior`'s PMF for parameter `k` against the rows' values (f32 arithmetic
@@ -215,12 +242,26 @@ pub fn calibration_rows(cal: &Calibration, limit: Limit) -> Vec<FitRow> {
 /// its own limits only, so on the shipped data the order does not matter).
 pub fn fit_prior(sc: &Scenario, d: &Dataset) -> Result<PriorFit> {
     let bins = ParamBins::from_config(&sc.dataset);
+    let stale = match (&d.calibration, crate::dataset::Rig::of(sc)) {
+        (Some(c), Some(rig)) => c.key != rig.key(),
+        _ => false,
+    };
+    if stale {
+        return Err(Setting::new(
+            "prior.calibration",
+            "the dataset's calibration drive was made with other settings (run `pietra generate`)",
+        )
+        .in_file(&sc.source));
+    }
     fit_limits(&sc.prior, bins, sc.arena.is_some(), d).map_err(|e| e.in_file(&sc.source))
 }
 
 /// [`fit_prior`] on the typed parts: the scenario's `[prior]` (`base`), the bins, whether the
 /// scenario is an arena's (its limits are fitted to its calibration drive, which `d` must
-/// hold) and the dataset.
+/// hold) and the dataset. On rock maps `fit = "calibration"` fits the two slope limits to the
+/// ramp calibration drive `d` holds, and `fit = "validated"` fits both ways and keeps the
+/// prior with the lower mean EMD2 of psi1 and psi2 on the validation split's OOD samples (the
+/// training fit on ties; docs/learning.md).
 pub fn fit_limits(
     base: &PriorConfig,
     bins: ParamBins,
@@ -231,24 +272,55 @@ pub fn fit_limits(
         return Ok(PriorFit {
             prior: base.clone(),
             curves: Vec::new(),
+            candidates: Vec::new(),
         });
     }
-    let plan: Vec<(Limit, Vec<FitRow>, &'static str)> = match (&d.calibration, arena) {
-        (Some(cal), _) => [Limit::SlopeLinear, Limit::SlopeAngular, Limit::VegHeight]
-            .into_iter()
-            .map(|l| (l, calibration_rows(cal, l), "calibration"))
-            .collect(),
-        (None, true) => {
-            return Err(Setting::new(
+    let cal = || {
+        d.calibration.as_ref().ok_or_else(|| {
+            Setting::new(
                 "prior.fit",
-                "an arena's limits are fitted to its calibration drive, which this dataset lacks (run `pietra generate`)",
-            ));
-        }
-        (None, false) => [Limit::SlopeLinear, Limit::SlopeAngular]
-            .into_iter()
-            .map(|l| (l, training_rows(d, l.param()), "train"))
-            .collect(),
+                format!(
+                    "{} fitted to a calibration drive, which this dataset lacks (run `pietra generate`)",
+                    if arena { "an arena's limits are" } else { "this prior's limits are" }
+                ),
+            )
+        })
     };
+    const SLOPES: [Limit; 2] = [Limit::SlopeLinear, Limit::SlopeAngular];
+    let from_cal = |c: &Calibration, limits: &[Limit]| -> Plan {
+        limits
+            .iter()
+            .map(|&l| (l, calibration_rows(c, l), "calibration"))
+            .collect()
+    };
+    let from_train = || -> Plan {
+        SLOPES
+            .iter()
+            .map(|&l| (l, training_rows(d, l.param()), "train"))
+            .collect()
+    };
+    if arena {
+        let all = [Limit::SlopeLinear, Limit::SlopeAngular, Limit::VegHeight];
+        return fit_plan(base, bins, from_cal(cal()?, &all));
+    }
+    match base.fit.as_str() {
+        "calibration" => fit_plan(base, bins, from_cal(cal()?, &SLOPES)),
+        "validated" => {
+            let fits = [
+                fit_plan(base, bins, from_train())?,
+                fit_plan(base, bins, from_cal(cal()?, &SLOPES))?,
+            ];
+            Ok(choose_by_validation(fits, bins, d))
+        }
+        _ => fit_plan(base, bins, from_train()),
+    }
+}
+
+/// The limits to fit, each with its rows and their source, in order.
+type Plan = Vec<(Limit, Vec<FitRow>, &'static str)>;
+
+/// Fits the limits of `plan` in order, each with the ones before it in place.
+fn fit_plan(base: &PriorConfig, bins: ParamBins, plan: Plan) -> Result<PriorFit, Setting> {
     let mut prior = base.clone();
     let mut curves = Vec::new();
     for (limit, rows, source) in plan {
@@ -275,7 +347,44 @@ pub fn fit_limits(
         prior = limit.set(&prior, c.value());
         curves.push(c);
     }
-    Ok(PriorFit { prior, curves })
+    Ok(PriorFit {
+        prior,
+        curves,
+        candidates: Vec::new(),
+    })
+}
+
+/// The rule of `fit = "validated"`: of the training fit and the calibration fit (in that
+/// order), the one whose prior has the lower mean EMD2 of psi1 and psi2 on the validation
+/// split's OOD samples, the first on ties (a NaN score, no such sample, loses to a number).
+fn choose_by_validation(fits: [PriorFit; 2], bins: ParamBins, d: &Dataset) -> PriorFit {
+    let mut cands: Vec<Candidate> = fits
+        .iter()
+        .zip(["train", "calibration"])
+        .map(|(f, source)| {
+            let e = prior_errors(&PhysicsPrior::new(&f.prior, bins), d);
+            let v = e
+                .iter()
+                .find(|x| x.split == Split::Val && x.subset == "ood")
+                .expect("prior_errors has every split and subset");
+            Candidate {
+                source,
+                prior: f.prior.clone(),
+                val_ood_psi: [v.psi[0], v.psi[1]],
+                n_samples: v.n_samples,
+                chosen: false,
+            }
+        })
+        .collect();
+    let k = usize::from(
+        cands[1].score() < cands[0].score()
+            || cands[0].score().is_nan() && !cands[1].score().is_nan(),
+    );
+    cands[k].chosen = true;
+    let [a, b] = fits;
+    let mut chosen = if k == 0 { a } else { b };
+    chosen.candidates = cands;
+    chosen
 }
 
 /// The subsets [`prior_errors`] reports per split: all samples, the ID ones, the OOD ones.

@@ -52,7 +52,46 @@ pub fn write_prior_fit(dir: &Path, fit: &PriorFit) -> Result<()> {
         }
     }
     t.write(&dir.join("prior_fit.csv"))?;
+    write_prior_source(dir, fit)?;
     prior_fit_figure_from_csv(dir)
+}
+
+/// The columns of `learning/prior_source.csv`.
+pub const PRIOR_SOURCE_COLUMNS: [&str; 8] = [
+    "source",
+    "s_max_linear_deg",
+    "s_max_angular_deg",
+    "val_ood_psi1",
+    "val_ood_psi2",
+    "val_ood_mean",
+    "n_samples",
+    "chosen",
+];
+
+/// `learning/prior_source.csv` of a `fit = "validated"` prior: each candidate's limits and its
+/// error on the validation split's OOD samples, the rule's choice marked (removed otherwise).
+fn write_prior_source(dir: &Path, fit: &PriorFit) -> Result<()> {
+    let p = dir.join("prior_source.csv");
+    if fit.candidates.is_empty() {
+        if p.exists() {
+            std::fs::remove_file(&p).map_err(|e| crate::error::Error::write(&p, e))?;
+        }
+        return Ok(());
+    }
+    let mut t = Table::new(&PRIOR_SOURCE_COLUMNS);
+    for c in &fit.candidates {
+        t.row(vec![
+            c.source.to_string(),
+            format!("{}", c.prior.s_max_linear_deg),
+            format!("{}", c.prior.s_max_angular_deg),
+            f(c.val_ood_psi[0], 6),
+            f(c.val_ood_psi[1], 6),
+            f(c.score(), 6),
+            c.n_samples.to_string(),
+            u8::from(c.chosen).to_string(),
+        ]);
+    }
+    t.write(&p)
 }
 
 /// `learning/prior_fit.png` from `prior_fit.csv`: one panel per fitted limit.
@@ -168,8 +207,19 @@ pub const SLOPE_CALIBRATION_COLUMNS: [&str; 5] = [
     "psi2_heading_slope_deg",
 ];
 
-/// Writes an arena's calibration drives: `vehicle_calibration.csv`, `slope_calibration.csv`
-/// and `vehicle_calibration.png` in `dir` (`<out>/arena`).
+/// Where the calibration drives' CSVs go: `<out>/arena` on an arena, `<out>/dataset` for a
+/// rock-map car's ramp drive.
+pub fn calibration_dir(sc: &crate::config::Scenario, out: &Path) -> std::path::PathBuf {
+    out.join(if sc.arena.is_some() {
+        "arena"
+    } else {
+        "dataset"
+    })
+}
+
+/// Writes the calibration drives: `vehicle_calibration.csv`, `slope_calibration.csv` and
+/// `vehicle_calibration.png` in `dir` ([`calibration_dir`]; a rock-map drive's vegetation file
+/// has no rows).
 pub fn write_calibration(dir: &Path, cal: &Calibration) -> Result<()> {
     let mut veg = Table::new(&VEG_CALIBRATION_COLUMNS);
     for r in &cal.veg {
@@ -226,7 +276,7 @@ pub fn calibration_figure_from_csv(dir: &Path) -> Result<()> {
         curves,
         marks: Vec::new(),
     };
-    let panels = [
+    let mut panels = vec![
         panel(
             "vegetation",
             "vegetation height [m]",
@@ -246,6 +296,10 @@ pub fn calibration_figure_from_csv(dir: &Path) -> Result<()> {
             by_speed(&slope, "slope_deg", "psi2")?,
         ),
     ];
+    // A rock-map car's ramp drive has no vegetation patches.
+    if veg.rows.is_empty() {
+        panels.remove(0);
+    }
     draw_panels(
         &dir.join("vehicle_calibration.png"),
         "Vehicle calibration drives",

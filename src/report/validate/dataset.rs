@@ -2,7 +2,6 @@
 
 use super::*;
 use crate::config::Scenario;
-use crate::dataset::command_speeds;
 use crate::error::{Error, Result};
 use crate::report::prior_report::{SLOPE_CALIBRATION_COLUMNS, VEG_CALIBRATION_COLUMNS};
 use crate::report::schema::{DATASET_SUMMARY, UNEVENNESS_HIST};
@@ -28,18 +27,20 @@ pub fn dataset_csvs(sc: &Scenario, dir: &Path) -> Result<()> {
     Ok(())
 }
 
-/// An arena's `vehicle_calibration.csv` and `slope_calibration.csv`: every (height or slope,
-/// command speed) of the scenario's calibration once, at the scenario's density and friction,
-/// speeds ratios in [0, 1].
+/// The calibration drives' `vehicle_calibration.csv` and `slope_calibration.csv` (an arena's,
+/// or a rock-map car's ramps: no vegetation rows): every (height or slope, command speed) of
+/// the scenario's calibration once, at the scenario's density and friction, speed ratios in
+/// [0, 1].
 pub fn calibration_csvs(sc: &Scenario, dir: &Path) -> Result<()> {
-    let Some(a) = &sc.arena else {
+    let Some(rig) = crate::dataset::Rig::of(sc) else {
         return Ok(());
     };
-    let speeds: Vec<String> = command_speeds(a).iter().map(|v| v.to_string()).collect();
+    let speeds: Vec<String> = rig.speeds.iter().map(|v| v.to_string()).collect();
     let friction = sc
         .vehicle
         .vegetation_friction
         .unwrap_or(sc.vehicle.friction);
+    let density = rig.stem_density.unwrap_or(0.0);
     let veg = CsvFile::read(&dir.join("vehicle_calibration.csv"))?;
     check_columns(
         &veg,
@@ -47,7 +48,7 @@ pub fn calibration_csvs(sc: &Scenario, dir: &Path) -> Result<()> {
             VEG_CALIBRATION_COLUMNS,
             [
                 num(0.0, 2.0),
-                num(a.bush_stem_density, a.bush_stem_density),
+                num(density, density),
                 num(friction, friction),
                 one_of(&speeds),
                 num(0.0, 1.0),
@@ -68,14 +69,15 @@ pub fn calibration_csvs(sc: &Scenario, dir: &Path) -> Result<()> {
             ],
         ),
     )?;
+    let no_heights = Vec::new();
+    let heights = if rig.stem_density.is_some() {
+        &rig.cal.heights_m
+    } else {
+        &no_heights
+    };
     for (csv, col, grid, what) in [
-        (
-            &veg,
-            "height_m",
-            &a.calibration.heights_m,
-            "vegetation drive",
-        ),
-        (&slope, "slope_deg", &a.calibration.slopes_deg, "ramp drive"),
+        (&veg, "height_m", heights, "vegetation drive"),
+        (&slope, "slope_deg", &rig.cal.slopes_deg, "ramp drive"),
     ] {
         let (cx, cv) = (csv.col(col)?, csv.col("command_m_s")?);
         let keys = csv

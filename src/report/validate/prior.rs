@@ -20,7 +20,14 @@ pub fn prior_errors_csv(
     expect: &crate::config::PriorConfig,
 ) -> Result<()> {
     let csv = CsvFile::read(&dir.join("prior_errors.csv"))?;
-    let priors: &[&str] = if sc.prior.fitted() {
+    let priors: &[&str] = if sc.prior.fit == "validated" && sc.arena.is_none() {
+        &[
+            "scenario",
+            "fitted",
+            "candidate_train",
+            "candidate_calibration",
+        ]
+    } else if sc.prior.fitted() {
         &["scenario", "fitted"]
     } else {
         &["scenario"]
@@ -60,10 +67,11 @@ pub fn prior_errors_csv(
     }
     check_complete(&csv, &keys, &want, "row")?;
     for r in 0..csv.rows.len() {
-        let values = if csv.rows[r][cp] == "scenario" {
-            prior_cells(&sc.prior)
-        } else {
-            prior_cells(expect)
+        // A validated fit's candidates carry their own limits (`prior_source.csv`).
+        let values = match csv.rows[r][cp].as_str() {
+            "scenario" => prior_cells(&sc.prior),
+            "fitted" => prior_cells(expect),
+            _ => Vec::new(),
         };
         for (c, want) in PRIOR_VALUE_COLUMNS.iter().zip(values) {
             let got = csv.num(&csv.rows[r][col(c)?])?;
@@ -285,8 +293,15 @@ fn fit_sources(sc: &Scenario, dir: &Path, csv: &CsvFile, limits: &[Limit]) -> Re
         csv.col("source")?,
         csv.col("n_rows")?,
     );
-    let source = if sc.arena.is_some() {
+    let source = if sc.arena.is_some() || sc.prior.fit == "calibration" {
         "calibration"
+    } else if sc.prior.fit == "validated" {
+        // The source the rule chose: the first limit's, the same for every limit.
+        let c = csv.col("source")?;
+        match csv.rows.first().map(|r| r[c].as_str()) {
+            Some("calibration") => "calibration",
+            _ => "train",
+        }
     } else {
         "train"
     };
@@ -364,7 +379,12 @@ fn train_id_samples(dir: &Path) -> Result<Option<f64>> {
 
 /// The rows of an arena calibration file beside `learning/` (None without it).
 fn calibration_rows(dir: &Path, file: &str) -> Result<Option<f64>> {
-    let p = dir.with_file_name("arena").join(file);
+    // An arena's files are in `arena/`, a rock-map car's ramp drive in `dataset/`.
+    let p = ["arena", "dataset"]
+        .map(|d| dir.with_file_name(d).join(file))
+        .into_iter()
+        .find(|p| p.exists())
+        .unwrap_or_default();
     if !p.exists() {
         return Ok(None);
     }
