@@ -559,18 +559,19 @@ pub(super) fn prior_error_table(
     d: &Dataset,
     fit: &PriorFit,
 ) -> Vec<(&'static str, PriorConfig, Vec<PriorError>)> {
-    let mut rows = vec![("scenario", prior.clone())];
+    let errors = |p: &PriorConfig| prior_errors(&PhysicsPrior::new(p, bins), d);
+    let mut rows = vec![("scenario", prior.clone(), errors(prior))];
     if !fit.curves.is_empty() {
-        rows.push(("fitted", fit.prior.clone()));
+        // A validated fit's chosen candidate is the fitted prior: its errors are computed.
+        let e = match fit.candidates.iter().find(|c| c.chosen) {
+            Some(c) => c.errors.clone(),
+            None => errors(&fit.prior),
+        };
+        rows.push(("fitted", fit.prior.clone(), e));
     }
-    // `fit = "validated"`: both candidates as well (one of them is the fitted prior).
+    // `fit = "validated"`: both candidates as well.
     for c in &fit.candidates {
-        rows.push((candidate_name(c.source), c.prior.clone()));
+        rows.push((candidate_name(c.source), c.prior.clone(), c.errors.clone()));
     }
-    rows.into_iter()
-        .map(|(name, p)| {
-            let e = prior_errors(&PhysicsPrior::new(&p, bins), d);
-            (name, p, e)
-        })
-        .collect()
+    rows
 }

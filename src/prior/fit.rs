@@ -124,18 +124,25 @@ pub struct Candidate {
     pub source: &'static str,
     /// The prior fitted to that source.
     pub prior: PriorConfig,
-    /// Its mean EMD2 of psi1 and psi2 on the validation split's OOD samples.
-    pub val_ood_psi: [f64; 2],
-    /// Those samples.
-    pub n_samples: usize,
+    /// Its [`prior_errors`] on every split and subset.
+    pub errors: Vec<PriorError>,
     /// Whether the rule chose it.
     pub chosen: bool,
 }
 
 impl Candidate {
-    /// The rule's score: the mean of the two errors.
+    /// Its error on the validation split's OOD samples.
+    pub fn val_ood(&self) -> &PriorError {
+        self.errors
+            .iter()
+            .find(|x| x.split == Split::Val && x.subset == "ood")
+            .expect("prior_errors has every split and subset")
+    }
+
+    /// The rule's score: the mean EMD2 of psi1 and psi2 on the validation OOD samples.
     pub fn score(&self) -> f64 {
-        0.5 * (self.val_ood_psi[0] + self.val_ood_psi[1])
+        let v = self.val_ood();
+        0.5 * (v.psi[0] + v.psi[1])
     }
 }
 
@@ -361,19 +368,11 @@ fn choose_by_validation(fits: [PriorFit; 2], bins: ParamBins, d: &Dataset) -> Pr
     let mut cands: Vec<Candidate> = fits
         .iter()
         .zip(["train", "calibration"])
-        .map(|(f, source)| {
-            let e = prior_errors(&PhysicsPrior::new(&f.prior, bins), d);
-            let v = e
-                .iter()
-                .find(|x| x.split == Split::Val && x.subset == "ood")
-                .expect("prior_errors has every split and subset");
-            Candidate {
-                source,
-                prior: f.prior.clone(),
-                val_ood_psi: [v.psi[0], v.psi[1]],
-                n_samples: v.n_samples,
-                chosen: false,
-            }
+        .map(|(f, source)| Candidate {
+            source,
+            prior: f.prior.clone(),
+            errors: prior_errors(&PhysicsPrior::new(&f.prior, bins), d),
+            chosen: false,
         })
         .collect();
     let k = usize::from(

@@ -84,10 +84,10 @@ fn write_prior_source(dir: &Path, fit: &PriorFit) -> Result<()> {
             c.source.to_string(),
             format!("{}", c.prior.s_max_linear_deg),
             format!("{}", c.prior.s_max_angular_deg),
-            f(c.val_ood_psi[0], 6),
-            f(c.val_ood_psi[1], 6),
+            f(c.val_ood().psi[0], 6),
+            f(c.val_ood().psi[1], 6),
             f(c.score(), 6),
-            c.n_samples.to_string(),
+            c.val_ood().n_samples.to_string(),
             u8::from(c.chosen).to_string(),
         ]);
     }
