@@ -243,6 +243,14 @@ fn bad_arena_settings_exit_2_with_the_key() {
             "arena.calibration.heights_m",
         ),
         (
+            "steps on an arena",
+            base.replace(
+                "duration_s = 3.0",
+                "duration_s = 3.0\nstep_heights_m = [0.05]",
+            ),
+            "arena.calibration.step_heights_m: an arena's calibration drives no steps",
+        ),
+        (
             "calibration shorter than the start-up cut",
             base.replace("duration_s = 3.0", "duration_s = 1.5"),
             "arena.calibration.duration_s",

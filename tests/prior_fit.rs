@@ -315,6 +315,18 @@ fn bad_prior_settings_exit_2_naming_the_key_and_write_nothing() {
             "fit = \"calibration\"\n[prior.calibration]\nduration_s = 0.5",
             "prior.calibration.duration_s",
         ),
+        (
+            "fit = \"calibration\"\n[prior.calibration]\nstep_heights_m = [0.1, 0.0]",
+            "prior.calibration.step_heights_m[1]",
+        ),
+        (
+            "fit = \"validated\"\n[prior.calibration]\nstep_heights_m = [0.2, nan]",
+            "prior.calibration.step_heights_m[1]",
+        ),
+        (
+            "fit = \"validated\"\n[prior.calibration]\nstep_heights_m = [0.2, 0.2]",
+            "prior.calibration.step_heights_m[1]",
+        ),
     ]
     .into_iter()
     .enumerate()
@@ -472,11 +484,43 @@ fn rows_of(path: &Path) -> Vec<BTreeMap<String, String>> {
         .collect()
 }
 
+/// The step drives of the validated smoke variant (0.1, 0.28 and 0.4 m at 2 m/s): the car
+/// climbs the two lower steps and stalls at the 0.4 m one, losing more speed the taller the step;
+/// a wheel's slope input is at most the closed form atan(h / 2r) of central differences one
+/// wheel radius either side of it, and reaches it. Returns the number of rows.
+fn step_rows_are_the_prior_inputs_of_the_step(out: &Path) -> usize {
+    let rows = rows_of(&out.join("dataset/step_calibration.csv"));
+    let r_wheel = pietra::config::VehicleConfig::default().wheel_radius_m;
+    let mut lowest = Vec::new();
+    for h in ["0.1", "0.28", "0.4"] {
+        let drive: Vec<&BTreeMap<String, String>> =
+            rows.iter().filter(|r| r["height_m"] == h).collect();
+        assert!(!drive.is_empty(), "no rows at {h} m");
+        let climbed = h != "0.4";
+        assert!(drive.iter().all(|r| r["climbed"] == if climbed { "1" } else { "0" }), "{h}");
+        let closed = (h.parse::<f64>().unwrap() / (2.0 * r_wheel)).atan().to_degrees();
+        let slopes: Vec<f64> = drive
+            .iter()
+            .flat_map(|r| (1..=4).map(|w| r[&format!("slope_w{w}_deg")].parse::<f64>().unwrap()))
+            .collect();
+        let top = slopes.iter().cloned().fold(0.0, f64::max);
+        assert!(top <= closed + 1e-3, "{h} m: {top} above {closed}");
+        if climbed {
+            assert!(top > closed - 1e-3, "{h} m: {top} never reaches {closed}");
+        }
+        let psi: Vec<f64> = drive.iter().map(|r| r["psi1"].parse().unwrap()).collect();
+        lowest.push(psi.iter().cloned().fold(1.0, f64::min));
+    }
+    assert!(lowest[0] > 0.8 && lowest[1] < lowest[0] && lowest[2] < 0.5, "{lowest:?}");
+    rows.len()
+}
+
 #[test]
 fn a_validated_prior_keeps_the_fit_with_the_lower_validation_ood_error() {
     let t = tempfile::tempdir().unwrap();
+    let cal_section = "\n[prior.calibration]\nslopes_deg = [0.0, 10.0, 20.0, 30.0, 40.0]\nstep_heights_m = [0.1, 0.28, 0.4]\n";
     let sc = smoke_variant(t.path(), "validated", |s| {
-        s + "\n[prior]\nfit = \"validated\"\n[prior.calibration]\nslopes_deg = [0.0, 10.0, 20.0, 30.0, 40.0]\n"
+        s + "\n[prior]\nfit = \"validated\"" + cal_section
     });
     let out = t.path().join("out");
     let o = out.to_str().unwrap();
@@ -488,6 +532,7 @@ fn a_validated_prior_keeps_the_fit_with_the_lower_validation_ood_error() {
     assert_eq!(slopes, ["0", "10", "20", "30", "40"]);
     let psi1: Vec<f64> = ramps.iter().map(|r| r["psi1"].parse().unwrap()).collect();
     assert!(psi1[0] > 0.9 && psi1[4] < 0.1, "{psi1:?}");
+    let steps = step_rows_are_the_prior_inputs_of_the_step(&out);
     ok(&run(&["learn", "--scenario", &sc, "--out", o]));
     let l = out.join("learning");
     let cands = rows_of(&l.join("prior_source.csv"));
@@ -510,8 +555,21 @@ fn a_validated_prior_keeps_the_fit_with_the_lower_validation_ood_error() {
     let fit = rows_of(&l.join("prior_fit.csv"));
     assert!(fit.iter().all(|r| r["source"] == chosen["source"]));
     let n_ramps = ramps.len().to_string();
+    // The linear limit's rows: the ramps' straight drives and the step drives' samples.
+    let n_linear = (ramps.len() + steps).to_string();
+    let counts_are_the_calibrations = |fit: &[BTreeMap<String, String>]| {
+        fit.iter().all(|r| {
+            r["source"] == "calibration"
+                && r["n_rows"]
+                    == if r["parameter"] == "s_max_linear_deg" {
+                        n_linear.as_str()
+                    } else {
+                        n_ramps.as_str()
+                    }
+        })
+    };
     if chosen["source"] == "calibration" {
-        assert!(fit.iter().all(|r| r["n_rows"] == n_ramps));
+        assert!(counts_are_the_calibrations(&fit), "{fit:?}");
     }
     let priors = rows_of(&l.join("priors.csv"));
     let phys = priors
@@ -543,15 +601,19 @@ fn a_validated_prior_keeps_the_fit_with_the_lower_validation_ood_error() {
         &run(&["learn", "--scenario", &other, "--out", o]),
         "prior.calibration",
     );
-    // A calibration fit alone: both slope limits from the ramp rows.
+    let other_steps = smoke_variant(t.path(), "validated_other_steps", |s| {
+        s + "\n[prior]\nfit = \"validated\"\n[prior.calibration]\nslopes_deg = [0.0, 10.0, 20.0, 30.0, 40.0]\nstep_heights_m = [0.1]\n"
+    });
+    expect_exit_2(
+        &run(&["learn", "--scenario", &other_steps, "--out", o]),
+        "prior.calibration",
+    );
+    // A calibration fit alone: both slope limits from the calibration rows.
     let cal = smoke_variant(t.path(), "calibrated", |s| {
-        s + "\n[prior]\nfit = \"calibration\"\n[prior.calibration]\nslopes_deg = [0.0, 10.0, 20.0, 30.0, 40.0]\n"
+        s + "\n[prior]\nfit = \"calibration\"" + cal_section
     });
     ok(&run(&["learn", "--scenario", &cal, "--out", o]));
     let fit = rows_of(&l.join("prior_fit.csv"));
-    assert!(
-        fit.iter()
-            .all(|r| r["source"] == "calibration" && r["n_rows"] == n_ramps)
-    );
+    assert!(counts_are_the_calibrations(&fit), "{fit:?}");
     assert!(!l.join("prior_source.csv").exists());
 }

@@ -38,9 +38,11 @@ pub(super) fn run_generate(
     let bins = ParamBins::from_config(&sc.dataset);
     let rep = report::write_dataset_report(out, d, &bins)?;
     if let Some(cal) = &d.calibration {
+        let steps = dataset::Rig::of(sc).is_some_and(|r| !r.steps_m.is_empty());
         report::prior_report::write_calibration(
             &report::prior_report::calibration_dir(sc, out),
             cal,
+            steps,
         )?;
     }
     let rerun_file = rerun

@@ -153,6 +153,22 @@ pub struct CalibrationConfig {
     pub steer_deg: f64,
     /// Length of each drive; its quantities are means after `dataset.warmup_s`.
     pub duration_s: f64,
+    /// Rock maps only: heights of the steps the car drives straight up (default 0.02 to 0.50 m
+    /// in steps of 0.02: 25 heights, up to half again the 0.33 m wheel radius; empty: ramps
+    /// only). An arena's drives have no steps.
+    #[serde(skip_serializing_if = "is_default_steps")]
+    pub step_heights_m: Vec<f64>,
+}
+
+/// The default step heights of a rock-map calibration drive.
+fn default_steps() -> Vec<f64> {
+    (1..=25).map(|i| f64::from(i) / 50.0).collect()
+}
+
+/// Whether `v` is the default step grid (left out of serialised scenarios, so fingerprints of
+/// scenarios that predate the step drive keep their value).
+fn is_default_steps(v: &[f64]) -> bool {
+    v == default_steps().as_slice()
 }
 
 impl CalibrationConfig {
@@ -169,6 +185,7 @@ impl Default for CalibrationConfig {
             slopes_deg: (0..=20).map(|i| f64::from(2 * i)).collect(),
             steer_deg: 10.0,
             duration_s: 6.0,
+            step_heights_m: default_steps(),
         }
     }
 }
@@ -469,6 +486,34 @@ impl super::Scenario {
         Ok(())
     }
 
+    /// The step heights of `[prior.calibration]`: at most a grid's length, each in (0, 2] m,
+    /// distinct; an arena's `[arena.calibration]` keeps the default (it drives no steps).
+    fn validate_steps(&self, c: &Check, at: &str, cal: &CalibrationConfig) -> Result<()> {
+        let key = format!("{at}.step_heights_m");
+        let key = key.as_str();
+        if self.arena.is_some() && !is_default_steps(&cal.step_heights_m) {
+            return Err(c.err(
+                key,
+                "an arena's calibration drives no steps (its floor has none): leave it out",
+            ));
+        }
+        let grid = &cal.step_heights_m;
+        if grid.len() > bounds::GRID_VALUES {
+            return Err(c.err(
+                key,
+                format!("at most {} values, got {}", bounds::GRID_VALUES, grid.len()),
+            ));
+        }
+        for (i, &v) in grid.iter().enumerate() {
+            let k = format!("{key}[{i}]");
+            c.within(&k, v, 0.0, 2.0)?;
+            if v <= 0.0 {
+                return Err(c.err(&k, "must be above 0: a step of no height is flat ground"));
+            }
+        }
+        c.distinct(key, grid)
+    }
+
     /// `[arena.calibration]` or `[prior.calibration]` (`at`).
     pub(super) fn validate_calibration(
         &self,
@@ -501,6 +546,7 @@ impl super::Scenario {
             1.0,
             self.vehicle.max_steer_deg,
         )?;
+        self.validate_steps(c, at, cal)?;
         let key = format!("{at}.duration_s");
         c.within(&key, cal.duration_s, 1.0, 60.0)?;
         if cal.duration_s <= self.dataset.warmup_s {

@@ -14,7 +14,15 @@
 //!   uphill: psi1 from a straight drive, psi2 = achieved / commanded yaw rate (`v tan(delta) /
 //!   L`) from a drive at the constant steering angle `arena.calibration.steer_deg`.
 //!
-//! Each ratio is measured over the window from `dataset.warmup_s` (the dataset's own start-up
+//! On rock maps the car also drives straight up steps of each height of
+//! `prior.calibration.step_heights_m` (a flat piece, then a face one cell wide, then flat
+//! again): the rows are the drive's own dataset samples (`episode_samples`, the trials' stuck
+//! rule and all) whose footprint holds the step's face, so a step enters the fit as
+//! the per-wheel slopes the prior sees on the rock maps (central differences over one wheel
+//! radius either side: a step of height h reads as atan(h / 2r) at a wheel on its edge), with
+//! the psi1 the dataset would record there.
+//!
+//! Each ratio of the ramp and vegetation drives is measured over the window from `dataset.warmup_s` (the dataset's own start-up
 //! cut) to the end of the drive, as achieved over commanded progress (distance up the ramp or
 //! across the patch, heading change), clipped to [0, 1] as the dataset's targets are: a car
 //! that stalls, slides back or rolls over makes no progress, so it scores 0 rather than the
@@ -28,8 +36,10 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use crate::config::{
-    ArenaConfig, CalibrationConfig, Scenario, SimConfig, Split, TrialConfig, VehicleConfig,
+    ArenaConfig, CalibrationConfig, DatasetConfig, Scenario, SimConfig, Split, TrialConfig,
+    VehicleConfig,
 };
+use crate::dataset::{FeatureLayout, episode_samples};
 use crate::sim::{CarState, Command, Driver, Episode, run_episode};
 use crate::terrain::{Map, Semantic, SpawnPose};
 
@@ -63,6 +73,24 @@ pub struct SlopeRow {
     pub psi2_heading_slope_deg: f64,
 }
 
+/// One dataset sample of a step drive with the step's face within the footprint's length.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct StepRow {
+    /// The step's height.
+    pub height_m: f64,
+    /// Commanded speed.
+    pub command_m_s: f64,
+    /// The sample's time in the drive.
+    pub t_s: f64,
+    /// The sample's psi1 (the dataset's target).
+    pub psi1: f64,
+    /// The prior's slope input under each wheel (1 front-left, 2 rear-left, 3 rear-right,
+    /// 4 front-right), degrees.
+    pub slope_deg: [f64; 4],
+    /// Whether the drive got its rear wheels over the step.
+    pub climbed: bool,
+}
+
 /// The calibration drives of an arena scenario, in the order of the configured grids (heights
 /// or slopes, then command speeds).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
@@ -71,6 +99,10 @@ pub struct Calibration {
     pub veg: Vec<VegRow>,
     /// The ramp drives.
     pub slope: Vec<SlopeRow>,
+    /// The step drives' samples with the face within the footprint (rock maps only), drive by
+    /// drive in grid order.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub step: Vec<StepRow>,
     /// The [`Rig::key`] of the settings that drove them (0 on an arena).
     #[serde(default, skip_serializing_if = "is_zero")]
     pub key: u64,
@@ -92,14 +124,17 @@ pub struct Rig<'a> {
     pub sim: &'a SimConfig,
     /// The trials' endings.
     pub trials: &'a TrialConfig,
-    /// `dataset.warmup_s`: where each measuring window starts.
-    pub warmup_s: f64,
+    /// The samples' settings (`warmup_s` starts each measuring window; the step drives'
+    /// samples are the dataset's own).
+    pub dataset: &'a DatasetConfig,
     /// The grids, steering angle and drive length.
     pub cal: &'a CalibrationConfig,
     /// The command speeds.
     pub speeds: Vec<f64>,
     /// The stem density of the vegetation patches (None: no vegetation drives).
     pub stem_density: Option<f64>,
+    /// The step heights (empty on an arena: no step drives).
+    pub steps_m: &'a [f64],
 }
 
 impl<'a> Rig<'a> {
@@ -107,10 +142,16 @@ impl<'a> Rig<'a> {
     /// on rock maps whose `[prior] fit` needs it, `[prior.calibration]` (ramps only) at
     /// `trials.speed_mps`; None otherwise.
     pub fn of(sc: &'a Scenario) -> Option<Rig<'a>> {
-        let (cal, speeds, stem_density) = match &sc.arena {
-            Some(a) => (&a.calibration, command_speeds(a), Some(a.bush_stem_density)),
+        let (cal, speeds, stem_density, steps_m): (_, _, _, &[f64]) = match &sc.arena {
+            Some(a) => (
+                &a.calibration,
+                command_speeds(a),
+                Some(a.bush_stem_density),
+                &[],
+            ),
             None if sc.prior.needs_calibration() => {
-                (&sc.prior.calibration, vec![sc.trials.speed_mps], None)
+                let c = &sc.prior.calibration;
+                (c, vec![sc.trials.speed_mps], None, &c.step_heights_m)
             }
             None => return None,
         };
@@ -118,10 +159,11 @@ impl<'a> Rig<'a> {
             vehicle: &sc.vehicle,
             sim: &sc.sim,
             trials: &sc.trials,
-            warmup_s: sc.dataset.warmup_s,
+            dataset: &sc.dataset,
             cal,
             speeds,
             stem_density,
+            steps_m,
         })
     }
 
@@ -133,7 +175,11 @@ impl<'a> Rig<'a> {
         if self.stem_density.is_some() {
             return 0;
         }
-        let k = serde_json::json!({"calibration": self.cal, "speeds": self.speeds});
+        let k = serde_json::json!({
+            "calibration": self.cal,
+            "speeds": self.speeds,
+            "steps": self.steps_m,
+        });
         crate::config::fnv1a64(k.to_string().as_bytes())
     }
 
@@ -255,7 +301,7 @@ fn turning_ratio(e: &Episode, t0: f64, duration: f64, commanded_rps: f64) -> f64
 fn veg_row(rig: &Rig, density: f64, height_m: f64, speed: f64) -> VegRow {
     let map = piece(rig, 0.0, Some((height_m, density)));
     let e = drive(rig, &map, speed, 0.0);
-    let (t0, t1) = (rig.warmup_s, rig.cal.duration_s);
+    let (t0, t1) = (rig.dataset.warmup_s, rig.cal.duration_s);
     let v = rig.vehicle;
     VegRow {
         height_m,
@@ -268,7 +314,7 @@ fn veg_row(rig: &Rig, density: f64, height_m: f64, speed: f64) -> VegRow {
 
 fn slope_row(rig: &Rig, slope_deg: f64, speed: f64) -> SlopeRow {
     let map = piece(rig, slope_deg, None);
-    let (t0, t1) = (rig.warmup_s, rig.cal.duration_s);
+    let (t0, t1) = (rig.dataset.warmup_s, rig.cal.duration_s);
     let straight = drive(rig, &map, speed, 0.0);
     let delta = rig.cal.steer_deg.to_radians();
     let turning = drive(rig, &map, speed, delta);
@@ -321,11 +367,94 @@ pub fn slope_drives(rig: &Rig) -> Vec<SlopeRow> {
         .collect()
 }
 
+/// A step test piece: flat ground, then a face one cell wide rising `height_m` along +x at
+/// `face_x_m`, then flat again; long enough for the car to cross the face at full speed and
+/// run on to the drive's end, and wide enough for its footprint and the edge margin.
+fn step_piece(rig: &Rig, height_m: f64, face_x_m: f64, duration_s: f64) -> Map {
+    let cell = 0.05;
+    let v = rig.vehicle;
+    let len = face_x_m + rig.v_max() * duration_s + v.half_diagonal_m() + rig.trials.edge_margin_m + 2.0;
+    let width = v.footprint_width_m + 2.0 * rig.trials.edge_margin_m + 2.0;
+    let (nx, ny) = (
+        (len / cell).ceil() as usize + 1,
+        (width / cell).ceil() as usize + 1,
+    );
+    let mut m = Map::flat(0, Split::Train, nx, ny, cell);
+    for iy in 0..ny {
+        for ix in 0..nx {
+            if ix as f64 * cell >= face_x_m {
+                m.elevation_m[iy * nx + ix] = height_m as f32;
+            }
+        }
+    }
+    m
+}
+
+/// The step drive at `height_m` and `speed`: straight ahead, the face where the front wheels
+/// meet it about half a second after the warm-up at full speed; the drive lasts the
+/// calibration's duration plus the trials' stuck time, and stops as the trials do (stuck,
+/// rolled over, off the piece), so a stall is recorded once, as in the dataset.
+fn step_rows(rig: &Rig, height_m: f64, speed: f64) -> Vec<StepRow> {
+    let v = rig.vehicle;
+    let x0 = v.half_diagonal_m() + rig.trials.edge_margin_m + 1.0;
+    let face = x0 + 0.5 * v.wheelbase_m + v.wheel_radius_m + speed * (rig.dataset.warmup_s + 0.5);
+    let duration = rig.cal.duration_s + rig.trials.stuck_time_s;
+    let map = step_piece(rig, height_m, face, duration);
+    let trials = TrialConfig {
+        time_limit_s: duration,
+        ..rig.trials.clone()
+    };
+    let spawn = SpawnPose {
+        x_m: x0,
+        y_m: 0.5 * (map.ny - 1) as f64 * map.cell_m,
+        yaw_rad: 0.0,
+    };
+    let mut d = Constant(Command {
+        speed_mps: speed,
+        steer_rad: 0.0,
+    });
+    let e = run_episode(&map, v, rig.sim, &trials, spawn, &mut d);
+    let layout = FeatureLayout::new(rig.dataset, v);
+    let s = episode_samples(&map, 0, &e, &layout, rig.dataset, v);
+    let climbed = e.log.last().is_some_and(|l| {
+        l.pos_m[0] as f64 - 0.5 * v.wheelbase_m - v.wheel_radius_m > face
+    });
+    let n = super::N_PRIOR_INPUTS;
+    // The face within the footprint's length: under a wheel, or under the body only (a step
+    // taller than the bumper stops the car before its wheels reach it).
+    let reach = 0.5 * v.footprint_length_m;
+    (0..s.len())
+        .filter(|&i| s.mask[i] & 1 != 0 && (s.pose[i * 6] as f64 - face).abs() <= reach)
+        .map(|i| {
+            let slope = &s.prior[i * n..i * n + 4];
+            StepRow {
+                height_m,
+                command_m_s: speed,
+                t_s: s.t_s[i] as f64,
+                psi1: s.targets[i * 4] as f64,
+                slope_deg: std::array::from_fn(|w| (slope[w] as f64).to_degrees()),
+                climbed,
+            }
+        })
+        .collect()
+}
+
+/// The step drives of `rig` (every height at every command speed; none on an arena), their
+/// rows drive by drive in grid order.
+pub fn step_drives(rig: &Rig) -> Vec<StepRow> {
+    let drives: Vec<Vec<StepRow>> = grid(rig.steps_m, &rig.speeds)
+        .into_par_iter()
+        .map(|(h, v)| step_rows(rig, h, v))
+        .collect();
+    drives.concat()
+}
+
 /// Runs the calibration drives of `rig`.
 pub fn run_calibration(rig: &Rig) -> Calibration {
     Calibration {
         veg: vegetation_drives(rig),
         slope: slope_drives(rig),
+        step: step_drives(rig),
         key: rig.key(),
     }
 }

@@ -15,8 +15,8 @@ pub use build::{
     scenario_map,
 };
 pub use calibration::{
-    Calibration, Rig, SlopeRow, VegRow, command_speeds, run_calibration, slope_drives,
-    vegetation_drives,
+    Calibration, Rig, SlopeRow, StepRow, VegRow, command_speeds, run_calibration, slope_drives,
+    step_drives, vegetation_drives,
 };
 pub use collect::{Collection, collect_trial, generated_map, trial_sinusoid};
 pub use features::{

@@ -203,17 +203,19 @@ pub fn training_rows(d: &Dataset, k: usize) -> Vec<FitRow> {
         .collect()
 }
 
-/// The rows of `limit` on an arena's calibration drives: the ramps' psi1 (straight drives) and
-/// psi2 (turning drives, at the slope along the heading they drove) on dirt, the vegetation
-/// patches' psi1.
+/// The rows of `limit` on the calibration drives: the ramps' psi1 (straight drives) and the
+/// step drives' samples on a step (rock maps) for the linear limit, the ramps' psi2 (turning
+/// drives, at the slope along the heading they drove) for the angular one, all on dirt; the
+/// vegetation patches' psi1 (arenas).
 pub fn calibration_rows(cal: &Calibration, limit: Limit) -> Vec<FitRow> {
-    let inputs = |slope_deg: f64, veg_m: f64, veg: bool| PriorInputs {
-        slope_rad: [slope_deg.to_radians() as f32; 4],
+    let wheels = |slope_deg: [f64; 4], veg_m: f64, veg: bool| PriorInputs {
+        slope_rad: slope_deg.map(|s| s.to_radians() as f32),
         height_m: [0.0; 4],
         veg_height_m: [veg_m as f32; 4],
         pair_dist_m: [1.0; 4],
         semantic_ratio: if veg { [0.0, 1.0] } else { [1.0, 0.0] },
     };
+    let inputs = |slope_deg: f64, veg_m: f64, veg: bool| wheels([slope_deg; 4], veg_m, veg);
     match limit {
         Limit::SlopeLinear => cal
             .slope
@@ -222,6 +224,10 @@ pub fn calibration_rows(cal: &Calibration, limit: Limit) -> Vec<FitRow> {
                 inputs: inputs(r.slope_deg, 0.0, false),
                 target: r.psi1,
             })
+            .chain(cal.step.iter().map(|r| FitRow {
+                inputs: wheels(r.slope_deg, 0.0, false),
+                target: r.psi1,
+            }))
             .collect(),
         Limit::SlopeAngular => cal
             .slope

@@ -207,6 +207,20 @@ pub const SLOPE_CALIBRATION_COLUMNS: [&str; 5] = [
     "psi2_heading_slope_deg",
 ];
 
+/// The columns of `dataset/step_calibration.csv` (a rock-map car's step drives: one row per
+/// sample with the face within the footprint).
+pub const STEP_CALIBRATION_COLUMNS: [&str; 9] = [
+    "height_m",
+    "command_m_s",
+    "t_s",
+    "psi1",
+    "slope_w1_deg",
+    "slope_w2_deg",
+    "slope_w3_deg",
+    "slope_w4_deg",
+    "climbed",
+];
+
 /// Where the calibration drives' CSVs go: `<out>/arena` on an arena, `<out>/dataset` for a
 /// rock-map car's ramp drive.
 pub fn calibration_dir(sc: &crate::config::Scenario, out: &Path) -> std::path::PathBuf {
@@ -217,10 +231,10 @@ pub fn calibration_dir(sc: &crate::config::Scenario, out: &Path) -> std::path::P
     })
 }
 
-/// Writes the calibration drives: `vehicle_calibration.csv`, `slope_calibration.csv` and
-/// `vehicle_calibration.png` in `dir` ([`calibration_dir`]; a rock-map drive's vegetation file
-/// has no rows).
-pub fn write_calibration(dir: &Path, cal: &Calibration) -> Result<()> {
+/// Writes the calibration drives: `vehicle_calibration.csv`, `slope_calibration.csv`,
+/// `step_calibration.csv` (where the drive has steps) and `vehicle_calibration.png` in `dir`
+/// ([`calibration_dir`]; a rock-map drive's vegetation file has no rows).
+pub fn write_calibration(dir: &Path, cal: &Calibration, steps: bool) -> Result<()> {
     let mut veg = Table::new(&VEG_CALIBRATION_COLUMNS);
     for r in &cal.veg {
         veg.row(vec![
@@ -243,7 +257,45 @@ pub fn write_calibration(dir: &Path, cal: &Calibration) -> Result<()> {
         ]);
     }
     slope.write(&dir.join("slope_calibration.csv"))?;
+    if steps {
+        let mut step = Table::new(&STEP_CALIBRATION_COLUMNS);
+        for r in &cal.step {
+            let mut row = vec![
+                format!("{}", r.height_m),
+                format!("{}", r.command_m_s),
+                f(r.t_s, 3),
+                f(r.psi1, 5),
+            ];
+            row.extend(r.slope_deg.iter().map(|&x| f(x, 3)));
+            row.push(u8::from(r.climbed).to_string());
+            step.row(row);
+        }
+        step.write(&dir.join("step_calibration.csv"))?;
+    }
     calibration_figure_from_csv(dir)
+}
+
+/// The step drives' curve per command speed: each height's lowest psi1 with the face under the car.
+fn step_curves(csv: &CsvFile) -> Result<Vec<Curve>> {
+    let (ch, cv, cp) = (csv.col("height_m")?, csv.col("command_m_s")?, csv.col("psi1")?);
+    let mut curves: Vec<Curve> = Vec::new();
+    for r in &csv.rows {
+        let name = format!("{} m/s", r[cv]);
+        let (h, p) = (csv.num(&r[ch])?, csv.num(&r[cp])?);
+        let i = match curves.iter().position(|(n, _)| *n == name) {
+            Some(i) => i,
+            None => {
+                curves.push((name, Vec::new()));
+                curves.len() - 1
+            }
+        };
+        let pts = &mut curves[i].1;
+        match pts.last_mut() {
+            Some(last) if last.0 == h => last.1 = last.1.min(p),
+            _ => pts.push((h, p)),
+        }
+    }
+    Ok(curves)
 }
 
 /// A named curve of a figure.
@@ -296,6 +348,15 @@ pub fn calibration_figure_from_csv(dir: &Path) -> Result<()> {
             by_speed(&slope, "slope_deg", "psi2")?,
         ),
     ];
+    let steps = dir.join("step_calibration.csv");
+    if steps.exists() {
+        panels.push(panel(
+            "step, straight",
+            "step height [m]",
+            "lowest psi1 over the step",
+            step_curves(&CsvFile::read(&steps)?)?,
+        ));
+    }
     // A rock-map car's ramp drive has no vegetation patches.
     if veg.rows.is_empty() {
         panels.remove(0);

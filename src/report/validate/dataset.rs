@@ -3,7 +3,9 @@
 use super::*;
 use crate::config::Scenario;
 use crate::error::{Error, Result};
-use crate::report::prior_report::{SLOPE_CALIBRATION_COLUMNS, VEG_CALIBRATION_COLUMNS};
+use crate::report::prior_report::{
+    SLOPE_CALIBRATION_COLUMNS, STEP_CALIBRATION_COLUMNS, VEG_CALIBRATION_COLUMNS,
+};
 use crate::report::schema::{DATASET_SUMMARY, UNEVENNESS_HIST};
 use crate::storage::CsvFile;
 use std::path::Path;
@@ -91,5 +93,45 @@ pub fn calibration_csvs(sc: &Scenario, dir: &Path) -> Result<()> {
             .collect();
         check_complete(csv, &keys, &want, what)?;
     }
+    if !rig.steps_m.is_empty() {
+        step_csv(&dir.join("step_calibration.csv"), rig.steps_m, &speeds)?;
+    }
     Ok(())
+}
+
+/// A rock-map car's `step_calibration.csv`: slopes and psi1 in range, and every (height,
+/// command speed) of the scenario's step drives with its rows together, once.
+fn step_csv(path: &Path, heights: &[f64], speeds: &[String]) -> Result<()> {
+    let csv = CsvFile::read(path)?;
+    let slope = num(0.0, 90.0);
+    check_columns(
+        &csv,
+        &named(
+            STEP_CALIBRATION_COLUMNS,
+            [
+                num(0.0, 2.0),
+                one_of(speeds),
+                num(0.0, 3600.0),
+                num(0.0, 1.0),
+                slope.clone(),
+                slope.clone(),
+                slope.clone(),
+                slope,
+                one_of(&["0", "1"]),
+            ],
+        ),
+    )?;
+    let (ch, cv) = (csv.col("height_m")?, csv.col("command_m_s")?);
+    let mut drives: Vec<String> = Vec::new();
+    for r in &csv.rows {
+        let k = format!("{} at {} m/s", csv.num(&r[ch])?, r[cv]);
+        if drives.last() != Some(&k) {
+            drives.push(k);
+        }
+    }
+    let want: Vec<String> = heights
+        .iter()
+        .flat_map(|x| speeds.iter().map(move |v| format!("{x} at {v} m/s")))
+        .collect();
+    check_complete(&csv, &drives, &want, "step drive")
 }

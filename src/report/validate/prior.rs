@@ -315,7 +315,12 @@ fn fit_sources(sc: &Scenario, dir: &Path, csv: &CsvFile, limits: &[Limit]) -> Re
         let most = match (source, limit) {
             ("train", _) => train_id_samples(dir)?,
             (_, Limit::VegHeight) => calibration_rows(dir, "vehicle_calibration.csv")?,
-            _ => calibration_rows(dir, "slope_calibration.csv")?,
+            (_, Limit::SlopeAngular) => calibration_rows(dir, "slope_calibration.csv")?,
+            // The ramps' straight drives and, on rock maps, the step drives' samples.
+            _ => {
+                let steps = calibration_rows(dir, "step_calibration.csv")?.unwrap_or(0.0);
+                calibration_rows(dir, "slope_calibration.csv")?.map(|n| n + steps)
+            }
         };
         for &r in &rows {
             let row = &csv.rows[r];
