@@ -497,8 +497,15 @@ fn step_rows_are_the_prior_inputs_of_the_step(out: &Path) -> usize {
             rows.iter().filter(|r| r["height_m"] == h).collect();
         assert!(!drive.is_empty(), "no rows at {h} m");
         let climbed = h != "0.4";
-        assert!(drive.iter().all(|r| r["climbed"] == if climbed { "1" } else { "0" }), "{h}");
-        let closed = (h.parse::<f64>().unwrap() / (2.0 * r_wheel)).atan().to_degrees();
+        assert!(
+            drive
+                .iter()
+                .all(|r| r["climbed"] == if climbed { "1" } else { "0" }),
+            "{h}"
+        );
+        let closed = (h.parse::<f64>().unwrap() / (2.0 * r_wheel))
+            .atan()
+            .to_degrees();
         let slopes: Vec<f64> = drive
             .iter()
             .flat_map(|r| (1..=4).map(|w| r[&format!("slope_w{w}_deg")].parse::<f64>().unwrap()))
@@ -511,7 +518,10 @@ fn step_rows_are_the_prior_inputs_of_the_step(out: &Path) -> usize {
         let psi: Vec<f64> = drive.iter().map(|r| r["psi1"].parse().unwrap()).collect();
         lowest.push(psi.iter().cloned().fold(1.0, f64::min));
     }
-    assert!(lowest[0] > 0.8 && lowest[1] < lowest[0] && lowest[2] < 0.5, "{lowest:?}");
+    assert!(
+        lowest[0] > 0.8 && lowest[1] < lowest[0] && lowest[2] < 0.5,
+        "{lowest:?}"
+    );
     rows.len()
 }
 

@@ -373,7 +373,8 @@ pub fn slope_drives(rig: &Rig) -> Vec<SlopeRow> {
 fn step_piece(rig: &Rig, height_m: f64, face_x_m: f64, duration_s: f64) -> Map {
     let cell = 0.05;
     let v = rig.vehicle;
-    let len = face_x_m + rig.v_max() * duration_s + v.half_diagonal_m() + rig.trials.edge_margin_m + 2.0;
+    let len =
+        face_x_m + rig.v_max() * duration_s + v.half_diagonal_m() + rig.trials.edge_margin_m + 2.0;
     let width = v.footprint_width_m + 2.0 * rig.trials.edge_margin_m + 2.0;
     let (nx, ny) = (
         (len / cell).ceil() as usize + 1,
@@ -416,9 +417,10 @@ fn step_rows(rig: &Rig, height_m: f64, speed: f64) -> Vec<StepRow> {
     let e = run_episode(&map, v, rig.sim, &trials, spawn, &mut d);
     let layout = FeatureLayout::new(rig.dataset, v);
     let s = episode_samples(&map, 0, &e, &layout, rig.dataset, v);
-    let climbed = e.log.last().is_some_and(|l| {
-        l.pos_m[0] as f64 - 0.5 * v.wheelbase_m - v.wheel_radius_m > face
-    });
+    let climbed = e
+        .log
+        .last()
+        .is_some_and(|l| l.pos_m[0] as f64 - 0.5 * v.wheelbase_m - v.wheel_radius_m > face);
     let n = super::N_PRIOR_INPUTS;
     // The face within the footprint's length: under a wheel, or under the body only (a step
     // taller than the bumper stops the car before its wheels reach it).

@@ -277,7 +277,11 @@ pub fn write_calibration(dir: &Path, cal: &Calibration, steps: bool) -> Result<(
 
 /// The step drives' curve per command speed: each height's lowest psi1 with the face under the car.
 fn step_curves(csv: &CsvFile) -> Result<Vec<Curve>> {
-    let (ch, cv, cp) = (csv.col("height_m")?, csv.col("command_m_s")?, csv.col("psi1")?);
+    let (ch, cv, cp) = (
+        csv.col("height_m")?,
+        csv.col("command_m_s")?,
+        csv.col("psi1")?,
+    );
     let mut curves: Vec<Curve> = Vec::new();
     for r in &csv.rows {
         let name = format!("{} m/s", r[cv]);
