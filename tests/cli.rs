@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
 mod common;
-use common::{bin, root, run, smoke_stage};
+use common::{arena_stage, bin, root, run, smoke_stage};
 
 fn generate(out: &Path, threads: usize) -> Output {
     smoke_stage("generate", out, threads)
@@ -236,8 +236,8 @@ fn rerun_recording_is_written() {
         "recording is only {} bytes",
         bytes.len()
     );
-    // Rerun's own decoder (the one its viewer loads files with) reads the footer-less file to
-    // its end: the recording's info first, then one chunk per entity.
+    // Rerun's own decoder (the one its viewer loads files with) reads the file to its end: the
+    // recording's info first, then one chunk per entity.
     use re_sdk::external::re_log_types::LogMsg;
     let msgs: Vec<LogMsg> = re_log_encoding::DecoderApp::decode_eager(bytes.as_slice())
         .expect("an RRD stream")
@@ -253,6 +253,7 @@ fn rerun_recording_is_written() {
         .count();
     assert!(chunks >= 3 + 9, "{chunks} chunks");
     assert!(msgs.iter().all(|m| m.store_id() == msgs[0].store_id()));
+    footer_indexes_the_chunks(&bytes, &msgs);
     // A damaged file is refused by the same decoder: the check above can fail.
     let mut bad = bytes.clone();
     let mid = bad.len() / 2;
@@ -263,6 +264,134 @@ fn rerun_recording_is_written() {
         !matches!(read, Ok(Ok(ref m)) if m.len() == msgs.len()),
         "a truncated recording decoded whole"
     );
+}
+
+/// The recording `bytes` (decoded as `msgs`) has Rerun's footer: one manifest, of the one
+/// recording, that lists every chunk of the stream in order, static or not as the chunk is,
+/// with the schema's columns in name order (what makes the footer's bytes reproducible).
+fn footer_indexes_the_chunks(bytes: &[u8], msgs: &[re_sdk::external::re_log_types::LogMsg]) {
+    use re_sdk::external::arrow::array::{Array, BooleanArray, FixedSizeBinaryArray};
+    use re_sdk::external::re_log_types::LogMsg;
+    let footer = pietra::report::rerun::read_footer(bytes)
+        .expect("a valid footer")
+        .expect("the recording has a footer");
+    assert_eq!(footer.manifests.len(), 1);
+    let (store, m) = footer.manifests.iter().next().unwrap();
+    assert_eq!(Some(store), msgs.first().map(|x| x.store_id()));
+    let chunks: Vec<_> = msgs
+        .iter()
+        .filter_map(|x| match x {
+            LogMsg::ArrowMsg(_, a) => Some(re_sdk::log::Chunk::from_arrow_msg(a).expect("a chunk")),
+            _ => None,
+        })
+        .collect();
+    let col = |name: &str| {
+        m.data
+            .column_by_name(name)
+            .unwrap_or_else(|| panic!("{name}"))
+    };
+    let ids = col("chunk_id")
+        .as_any()
+        .downcast_ref::<FixedSizeBinaryArray>()
+        .expect("chunk ids");
+    assert_eq!(ids.len(), chunks.len());
+    let statics = col("chunk_is_static")
+        .as_any()
+        .downcast_ref::<BooleanArray>()
+        .expect("static flags");
+    for (i, c) in chunks.iter().enumerate() {
+        assert_eq!(ids.value(i), c.id().as_u128().to_be_bytes(), "chunk {i}");
+        assert_eq!(statics.value(i), c.is_static(), "chunk {i}");
+    }
+    let names: Vec<&str> = m
+        .sorbet_schema
+        .fields()
+        .iter()
+        .map(|f| f.name().as_str())
+        .collect();
+    assert!(names.windows(2).all(|w| w[0] <= w[1]), "{names:?}");
+}
+
+/// Rerun's own verifier, `rerun rrd verify`, on `files`: the CLI at `PIETRA_RERUN_CLI` (CI
+/// installs the `rerun-sdk` of the version the build pins and sets it), or `rerun` on the
+/// path; without either the check is reported as not run, except under CI, where it fails.
+fn rerun_verify(files: &[PathBuf]) {
+    let cli = std::env::var("PIETRA_RERUN_CLI").unwrap_or_else(|_| "rerun".into());
+    let version = Command::new(&cli).arg("--version").output().ok();
+    let Some(version) = version.filter(|o| o.status.success()) else {
+        assert!(
+            std::env::var_os("CI").is_none(),
+            "CI must provide `rerun` (PIETRA_RERUN_CLI)"
+        );
+        eprintln!("rerun rrd verify not run: no `rerun` CLI (set PIETRA_RERUN_CLI)");
+        return;
+    };
+    let lock = std::fs::read_to_string(root().join("Cargo.lock")).unwrap();
+    let at = lock
+        .find("name = \"re_sdk\"\nversion = \"")
+        .expect("re_sdk in Cargo.lock");
+    let pinned = lock[at..].split('"').nth(3).unwrap();
+    let text = String::from_utf8_lossy(&version.stdout).to_string();
+    assert!(
+        text.starts_with(&format!("rerun-cli {pinned} ")),
+        "the CLI is not the pinned SDK's {pinned}: {text}"
+    );
+    let o = Command::new(&cli)
+        .args(["rrd", "verify"])
+        .args(files)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "rerun rrd verify: {err}");
+    assert!(
+        err.contains(&format!("{} files verified without error", files.len()))
+            || (files.len() == 1 && err.contains("1 file verified without error")),
+        "{err}"
+    );
+}
+
+/// The `.rrd` files under `dir`, sorted.
+fn recordings_in(dir: &Path) -> Vec<PathBuf> {
+    let mut v: Vec<PathBuf> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|x| x == "rrd"))
+        .collect();
+    v.sort();
+    v
+}
+
+#[test]
+fn every_recording_passes_rerun_rrd_verify() {
+    let tmp = tempfile::tempdir().unwrap();
+    let (s, a) = (tmp.path().join("s"), tmp.path().join("a"));
+    let gen_rrd = tmp.path().join("gen.rrd");
+    let o = run(&[
+        "generate",
+        "--scenario",
+        "scenarios/smoke.toml",
+        "--out",
+        s.to_str().unwrap(),
+        "--rerun",
+        gen_rrd.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    navigate(&s, 2);
+    arena_stage("navigate", &a, 2);
+    let mut files = vec![gen_rrd];
+    files.extend(recordings_in(&s.join("navigation/recordings")));
+    files.extend(recordings_in(&a.join("navigation/recordings")));
+    assert_eq!(files.len(), 1 + 8 + 3, "{files:?}");
+    for f in &files {
+        let bytes = std::fs::read(f).unwrap();
+        let msgs: Vec<re_sdk::external::re_log_types::LogMsg> =
+            re_log_encoding::DecoderApp::decode_eager(bytes.as_slice())
+                .expect("an RRD stream")
+                .collect::<Result<_, _>>()
+                .expect("every message decodes");
+        footer_indexes_the_chunks(&bytes, &msgs);
+    }
+    rerun_verify(&files);
 }
 
 fn learn(out: &Path, threads: usize) -> Output {

@@ -5,6 +5,8 @@
 //! coloured by linear traction (static); `world/map_NNN/trial_TT/car` the car on the
 //! `sim_time` timeline, coloured by the traction at that time.
 
+use re_sdk::external::arrow::datatypes::Schema;
+use re_sdk::external::re_log_encoding::{Encoder, RrdFooter};
 use re_sdk::log::{Chunk, ChunkId, RowId};
 use re_sdk::{RecordingStream, RecordingStreamBuilder, SerializedComponentBatch, TimePoint};
 use re_sdk_types::archetypes::{
@@ -231,26 +233,77 @@ impl Recorder {
     }
 }
 
-/// The `.rrd` bytes of `msgs`, reproducibly: the store-info message's id from `seed` (the SDK
-/// stamps it with the clock), and no footer (its index is built in hash-map order, which
-/// changes from one process to the next; the viewer reads a file without one).
-fn encode(
-    mut msgs: Vec<re_sdk::log::LogMsg>,
-    seed: u64,
-) -> std::result::Result<Vec<u8>, re_sdk::external::re_log_encoding::EncodeError> {
+/// The `.rrd` bytes of `msgs`, reproducibly and with the footer Rerun's tools verify: the
+/// store-info message's id from `seed` (the SDK stamps it with the clock); the footer is the
+/// SDK's own manifest of these bytes ([`sdk_footer`]) with its recording schema's columns in name
+/// order (the SDK lists them in hash-map order, which changes from one process to the next).
+fn encode(mut msgs: Vec<re_sdk::log::LogMsg>, seed: u64) -> std::result::Result<Vec<u8>, String> {
     use re_sdk::external::re_log_types::external::re_tuid::Tuid;
     for m in &mut msgs {
         if let re_sdk::log::LogMsg::SetStoreInfo(info) = m {
             info.row_id = Tuid::from_u128(seed as u128);
         }
     }
-    let mut e = re_sdk::external::re_log_encoding::Encoder::local()?;
+    let footer = sdk_footer(&msgs)?;
+    let mut e = Encoder::local().map_err(|e| e.to_string())?;
     e.do_not_emit_footer();
     for m in &msgs {
-        e.append(m)?;
+        e.append(m).map_err(|e| e.to_string())?;
     }
-    e.finish()?;
-    e.into_inner()
+    // SAFETY (not memory safety: the footer must describe the stream it closes): `footer` is
+    // the manifest the SDK built for these very messages, encoded by the same encoder in the
+    // same order, so its chunk ids, byte offsets and sizes are this stream's; only the order of
+    // its schema's columns differs, which the format leaves unspecified.
+    #[allow(unsafe_code)]
+    unsafe { e.finish_with_custom_footer(&footer) }.map_err(|e| e.to_string())?;
+    e.into_inner().map_err(|e| e.to_string())
+}
+
+/// The SDK's footer for `msgs`, its recording schemas' columns sorted by name.
+fn sdk_footer(msgs: &[re_sdk::log::LogMsg]) -> std::result::Result<RrdFooter, String> {
+    let mut e = Encoder::local().map_err(|e| e.to_string())?;
+    for m in msgs {
+        e.append(m).map_err(|e| e.to_string())?;
+    }
+    e.finish().map_err(|e| e.to_string())?;
+    let bytes = e.into_inner().map_err(|e| e.to_string())?;
+    let mut footer = read_footer(&bytes)?.ok_or("the SDK wrote no footer")?;
+    for m in footer.manifests.values_mut() {
+        let mut fields: Vec<_> = m.sorbet_schema.fields().iter().cloned().collect();
+        fields.sort_by(|a, b| a.name().cmp(b.name()));
+        m.sorbet_schema = Schema::new_with_metadata(fields, m.sorbet_schema.metadata().clone());
+    }
+    Ok(footer)
+}
+
+/// The footer of the `.rrd` bytes `bytes` (None for a file without one), decoded as Rerun's
+/// tools read it: the stream footer at the end points at the RRD footer, whose checksum must
+/// match.
+pub fn read_footer(bytes: &[u8]) -> std::result::Result<Option<RrdFooter>, String> {
+    use re_sdk::external::re_log_encoding::{Decodable, StreamFooter, ToApplication};
+    let n = StreamFooter::ENCODED_SIZE_BYTES;
+    let Some(tail) = bytes.len().checked_sub(n).map(|k| &bytes[k..]) else {
+        return Ok(None);
+    };
+    let Ok(sf) = StreamFooter::from_rrd_bytes(tail) else {
+        return Ok(None);
+    };
+    let entry = sf
+        .entries
+        .first()
+        .ok_or("a stream footer without entries")?;
+    let span = entry.rrd_footer_byte_span_from_start_excluding_header;
+    let payload = usize::try_from(span.start)
+        .ok()
+        .zip(usize::try_from(span.start + span.len).ok())
+        .and_then(|(a, b)| bytes.get(a..b))
+        .ok_or("the footer's span lies outside the file")?;
+    if StreamFooter::compute_crc(payload) != entry.crc_excluding_header {
+        return Err("the footer's checksum does not match".into());
+    }
+    let t = re_protos::log_msg::v1alpha1::RrdFooter::from_rrd_bytes(payload)
+        .map_err(|e| e.to_string())?;
+    t.to_application(()).map(Some).map_err(|e| e.to_string())
 }
 
 /// The quaternion `[x, y, z, w]` of ZYX Euler angles (roll, pitch, yaw).
