@@ -169,7 +169,8 @@ pub fn navigate(sc: &Scenario, threads: usize) -> Need {
     let mppi = n.rollouts as f64 * steps * 12.0 * F32 * 2.0;
     let map_nodes = nodes(t.size_m, t.cell_m);
     let workers = threads.max(1) as f64;
-    let trials = maps * n.pairs_per_map as f64 * sources * n.alphas.len() as f64;
+    let tasks = maps * n.pairs_per_map as f64 + n.tasks.len() as f64;
+    let trials = tasks * sources * n.alphas.len() as f64;
     let log_rows = n.time_limit_s * n.replan_hz;
     // Building one source's CVaR maps on one map holds every pose's features twice (as
     // extracted and normalised), its prior inputs, the prior, target and output PMFs, and the

@@ -243,6 +243,13 @@ fn bad_arena_settings_exit_2_with_the_key() {
             "arena.calibration.heights_m",
         ),
         (
+            "a task on an arena",
+            format!(
+                "{base}\n[[navigation.task]]\nmap = 2\nstart = [1.0, 4.0]\ngoal = [8.6, 4.0]\n"
+            ),
+            "navigation.task: an arena's task is arena.start_m and arena.goal_m",
+        ),
+        (
             "steps on an arena",
             base.replace(
                 "duration_s = 3.0",

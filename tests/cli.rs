@@ -974,12 +974,52 @@ fn bad_navigation_settings_give_one_line_exit_2_and_write_nothing() {
             "[[navigation.record]]\nmethod = \"PI\"\nalpha = 0.9\nmap = 2\npair = 0\n",
             "navigation.record[0]",
         ),
+        (
+            "record a task that is not there",
+            "[[navigation.record]]\nmethod = \"PI\"\nalpha = 0.4\nmap = 2\npair = 1\n",
+            "navigation.record[0]: pair 1 does not exist on map 2",
+        ),
+        (
+            "task on a training map",
+            "[[navigation.task]]\nmap = 0\nstart = [5.0, 12.0]\ngoal = [19.0, 12.0]\n",
+            "navigation.task[0].map: map 0 is not a navigated test map",
+        ),
+        (
+            "task off the map",
+            "[[navigation.task]]\nmap = 2\nstart = [5.0, 12.0]\ngoal = [30.0, 12.0]\n",
+            "navigation.task[0].goal: (30, 12) is off map 2",
+        ),
+        (
+            "task at the edge",
+            "[[navigation.task]]\nmap = 2\nstart = [1.0, 12.0]\ngoal = [19.0, 12.0]\n",
+            "navigation.task[0].start: (1, 12) is off map 2 or within navigation.bounds_margin_m",
+        ),
+        (
+            "task whose goal is its start",
+            "[[navigation.task]]\nmap = 2\nstart = [5.0, 12.0]\ngoal = [5.5, 12.0]\n",
+            "navigation.task[0].goal: is 0.5 m from the start",
+        ),
+        (
+            "task heading nan",
+            "[[navigation.task]]\nmap = 2\nstart = [5.0, 12.0]\ngoal = [19.0, 12.0]\nyaw_deg = nan\n",
+            "navigation.task[0].yaw_deg",
+        ),
+        (
+            "task with an unknown key",
+            "[[navigation.task]]\nmap = 2\nstart = [5.0, 12.0]\ngoal = [19.0, 12.0]\nspeed = 3\n",
+            "unknown field `speed`",
+        ),
+        (
+            "task with a missing goal",
+            "[[navigation.task]]\nmap = 2\nstart = [5.0, 12.0]\n",
+            "missing field `goal`",
+        ),
     ];
     for (name, extra, needle) in cases {
         let text = match *name {
             "far" => base.replace("pair_distance_m = 14.0", "pair_distance_m = 40.0"),
             "alpha" => base.replace("alphas = [0.4]", "alphas = [0.0]"),
-            "record" => format!("{base}{extra}"),
+            _ if extra.starts_with("[[") => format!("{base}{extra}"),
             _ => base.replace("[navigation]\n", &format!("[navigation]\n{extra}")),
         };
         let sc = tmp.path().join(format!("{name}.toml"));
@@ -1024,6 +1064,103 @@ fn impossible_start_goal_pairs_stop_the_suite_before_any_training() {
         !out.join("learning").exists(),
         "learn ran before the pairs were checked"
     );
+}
+
+#[test]
+fn scenario_tasks_are_driven_after_the_seeded_pairs_from_their_start_heading() {
+    // No seeded pairs: the scenario's two tasks on the test map are the benchmark, in file
+    // order; the first starts at its own heading, the second facing its goal.
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("out");
+    let base = std::fs::read_to_string(root().join("scenarios/smoke.toml")).unwrap();
+    let text = base.replace(
+        "pairs_per_map = 1\n",
+        "pairs_per_map = 0\nmethods = [\"Physics prior\", \"Terrain-blind\"]\n",
+    ) + "[[navigation.task]]\nmap = 2\nstart = [5.0, 12.0]\ngoal = [19.0, 12.0]\nyaw_deg = 10.0\n"
+        + "[[navigation.task]]\nmap = 2\nstart = [18.0, 6.0]\ngoal = [8.0, 12.0]\n";
+    let sc = tmp.path().join("tasks.toml");
+    std::fs::write(&sc, text).unwrap();
+    let o = run(&[
+        "navigate",
+        "--scenario",
+        sc.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let (h, rows) = read_csv(&out.join("navigation/trials.csv"));
+    let col = |n: &str| h.iter().position(|c| c == n).unwrap();
+    let ends: Vec<String> = rows
+        .iter()
+        .map(|r| {
+            [
+                "method",
+                "pair",
+                "start_x_m",
+                "start_y_m",
+                "goal_x_m",
+                "goal_y_m",
+            ]
+            .map(|c| r[col(c)].clone())
+            .join(" ")
+        })
+        .collect();
+    assert_eq!(
+        ends,
+        [
+            "Physics prior 0 5.000 12.000 19.000 12.000",
+            "Terrain-blind 0 5.000 12.000 19.000 12.000",
+            "Physics prior 1 18.000 6.000 8.000 12.000",
+            "Terrain-blind 1 18.000 6.000 8.000 12.000",
+        ]
+    );
+    // The first log row is the start pose: the task's heading, or the goal's bearing.
+    let first_yaw = |pair: usize| -> f64 {
+        let (lh, lr) = read_csv(&out.join(format!(
+            "navigation/logs/Physics-prior_a0.4_m002_p{pair:02}.csv"
+        )));
+        lr[0][lh.iter().position(|c| c == "yaw_rad").unwrap()]
+            .parse()
+            .unwrap()
+    };
+    assert!((first_yaw(0) - 10f64.to_radians()).abs() < 1e-3);
+    assert!((first_yaw(1) - (6f64).atan2(-10.0)).abs() < 1e-3);
+    // report's checks accept the tasks' pair indices.
+    let o = run(&[
+        "report",
+        "--scenario",
+        sc.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    // A task on ground the car cannot start on (here: any, by a tiny unevenness bound) is
+    // refused after generate, with its key, before anything trains.
+    let rough = tmp.path().join("rough.toml");
+    std::fs::write(
+        &rough,
+        std::fs::read_to_string(&sc).unwrap().replace(
+            "[navigation]\n",
+            "[navigation]\npair_unevenness_factor = 0.001\n",
+        ),
+    )
+    .unwrap();
+    let out2 = tmp.path().join("out2");
+    let o = run(&[
+        "run",
+        "--scenario",
+        rough.to_str().unwrap(),
+        "--out",
+        out2.to_str().unwrap(),
+    ]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("navigation.task[0].start") && err.contains("uneven"),
+        "{err}"
+    );
+    assert_eq!(err.trim_end().lines().count(), 1, "one line: {err}");
+    assert!(!out2.join("learning").exists());
 }
 
 /// `navigation/paired.csv` of run `dir` equals a recount from its trials.csv here and the one

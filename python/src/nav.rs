@@ -224,10 +224,7 @@ pub fn navigate<'py>(
     limits: Option<HashMap<String, f64>>,
     out: Option<&str>,
 ) -> PyResult<Bound<'py, PyDict>> {
-    let pair_pts = Pair {
-        start: point("start", start)?,
-        goal: point("goal", goal)?,
-    };
+    let pair_pts = Pair::new(point("start", start)?, point("goal", goal)?);
     let sc = super::env::load_scenario(Some(scenario), false)?;
     let source = map_source(&sc, alpha, method, out, limits)?;
     let r = interruptible(

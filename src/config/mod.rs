@@ -25,7 +25,7 @@ pub use crate::method::NAV_METHODS;
 pub use dataset::{DatasetConfig, ImportConfig, PriorConfig, PriorValues};
 pub use learning::{LearningConfig, LearningPoint};
 pub use models::{AVOID_SUFFIX, ModelConfig, ModelKind, user_nav_method};
-pub use navigation::{CostToGoKind, NavigationConfig, RecordSpec, RerunConfig};
+pub use navigation::{CostToGoKind, NavigationConfig, RecordSpec, RerunConfig, TaskConfig};
 pub use sim::{SimConfig, TrialConfig, VegetationConfig, VehicleConfig};
 pub use terrain::{ArenaConfig, CalibrationConfig, TerrainConfig, UserMapConfig};
 

@@ -95,6 +95,26 @@ pub struct NavigationConfig {
     pub record: Option<Vec<RecordSpec>>,
     /// Sampled MPPI rollouts drawn per replanning step in recordings.
     pub record_rollouts: usize,
+    /// `[[navigation.task]]`: start-goal tasks named by the scenario, driven after the seeded
+    /// pairs of their map (pair indices `pairs_per_map`, `pairs_per_map + 1`, ... in file order).
+    #[serde(rename = "task", skip_serializing_if = "Vec::is_empty")]
+    pub tasks: Vec<TaskConfig>,
+}
+
+/// One `[[navigation.task]]`: a start and a goal on a navigated test map, and the car's heading
+/// at the start (facing the goal when absent).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TaskConfig {
+    /// Map id (as in trials.csv): one of the test maps navigation drives on.
+    pub map: usize,
+    /// Start position on the map, metres from its south-west corner.
+    pub start: [f64; 2],
+    /// Goal position.
+    pub goal: [f64; 2],
+    /// Heading at the start, degrees counter-clockwise from +x.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub yaw_deg: Option<f64>,
 }
 
 /// What the planner measures the remaining way to the goal with (always part of the stage's
@@ -127,6 +147,19 @@ impl NavigationConfig {
     /// The |pitch| limit: `pitch_limit_deg`, else `attitude_limit_deg`.
     pub fn pitch_limit_deg(&self) -> f64 {
         self.pitch_limit_deg.unwrap_or(self.attitude_limit_deg)
+    }
+
+    /// The scenario's tasks on map `id`, in file order (with their index in the file).
+    pub fn tasks_on(&self, id: usize) -> impl Iterator<Item = (usize, &TaskConfig)> {
+        self.tasks
+            .iter()
+            .enumerate()
+            .filter(move |(_, t)| t.map == id)
+    }
+
+    /// The tasks driven on map `id`: the seeded pairs, then the scenario's tasks there.
+    pub fn pairs_on(&self, id: usize) -> usize {
+        self.pairs_per_map + self.tasks_on(id).count()
     }
 }
 
@@ -167,6 +200,7 @@ impl Default for NavigationConfig {
             bounds_margin_m: 3.0,
             record: None,
             record_rollouts: 16,
+            tasks: Vec::new(),
         }
     }
 }
@@ -202,10 +236,12 @@ impl super::Scenario {
             c.within("navigation.alphas", *a, 1e-3, 1.0)?;
         }
         c.count("navigation.maps", n.maps, 1, bounds::NAV_MAPS)?;
+        // Without seeded pairs the scenario's tasks are the benchmark.
+        let least = usize::from(n.tasks.is_empty());
         c.count(
             "navigation.pairs_per_map",
             n.pairs_per_map,
-            1,
+            least,
             bounds::PAIRS_PER_MAP,
         )?;
         c.positive("navigation.pair_distance_m", n.pair_distance_m)?;
@@ -249,7 +285,91 @@ impl super::Scenario {
         )?;
         self.validate_planner(c)?;
         self.validate_pair_geometry(c)?;
+        self.validate_tasks(c)?;
         self.validate_records(c)
+    }
+
+    /// The ids of the maps navigation drives on: the first `navigation.maps` test maps.
+    pub fn nav_map_ids(&self) -> Vec<usize> {
+        (0..self.n_maps())
+            .filter(|&i| self.split_of(i) == super::Split::Test)
+            .take(self.navigation.maps)
+            .collect()
+    }
+
+    /// `[[navigation.task]]`: on a navigated test map (not an arena: its task is
+    /// `arena.start_m` and `arena.goal_m`), finite ends inside a generated map by the bounds
+    /// margin, apart by more
+    /// than the goal radius, a finite heading, at most a grid's worth per map. Whether an end
+    /// lies off a user map, inside the bounds margin or on uneven ground is checked where the
+    /// map is loaded (`navigate::domain::pairs`).
+    fn validate_tasks(&self, c: &Check) -> Result<()> {
+        let n = &self.navigation;
+        if n.tasks.is_empty() {
+            return Ok(());
+        }
+        if self.arena.is_some() {
+            return Err(c.err(
+                "navigation.task",
+                "an arena's task is arena.start_m and arena.goal_m: leave [[navigation.task]] out",
+            ));
+        }
+        let ids = self.nav_map_ids();
+        for (i, t) in n.tasks.iter().enumerate() {
+            let key = format!("navigation.task[{i}]");
+            if !ids.contains(&t.map) {
+                return Err(c.err(
+                    &format!("{key}.map"),
+                    format!(
+                        "map {} is not a navigated test map (navigation drives on maps {ids:?})",
+                        t.map
+                    ),
+                ));
+            }
+            let generated = t.map < self.terrain.n_train + self.terrain.n_val + self.terrain.n_test;
+            for (end, p) in [("start", t.start), ("goal", t.goal)] {
+                for v in p {
+                    c.finite(&format!("{key}.{end}"), v)?;
+                }
+                let (size, b) = (self.terrain.size_m, n.bounds_margin_m);
+                if generated && !p.iter().all(|&v| (b..=size - b).contains(&v)) {
+                    return Err(c.err(
+                        &format!("{key}.{end}"),
+                        format!(
+                            "({}, {}) is off map {} or within navigation.bounds_margin_m of its edge ({b} to {} m each way)",
+                            p[0],
+                            p[1],
+                            t.map,
+                            size - b
+                        ),
+                    ));
+                }
+            }
+            let d = (t.goal[0] - t.start[0]).hypot(t.goal[1] - t.start[1]);
+            if d <= n.goal_radius_m {
+                return Err(c.err(
+                    &format!("{key}.goal"),
+                    format!(
+                        "is {d} m from the start, within navigation.goal_radius_m ({} m): the trial would end at once",
+                        n.goal_radius_m
+                    ),
+                ));
+            }
+            if let Some(y) = t.yaw_deg {
+                c.finite(&format!("{key}.yaw_deg"), y)?;
+            }
+            if n.pairs_on(t.map) > bounds::PAIRS_PER_MAP {
+                return Err(c.err(
+                    &key,
+                    format!(
+                        "map {} has more than {} seeded pairs and tasks",
+                        t.map,
+                        bounds::PAIRS_PER_MAP
+                    ),
+                ));
+            }
+        }
+        Ok(())
     }
 
     /// MPPI's settings: horizon, speed and steering limits, noise, weights and costs.
@@ -315,7 +435,11 @@ impl super::Scenario {
         }
         let room = (self.terrain.size_m - 2.0 * n.pair_margin_m) * std::f64::consts::SQRT_2;
         // (An arena's one start-goal pair is its fixed start and goal.)
-        if self.arena.is_none() && self.terrain.n_test > 0 && n.pair_distance_m > 0.95 * room {
+        if self.arena.is_none()
+            && self.terrain.n_test > 0
+            && n.pairs_per_map > 0
+            && n.pair_distance_m > 0.95 * room
+        {
             return Err(c.err(
                 "navigation.pair_distance_m",
                 format!(
@@ -348,12 +472,15 @@ impl super::Scenario {
                         format!("alpha {} is not in navigation.alphas", r.alpha),
                     ));
                 }
-                if r.pair >= n.pairs_per_map {
+                if r.pair >= n.pairs_on(r.map) {
                     return Err(c.err(
                         &key,
                         format!(
-                            "pair {} does not exist (navigation.pairs_per_map = {})",
-                            r.pair, n.pairs_per_map
+                            "pair {} does not exist on map {} (navigation.pairs_per_map = {}, {} [[navigation.task]] there)",
+                            r.pair,
+                            r.map,
+                            n.pairs_per_map,
+                            n.tasks_on(r.map).count()
                         ),
                     ));
                 }

@@ -156,10 +156,7 @@ pub fn pairs(
     let n = drive.navigation;
     // An arena's task is its fixed start and goal (pair 0); more pairs repeat it.
     if let Some(a) = drive.arena {
-        let p = Pair {
-            start: a.start_m,
-            goal: a.goal_m,
-        };
+        let p = Pair::new(a.start_m, a.goal_m);
         return Ok(vec![p; n.pairs_per_map]);
     }
     let mut r = rng::stream(drive.seed, Stage::NavPairs, map.id as u64);
@@ -184,7 +181,7 @@ pub fn pairs(
             let a: f64 = r.random_range(-std::f64::consts::PI..std::f64::consts::PI);
             let goal = [start[0] + d * a.cos(), start[1] + d * a.sin()];
             if inside(goal) && smooth(start, a) && smooth(goal, a) {
-                found = Some(Pair { start, goal });
+                found = Some(Pair::new(start, goal));
                 break;
             }
         }
@@ -198,7 +195,65 @@ pub fn pairs(
             )
         })?);
     }
+    for (i, t) in n.tasks_on(map.id) {
+        out.push(task_pair(drive, map, layout, max_u, i, t)?);
+    }
     Ok(out)
+}
+
+/// The heading from a pair's start to its goal.
+fn heading(p: &Pair) -> f64 {
+    (p.goal[1] - p.start[1]).atan2(p.goal[0] - p.start[0])
+}
+
+/// The `i`-th `[[navigation.task]]` `t` on `map` as a pair: both ends inside the map by
+/// `navigation.bounds_margin_m` (nearer the edge the car leaves the map at once) and on ground
+/// whose footprint unevenness (at the start along its heading, at the goal facing away from the
+/// start) is at most `max_u`, the seeded pairs' bound (steeper, the car starts high-centred or on
+/// a cliff).
+fn task_pair(
+    drive: &Drive,
+    map: &Map,
+    layout: &FeatureLayout,
+    max_u: f64,
+    i: usize,
+    t: &crate::config::TaskConfig,
+) -> Result<Pair, Setting> {
+    let n = drive.navigation;
+    let (w, h, b) = (map.size_x_m(), map.size_y_m(), n.bounds_margin_m);
+    let p = Pair {
+        start: t.start,
+        goal: t.goal,
+        yaw_rad: t.yaw_deg.map(f64::to_radians),
+    };
+    let towards = heading(&p);
+    let mut patch = vec![0.0f32; layout.len()];
+    for (end, q, yaw) in [
+        ("start", p.start, p.yaw_rad.unwrap_or(towards)),
+        ("goal", p.goal, towards),
+    ] {
+        let key = format!("navigation.task[{i}].{end}");
+        if !(q[0] >= b && q[0] <= w - b && q[1] >= b && q[1] <= h - b) {
+            return Err(Setting::new(
+                &key,
+                format!(
+                    "({}, {}) is off map {} or within navigation.bounds_margin_m ({b} m) of its edge ({w:.1} m x {h:.1} m)",
+                    q[0], q[1], map.id
+                ),
+            ));
+        }
+        let u = extract_patch(map, layout, q[0], q[1], yaw, &mut patch);
+        if u > max_u {
+            return Err(Setting::new(
+                &key,
+                format!(
+                    "({}, {}) on map {} is {u:.3} m uneven under the car, above navigation.pair_unevenness_factor x tau ({max_u:.3} m): the car would start or stop high-centred or on a cliff",
+                    q[0], q[1], map.id
+                ),
+            ));
+        }
+    }
+    Ok(p)
 }
 
 /// The CVaR maps of one source on one terrain map, one per alpha.
@@ -288,7 +343,7 @@ pub fn nav_maps(n_maps: usize, d: &Dataset) -> Result<Vec<usize>, Setting> {
 pub fn trials(n: &NavigationConfig, known: &[String], maps: &[usize]) -> Vec<Trial> {
     let mut out = Vec::new();
     for &map_id in maps {
-        for pair in 0..n.pairs_per_map {
+        for pair in 0..n.pairs_on(map_id) {
             for &alpha in &n.alphas {
                 for m in known.iter().filter(|m| n.methods.contains(m)) {
                     out.push(Trial {
@@ -387,10 +442,12 @@ pub fn run_trial(drive: &Drive, task: &TrialTask, trace: usize) -> (TrialResult,
     let spawn = SpawnPose {
         x_m: pair.start[0],
         y_m: pair.start[1],
-        // The car starts facing the goal (an arena: at its start heading).
-        yaw_rad: match drive.arena {
-            Some(a) => a.start_yaw_deg.to_radians(),
-            None => (pair.goal[1] - pair.start[1]).atan2(pair.goal[0] - pair.start[0]),
+        // The car starts facing the goal (an arena: at its start heading; a scenario task: at
+        // its own, where it has one).
+        yaw_rad: match (drive.arena, pair.yaw_rad) {
+            (Some(a), _) => a.start_yaw_deg.to_radians(),
+            (None, Some(y)) => y,
+            (None, None) => heading(&pair),
         },
     };
     let ep = run_episode(
@@ -423,10 +480,10 @@ pub fn run_trial(drive: &Drive, task: &TrialTask, trace: usize) -> (TrialResult,
         trial: trial.clone(),
         model_key: model_key.to_string(),
         // Through f32, as stored, so fresh and reloaded results print the same.
-        pair: Pair {
-            start: pair.start.map(|v| v as f32 as f64),
-            goal: pair.goal.map(|v| v as f32 as f64),
-        },
+        pair: Pair::new(
+            pair.start.map(|v| v as f32 as f64),
+            pair.goal.map(|v| v as f32 as f64),
+        ),
         end: ep.end,
         duration_s: ep.duration_s as f32,
         path_length_m: length as f32,
@@ -444,18 +501,19 @@ pub fn run_trial(drive: &Drive, task: &TrialTask, trace: usize) -> (TrialResult,
     (res, driver.traces().to_vec())
 }
 
-/// The trials to record: `n.record`, or by default the first pair of the first map at the first
-/// alpha for every method (in the order of `known`, as [`trials`]).
+/// The trials to record: `n.record`, or by default the first pair of the first map that has one
+/// at the first alpha for every method (in the order of `known`, as [`trials`]).
 pub fn record_specs(n: &NavigationConfig, known: &[String], maps: &[usize]) -> Vec<RecordSpec> {
-    match &n.record {
-        Some(r) => r.clone(),
-        None => known
+    match (&n.record, maps.iter().find(|&&m| n.pairs_on(m) > 0)) {
+        (Some(r), _) => r.clone(),
+        (None, None) => Vec::new(),
+        (None, Some(&map)) => known
             .iter()
             .filter(|m| n.methods.contains(m))
             .map(|m| RecordSpec {
                 method: m.to_string(),
                 alpha: n.alphas[0],
-                map: maps[0],
+                map,
                 pair: 0,
             })
             .collect(),

@@ -208,10 +208,7 @@ mod tests {
         let sc = scenario("[navigation]\npair_distance_m = 12.0\ntime_limit_s = 30.0\n");
         let terrain = Map::flat(0, Split::Test, 121, 121, 0.2); // 24 m
         let cmap = CvarMap::uniform(24, 24, 1.0, 13, [0.9, 0.9, 0.02, 0.02]);
-        let pair = Pair {
-            start: [6.0, 6.0],
-            goal: [15.0, 14.0],
-        };
+        let pair = Pair::new([6.0, 6.0], [15.0, 14.0]);
         let t = Trial {
             method: "Physics prior".into(),
             alpha: 0.4,

@@ -42,10 +42,24 @@ impl Trial {
 /// A start and a goal.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Pair {
-    /// Start position; the car starts facing the goal.
+    /// Start position.
     pub start: [f64; 2],
     /// Goal position.
     pub goal: [f64; 2],
+    /// The car's heading at the start (a scenario task's `yaw_deg`); None: facing the goal. A
+    /// trial's result records the ends only (None).
+    pub yaw_rad: Option<f64>,
+}
+
+impl Pair {
+    /// A task from `start` to `goal`, the car starting towards the goal.
+    pub fn new(start: [f64; 2], goal: [f64; 2]) -> Pair {
+        Pair {
+            start,
+            goal,
+            yaw_rad: None,
+        }
+    }
 }
 
 /// The outcome of one trial.
@@ -159,10 +173,7 @@ pub(crate) fn load_trial(path: &Path, t: &Trial, model_key: &str, fp: u64) -> Re
     Ok(TrialResult {
         trial: t.clone(),
         model_key: model_key.to_string(),
-        pair: Pair {
-            start: [m[6] as f64, m[7] as f64],
-            goal: [m[8] as f64, m[9] as f64],
-        },
+        pair: Pair::new([m[6] as f64, m[7] as f64], [m[8] as f64, m[9] as f64]),
         end,
         duration_s: m[0],
         path_length_m: m[1],

@@ -90,7 +90,15 @@ fn kind(c: Col, sc: &Scenario) -> Kind {
         Col::NavMethod => one_of(&n.methods),
         Col::Alpha => one_of(&n.alphas.iter().map(|a| format!("{a}")).collect::<Vec<_>>()),
         Col::Map => int(0.0, last(sc.n_maps())),
-        Col::Pair => int(0.0, last(n.pairs_per_map)),
+        Col::Pair => int(
+            0.0,
+            last(
+                sc.nav_map_ids()
+                    .iter()
+                    .map(|&m| n.pairs_on(m))
+                    .fold(n.pairs_per_map, usize::max),
+            ),
+        ),
         Col::ArenaTrial => int(0.0, last(n_nav_maps(sc) * n.pairs_per_map)),
         Col::Seed => int(0.0, last(sc.learning.seeds)),
         Col::Schedule => one_of(

@@ -96,7 +96,7 @@ pub fn trials_csv(sc: &Scenario, dir: &Path) -> Result<()> {
         .collect();
     let mut want = Vec::new();
     for m in &maps {
-        for p in 0..n.pairs_per_map {
+        for p in 0..n.pairs_on(*m) {
             for a in &alphas {
                 for method in &n.methods {
                     want.push(key(method, a, &m.to_string(), &p.to_string()));
