@@ -191,6 +191,7 @@ fn only_the_files_modules_touch_the_filesystem() {
                 "budget.rs",
                 "export.rs",
                 "config/mod.rs",
+                "config/verti_bench.rs",
                 "dataset/store.rs",
                 "dataset/import.rs",
                 "terrain/import.rs",

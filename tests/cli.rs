@@ -1134,33 +1134,7 @@ fn scenario_tasks_are_driven_after_the_seeded_pairs_from_their_start_heading() {
         out.to_str().unwrap(),
     ]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    // A task on ground the car cannot start on (here: any, by a tiny unevenness bound) is
-    // refused after generate, with its key, before anything trains.
-    let rough = tmp.path().join("rough.toml");
-    std::fs::write(
-        &rough,
-        std::fs::read_to_string(&sc).unwrap().replace(
-            "[navigation]\n",
-            "[navigation]\npair_unevenness_factor = 0.001\n",
-        ),
-    )
-    .unwrap();
-    let out2 = tmp.path().join("out2");
-    let o = run(&[
-        "run",
-        "--scenario",
-        rough.to_str().unwrap(),
-        "--out",
-        out2.to_str().unwrap(),
-    ]);
-    let err = String::from_utf8_lossy(&o.stderr);
-    assert_eq!(o.status.code(), Some(2), "{err}");
-    assert!(
-        err.contains("navigation.task[0].start") && err.contains("uneven"),
-        "{err}"
-    );
-    assert_eq!(err.trim_end().lines().count(), 1, "one line: {err}");
-    assert!(!out2.join("learning").exists());
+    // (A task on a cliff is refused after generate: tests/verti_bench.rs.)
 }
 
 /// `navigation/paired.csv` of run `dir` equals a recount from its trials.csv here and the one

@@ -20,6 +20,7 @@ mod models;
 mod navigation;
 mod sim;
 mod terrain;
+mod verti_bench;
 
 pub use crate::method::NAV_METHODS;
 pub use dataset::{DatasetConfig, ImportConfig, PriorConfig, PriorValues};
@@ -28,6 +29,7 @@ pub use models::{AVOID_SUFFIX, ModelConfig, ModelKind, user_nav_method};
 pub use navigation::{CostToGoKind, NavigationConfig, RecordSpec, RerunConfig, TaskConfig};
 pub use sim::{SimConfig, TrialConfig, VegetationConfig, VehicleConfig};
 pub use terrain::{ArenaConfig, CalibrationConfig, TerrainConfig, UserMapConfig};
+pub use verti_bench::{VertiBenchConfig, World, read_world};
 
 /// A whole scenario: what the `generate` stage (and the stages after it) run.
 #[derive(Debug, Clone, Serialize, Deserialize)]
@@ -67,9 +69,14 @@ pub struct Scenario {
     /// bushes and a ramp) and the data-collection trials are "manual" waypoint drives.
     #[serde(default)]
     pub arena: Option<ArenaConfig>,
-    /// Maps a user brings (elevation as CSV or 16-bit PNG), added after the generated ones.
+    /// Maps a user brings (elevation as CSV, 16-bit PNG or 8-bit BMP), added after the generated
+    /// ones; `[verti_bench]`'s worlds follow them.
     #[serde(default, rename = "user_map")]
     pub user_maps: Vec<UserMapConfig>,
+    /// Worlds of a Verti-Bench folder as user maps, their start-goal pairs as navigation tasks
+    /// (expanded when the file is parsed).
+    #[serde(default)]
+    pub verti_bench: Option<VertiBenchConfig>,
     /// A dataset a user brings (`train.npz`, `val.npz`, `test.npz` in `pietra export`'s
     /// layout): when present, `learn` trains on it instead of the simulator's dataset, and the
     /// stages that need the simulator refuse to run.
@@ -280,6 +287,9 @@ impl Scenario {
                 None => Error::config(file, "toml", msg),
             }
         })?;
+        let mut sc = sc;
+        let base = Path::new(file).parent().unwrap_or(Path::new(""));
+        sc.expand_verti_bench(base, file)?;
         sc.validate(file)?;
         Ok(sc)
     }

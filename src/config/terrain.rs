@@ -243,7 +243,8 @@ pub struct UserMapConfig {
     pub path: String,
     /// Grid spacing of the file's samples.
     pub cell_m: f64,
-    /// Metres per unit: for CSV a multiplier of the values, for PNG the height of value 65535.
+    /// Metres per unit: for CSV a multiplier of the values, for PNG the height of value 65535,
+    /// for BMP the height of grey level 255.
     pub height_scale_m: f64,
     /// Which split the map joins: "train", "val" or "test".
     pub split: String,
@@ -332,8 +333,11 @@ impl super::Scenario {
                 ));
             }
             let lower = u.path.to_ascii_lowercase();
-            if !(lower.ends_with(".csv") || lower.ends_with(".png")) {
-                return Err(c.err(&format!("user_map[{i}].path"), "must end in .csv or .png"));
+            if ![".csv", ".png", ".bmp"].iter().any(|e| lower.ends_with(e)) {
+                return Err(c.err(
+                    &format!("user_map[{i}].path"),
+                    "must end in .csv, .png or .bmp",
+                ));
             }
         }
         if self.n_maps() == 0 {

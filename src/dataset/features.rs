@@ -73,7 +73,7 @@ impl FeatureLayout {
 
     /// Whether the body-frame offset `(f, l)` of a cell lies inside the footprint.
     #[inline]
-    fn in_footprint_at(&self, f: f64, l: f64) -> bool {
+    pub fn in_footprint_at(&self, f: f64, l: f64) -> bool {
         f.abs() <= self.footprint_length_m / 2.0 + 1e-9
             && l.abs() <= self.footprint_width_m / 2.0 + 1e-9
     }

@@ -196,7 +196,7 @@ pub fn pairs(
         })?);
     }
     for (i, t) in n.tasks_on(map.id) {
-        out.push(task_pair(drive, map, layout, max_u, i, t)?);
+        out.push(task_pair(drive, map, layout, i, t)?);
     }
     Ok(out)
 }
@@ -206,16 +206,49 @@ fn heading(p: &Pair) -> f64 {
     (p.goal[1] - p.start[1]).atan2(p.goal[0] - p.start[0])
 }
 
+/// The tilt of the plane through the map's heights under the footprint at `(x, y, yaw)`, least
+/// squares over the footprint cells of `layout`: its pitch (along the heading) and roll (across
+/// it), radians.
+pub fn footprint_tilt(map: &Map, layout: &FeatureLayout, x: f64, y: f64, yaw: f64) -> (f64, f64) {
+    let (c, s) = (yaw.cos(), yaw.sin());
+    let mut pts = Vec::new();
+    for i in 0..layout.n_long {
+        let f = layout.offset(i, 0).0;
+        for j in 0..layout.n_lat {
+            let l = layout.offset(0, j).1;
+            if layout.in_footprint_at(f, l) {
+                pts.push((f, l, map.height_at(x + f * c - l * s, y + f * s + l * c)));
+            }
+        }
+    }
+    let (mut ata, mut atb) = (
+        nalgebra::Matrix3::<f64>::zeros(),
+        nalgebra::Vector3::<f64>::zeros(),
+    );
+    for &(f, l, h) in &pts {
+        let r = nalgebra::Vector3::new(1.0, f, l);
+        ata += r * r.transpose();
+        atb += r * h;
+    }
+    let k = ata
+        .lu()
+        .solve(&atb)
+        .unwrap_or_else(nalgebra::Vector3::zeros);
+    (k[1].atan(), k[2].atan())
+}
+
 /// The `i`-th `[[navigation.task]]` `t` on `map` as a pair: both ends inside the map by
-/// `navigation.bounds_margin_m` (nearer the edge the car leaves the map at once) and on ground
-/// whose footprint unevenness (at the start along its heading, at the goal facing away from the
-/// start) is at most `max_u`, the seeded pairs' bound (steeper, the car starts high-centred or on
-/// a cliff).
+/// `navigation.bounds_margin_m` (nearer the edge the car leaves the map at once), and under the
+/// footprint (at the start along its heading, at the goal facing away from the start) ground
+/// whose fitted plane tilts the car within the attitude limits (steeper: on a cliff, the trial
+/// would fail at once). The seeded pairs' bound on the unevenness (relative to the training
+/// maps' tau) is not applied: a task is the scenario's choice and may lie on rougher terrain
+/// than the training maps (a Verti-Bench world); a car that cannot move from a rough start
+/// ends the trial stuck, with its cause.
 fn task_pair(
     drive: &Drive,
     map: &Map,
     layout: &FeatureLayout,
-    max_u: f64,
     i: usize,
     t: &crate::config::TaskConfig,
 ) -> Result<Pair, Setting> {
@@ -227,7 +260,6 @@ fn task_pair(
         yaw_rad: t.yaw_deg.map(f64::to_radians),
     };
     let towards = heading(&p);
-    let mut patch = vec![0.0f32; layout.len()];
     for (end, q, yaw) in [
         ("start", p.start, p.yaw_rad.unwrap_or(towards)),
         ("goal", p.goal, towards),
@@ -242,13 +274,18 @@ fn task_pair(
                 ),
             ));
         }
-        let u = extract_patch(map, layout, q[0], q[1], yaw, &mut patch);
-        if u > max_u {
+        let (pitch, roll) = footprint_tilt(map, layout, q[0], q[1], yaw);
+        let (pitch, roll) = (pitch.to_degrees(), roll.to_degrees());
+        if pitch.abs() > n.pitch_limit_deg() || roll.abs() > n.attitude_limit_deg {
             return Err(Setting::new(
                 &key,
                 format!(
-                    "({}, {}) on map {} is {u:.3} m uneven under the car, above navigation.pair_unevenness_factor x tau ({max_u:.3} m): the car would start or stop high-centred or on a cliff",
-                    q[0], q[1], map.id
+                    "({}, {}) on map {} tilts the car {pitch:.1} degrees in pitch and {roll:.1} in roll, beyond navigation's attitude limits ({} and {} degrees): the task starts or ends on a cliff",
+                    q[0],
+                    q[1],
+                    map.id,
+                    n.pitch_limit_deg(),
+                    n.attitude_limit_deg
                 ),
             ));
         }

@@ -1,9 +1,11 @@
-//! User maps: elevation from a CSV grid or a 16-bit greyscale PNG.
+//! User maps: elevation from a CSV grid, a 16-bit greyscale PNG or an 8-bit greyscale BMP (a
+//! Verti-Bench world's heightmap).
 //!
 //! Orientation (both formats): the first row is the northern edge and the first column the
 //! western edge, as an image is displayed; the map frame's node `(ix, iy)` is column `ix` of row
 //! `ny - 1 - iy`. CSV values are multiplied by `height_scale_m`; a PNG pixel value `v` becomes
-//! `v / 65535 * height_scale_m`. User maps are all dirt.
+//! `v / 65535 * height_scale_m`, a BMP grey level `g` becomes `g / 255 * height_scale_m`. User
+//! maps are all dirt.
 
 use std::io::BufReader;
 use std::path::Path;
@@ -121,6 +123,49 @@ pub fn read_png_grid(path: &Path) -> Result<RawGrid> {
     Ok(RawGrid { ncols: w, rows })
 }
 
+/// Reads an 8-bit greyscale BMP (a Verti-Bench world's heightmap) as grey levels over 255. Every
+/// pixel must be grey (red, green and blue equal: Chrono reads a heightmap's grey level).
+pub fn read_bmp_grid(path: &Path) -> Result<RawGrid> {
+    let img = image::ImageReader::open(path)
+        .map_err(|e| Error::bad_input(path, format!("cannot open map: {e}")))?
+        .with_guessed_format()
+        .map_err(|e| Error::bad_input(path, format!("cannot read map: {e}")))?;
+    if img.format() != Some(image::ImageFormat::Bmp) {
+        return Err(Error::bad_input(path, "not a BMP file"));
+    }
+    let img = img
+        .decode()
+        .map_err(|e| Error::bad_input(path, format!("corrupt BMP: {e}")))?;
+    if img.color().bits_per_pixel() / u16::from(img.color().channel_count()) != 8 {
+        return Err(Error::bad_input(
+            path,
+            format!("BMP must have 8 bits per channel, found {:?}", img.color()),
+        ));
+    }
+    let rgb = img.to_rgb8();
+    let (w, h) = (rgb.width() as usize, rgb.height() as usize);
+    let mut rows = Vec::with_capacity(h);
+    for r in 0..h {
+        let mut row = Vec::with_capacity(w);
+        for c in 0..w {
+            let [red, green, blue] = rgb.get_pixel(c as u32, r as u32).0;
+            if red != green || green != blue {
+                return Err(Error::bad_input(
+                    path,
+                    format!(
+                        "pixel at row {}, column {} is ({red}, {green}, {blue}), not grey: a heightmap is greyscale",
+                        r + 1,
+                        c + 1
+                    ),
+                ));
+            }
+            row.push(f64::from(red) / 255.0);
+        }
+        rows.push(row);
+    }
+    Ok(RawGrid { ncols: w, rows })
+}
+
 /// The largest |elevation| a user map may have after scaling: the simulator's single-precision
 /// physics loses the centimetre detail of terrain far beyond it.
 pub const MAX_ABS_HEIGHT_M: f64 = 1000.0;
@@ -133,8 +178,11 @@ pub const MAX_USER_MAP_SIDE_M: f64 = 1000.0;
 pub fn load_user_map(sc: &Scenario, index: usize, id: usize) -> Result<Map> {
     let u: &UserMapConfig = &sc.user_maps[index];
     let path = sc.resolve(&u.path);
-    let grid = if u.path.to_ascii_lowercase().ends_with(".png") {
+    let lower = u.path.to_ascii_lowercase();
+    let grid = if lower.ends_with(".png") {
         read_png_grid(&path)?
+    } else if lower.ends_with(".bmp") {
+        read_bmp_grid(&path)?
     } else {
         read_csv_grid(&path)?
     };

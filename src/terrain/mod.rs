@@ -9,4 +9,4 @@ mod import;
 pub use arena::{ArenaDraw, arena_draw, arena_spawns, generate_arena, ramp_profile};
 pub use generate::{generate_map, spawn_poses};
 pub use grid::{Map, Semantic, SpawnPose};
-pub use import::{load_user_map, read_csv_grid, read_png_grid};
+pub use import::{load_user_map, read_bmp_grid, read_csv_grid, read_png_grid};
