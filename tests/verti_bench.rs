@@ -80,6 +80,35 @@ fn the_committed_world_runs_every_stage_with_its_pairs_as_tasks() {
             assert!((a - b).abs() < 1e-3, "{r:?}: {ends:?} against {want:?}");
         }
     }
+    // Success per method and difficulty (`navigation/verti_bench.csv`): low, then all, each a
+    // recount of trials.csv.
+    let (dh, drows) = read_csv(&out.join("navigation/verti_bench.csv"));
+    assert_eq!(
+        dh,
+        [
+            "method",
+            "alpha",
+            "difficulty",
+            "n_worlds",
+            "n_trials",
+            "n_success",
+            "success_rate"
+        ]
+    );
+    assert_eq!(drows.len(), 8 * 2);
+    for pair in drows.chunks(2) {
+        let m = &pair[0][0];
+        let solved = rows
+            .iter()
+            .filter(|r| &r[col("method")] == m && r[col("success")] == "1")
+            .count();
+        for (r, d) in pair.iter().zip(["low", "all"]) {
+            assert_eq!(
+                r[..6],
+                [m.as_str(), "0.4", d, "1", "2", &solved.to_string()]
+            );
+        }
+    }
     // The map is the heightmap, north row first: its elevations span the world's range.
     let map = pietra::dataset::load_map(&out, 2, None).unwrap();
     assert_eq!((map.nx, map.ny, map.cell_m), (129, 129, 1.0));

@@ -77,6 +77,9 @@ pub struct Scenario {
     /// (expanded when the file is parsed).
     #[serde(default)]
     pub verti_bench: Option<VertiBenchConfig>,
+    /// The maps `[verti_bench]` added: (map id, difficulty), in map order (not part of the file).
+    #[serde(skip)]
+    pub verti_bench_worlds: Vec<(usize, String)>,
     /// A dataset a user brings (`train.npz`, `val.npz`, `test.npz` in `pietra export`'s
     /// layout): when present, `learn` trains on it instead of the simulator's dataset, and the
     /// stages that need the simulator refuse to run.

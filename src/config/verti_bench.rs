@@ -290,6 +290,7 @@ impl Scenario {
                     yaw_deg: None,
                 });
             }
+            self.verti_bench_worlds.push((map, w.difficulty.clone()));
             kept += 1;
         }
         if kept == 0 {

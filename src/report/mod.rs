@@ -18,6 +18,7 @@ pub mod schema;
 mod table;
 mod tables;
 pub mod validate;
+pub mod verti_bench_report;
 
 pub use dataset_report::{
     DatasetReport, SplitRow, unevenness_figure_from_csv, write_dataset_report,
