@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
 mod common;
-use common::{arena_stage, bin, root, run, smoke_stage};
+use common::{arena_stage, bin, read_csv, root, run, smoke_stage};
 
 fn generate(out: &Path, threads: usize) -> Output {
     smoke_stage("generate", out, threads)
@@ -25,16 +25,6 @@ fn dataset_outputs(dir: &Path) -> BTreeMap<String, Vec<u8>> {
         }
     }
     m
-}
-
-fn read_csv(p: &Path) -> (Vec<String>, Vec<Vec<String>>) {
-    let mut r = csv::Reader::from_path(p).unwrap();
-    let h = r.headers().unwrap().iter().map(String::from).collect();
-    let rows = r
-        .records()
-        .map(|x| x.unwrap().iter().map(String::from).collect())
-        .collect();
-    (h, rows)
 }
 
 #[test]

@@ -5,7 +5,7 @@ mod common;
 
 use std::path::{Path, PathBuf};
 
-use common::{expect_exit_2, ok, root, run};
+use common::{expect_exit_2, ok, read_csv, root, run};
 
 /// A copy of the committed Verti-Bench folder and of the CI scenario pointing at it, in `dir`.
 fn copy_fixture(dir: &Path) -> (PathBuf, PathBuf) {
@@ -24,18 +24,6 @@ fn copy_fixture(dir: &Path) -> (PathBuf, PathBuf) {
     let path = dir.join("vb.toml");
     std::fs::write(&path, sc).unwrap();
     (to, path)
-}
-
-fn read_csv(p: &Path) -> (Vec<String>, Vec<Vec<String>>) {
-    let text = std::fs::read_to_string(p).unwrap();
-    let mut lines = text.lines();
-    let h = lines.next().unwrap().split(',').map(String::from).collect();
-    (
-        h,
-        lines
-            .map(|l| l.split(',').map(String::from).collect())
-            .collect(),
-    )
 }
 
 #[test]
@@ -108,6 +96,11 @@ fn the_committed_world_runs_every_stage_with_its_pairs_as_tasks() {
                 [m.as_str(), "0.4", d, "1", "2", &solved.to_string()]
             );
         }
+        // The results page has the same counts, one row per method and alpha.
+        let page = std::fs::read_to_string(out.join("results.md")).unwrap();
+        let cell = format!("{} ({solved}/2)", pair[0][6]);
+        let row = format!("| {m} | 0.4 | {cell} | {cell} |");
+        assert!(page.contains(&row), "results.md lacks {row}");
     }
     // The map is the heightmap, north row first: its elevations span the world's range.
     let map = pietra::dataset::load_map(&out, 2, None).unwrap();

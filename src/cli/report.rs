@@ -83,12 +83,7 @@ pub(super) fn run_report(sc: &Scenario, out: &Path) -> Result<()> {
     if out.join("navigation/trials.csv").exists() {
         report::summary_from_csv(&out.join("navigation"), &sc.known_nav_methods())?;
         done.extend(["navigation/summary.csv", "navigation/navigation.png"]);
-        if !sc.verti_bench_worlds.is_empty() {
-            report::verti_bench_report::write_difficulty_table(
-                &out.join("navigation"),
-                &sc.verti_bench_worlds,
-                &sc.known_nav_methods(),
-            )?;
+        if report::verti_bench_report::write_for(sc, &out.join("navigation"))? {
             done.push("navigation/verti_bench.csv");
         }
     }

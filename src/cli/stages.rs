@@ -133,13 +133,7 @@ pub(super) fn run_navigate(
         return Ok(());
     }
     let summary = report::write_navigation_report(out, &o)?;
-    if !sc.verti_bench_worlds.is_empty() {
-        report::verti_bench_report::write_difficulty_table(
-            &out.join("navigation"),
-            &sc.verti_bench_worlds,
-            &sc.known_nav_methods(),
-        )?;
-    }
+    report::verti_bench_report::write_for(sc, &out.join("navigation"))?;
     let wall = t0.elapsed().as_secs_f64();
     let threads = rayon::current_num_threads();
     let note = format!(

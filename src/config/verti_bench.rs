@@ -15,6 +15,7 @@
 //! friction patches, rocks and trees are not used (docs/verti_bench.md says why).
 
 use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use super::{Scenario, TaskConfig, UserMapConfig};
@@ -91,57 +92,60 @@ pub struct World {
     pub pairs: Vec<([f64; 2], [f64; 2])>,
 }
 
-/// The configuration file of world `n` in `folder`: the one `Configs/Final/config<n>_*.yaml`.
-fn config_of(folder: &Path, n: usize) -> Result<PathBuf> {
+/// The configuration files of the worlds in `folder`, by world number: every
+/// `Configs/Final/config<n>_<difficulty>.yaml` (the folder is listed once).
+fn configurations(folder: &Path) -> Result<BTreeMap<usize, Vec<PathBuf>>> {
     let dir = folder.join("Configs").join("Final");
-    let prefix = format!("config{n}_");
     let entries = std::fs::read_dir(&dir).map_err(|e| {
         Error::bad_input(&dir, format!("cannot list Verti-Bench configurations: {e}"))
     })?;
-    let mut found: Vec<PathBuf> = entries
-        .filter_map(|e| e.ok().map(|e| e.path()))
-        .filter(|p| {
-            p.file_name()
-                .and_then(|f| f.to_str())
-                .is_some_and(|f| f.starts_with(&prefix) && f.ends_with(".yaml"))
-        })
-        .collect();
-    found.sort();
-    match found.len() {
-        1 => Ok(found.remove(0)),
-        0 => Err(Error::bad_input(
+    let mut by_world: BTreeMap<usize, Vec<PathBuf>> = BTreeMap::new();
+    for p in entries.filter_map(|e| e.ok().map(|e| e.path())) {
+        let Some(f) = p.file_name().and_then(|f| f.to_str()) else {
+            continue;
+        };
+        let number = f
+            .strip_prefix("config")
+            .and_then(|r| r.strip_suffix(".yaml"))
+            .and_then(|r| r.split_once('_'))
+            .and_then(|(n, _)| n.parse().ok());
+        if let Some(n) = number {
+            by_world.entry(n).or_default().push(p);
+        }
+    }
+    by_world.values_mut().for_each(|v| v.sort());
+    Ok(by_world)
+}
+
+/// The one configuration file of world `n` among `configs` (from `configurations(folder)`).
+fn config_of(configs: &BTreeMap<usize, Vec<PathBuf>>, folder: &Path, n: usize) -> Result<PathBuf> {
+    let dir = folder.join("Configs").join("Final");
+    let prefix = format!("config{n}_");
+    match configs.get(&n).map(Vec::as_slice).unwrap_or_default() {
+        [one] => Ok(one.clone()),
+        [] => Err(Error::bad_input(
             &dir,
             format!("world {n} has no configuration ({prefix}<difficulty>.yaml)"),
         )),
-        k => Err(Error::bad_input(
+        more => Err(Error::bad_input(
             &dir,
-            format!("world {n} has {k} configurations ({prefix}*.yaml): keep one"),
+            format!(
+                "world {n} has {} configurations ({prefix}*.yaml): keep one",
+                more.len()
+            ),
         )),
     }
-}
-
-/// The numbers of the worlds in `folder` (from `Configs/Final/config<n>_*.yaml`), sorted.
-fn world_numbers(folder: &Path) -> Result<Vec<usize>> {
-    let dir = folder.join("Configs").join("Final");
-    let entries = std::fs::read_dir(&dir).map_err(|e| {
-        Error::bad_input(&dir, format!("cannot list Verti-Bench configurations: {e}"))
-    })?;
-    let mut v: Vec<usize> = entries
-        .filter_map(|e| e.ok()?.file_name().to_str().map(str::to_string))
-        .filter_map(|f| {
-            let rest = f.strip_prefix("config")?.strip_suffix(".yaml")?;
-            rest.split('_').next()?.parse().ok()
-        })
-        .collect();
-    v.sort_unstable();
-    v.dedup();
-    Ok(v)
 }
 
 /// Reads world `n` of `folder`: its configuration's terrain and pairs, checked, and its
 /// heightmap's size (the pixels themselves are read with the map, `terrain::import`).
 pub fn read_world(folder: &Path, n: usize) -> Result<World> {
-    let config = config_of(folder, n)?;
+    let config = config_of(&configurations(folder)?, folder, n)?;
+    read_world_at(folder, n, config)
+}
+
+/// Reads world `n` of `folder` with its configuration file `config`.
+fn read_world_at(folder: &Path, n: usize, config: PathBuf) -> Result<World> {
     let text = std::fs::read_to_string(&config)
         .map_err(|e| Error::bad_input(&config, format!("cannot read: {e}")))?;
     let w: WorldConfig = serde_saphyr::from_str(&text)
@@ -251,15 +255,16 @@ impl Scenario {
             ));
         }
         let folder = base.join(&v.folder);
+        let configs = configurations(&folder)?;
         let numbers = if v.worlds.is_empty() {
-            world_numbers(&folder)?
+            configs.keys().copied().collect()
         } else {
             v.worlds.clone()
         };
         let n_generated = self.terrain.n_train + self.terrain.n_val + self.terrain.n_test;
         let mut kept = 0;
         for n in numbers {
-            let w = read_world(&folder, n)?;
+            let w = read_world_at(&folder, n, config_of(&configs, &folder, n)?)?;
             if !v.difficulty.is_empty() && !v.difficulty.contains(&w.difficulty) {
                 if !v.worlds.is_empty() {
                     return Err(Error::config(

@@ -1,6 +1,6 @@
 //! `results.md` in the run folder: the headline tables of a run, written by `pietra report` from
 //! the run's CSVs alone (dataset summary, the physics prior and its fit, Tables 1 and 2, the
-//! navigation summary, the arena summary) and, in its last section, where they came from (the
+//! navigation summary with its Verti-Bench difficulties, the arena summary) and, in its last section, where they came from (the
 //! build's commit, the machine, the stages' wall times). Everything above that section is a
 //! function of the CSVs; the committed `docs/results/*.md` pages are such files.
 
@@ -249,6 +249,9 @@ fn navigation_section(path: &Path) -> Result<String> {
         |_| true,
     )?);
     let dir = path.parent().unwrap_or(Path::new("."));
+    if dir.join("verti_bench.csv").exists() {
+        s.push_str(&super::verti_bench_report::results_section(dir)?);
+    }
     s.push_str(&power_section(dir)?);
     Ok(s)
 }

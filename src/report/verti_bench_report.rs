@@ -2,9 +2,11 @@
 //! difficulty, from `trials.csv` alone.
 
 use std::collections::BTreeMap;
+use std::fmt::Write as _;
 use std::path::Path;
 
 use super::table::{Table, f};
+use crate::config::Scenario;
 use crate::error::{Error, Result};
 use crate::storage::CsvFile;
 
@@ -19,14 +21,20 @@ pub const DIFFICULTY_COLUMNS: [&str; 7] = [
     "success_rate",
 ];
 
+/// Writes `dir/verti_bench.csv` when the scenario drives Verti-Bench worlds; returns whether it
+/// did.
+pub fn write_for(sc: &Scenario, dir: &Path) -> Result<bool> {
+    if sc.verti_bench_worlds.is_empty() {
+        return Ok(false);
+    }
+    write_difficulty_table(dir, &sc.verti_bench_worlds, &sc.known_nav_methods())?;
+    Ok(true)
+}
+
 /// Writes `dir/verti_bench.csv` from `dir/trials.csv`: for every method (in `order`), alpha
 /// and difficulty of `worlds` (map id, difficulty), then over all of them ("all"), the worlds
 /// driven, the trials and the successes. Trials on other maps are left out.
-pub fn write_difficulty_table(
-    dir: &Path,
-    worlds: &[(usize, String)],
-    order: &[String],
-) -> Result<()> {
+fn write_difficulty_table(dir: &Path, worlds: &[(usize, String)], order: &[String]) -> Result<()> {
     let csv = CsvFile::read(&dir.join("trials.csv"))?;
     let (cm, ca, cmap, cs) = (
         csv.col("method")?,
@@ -79,4 +87,52 @@ pub fn write_difficulty_table(
         ]);
     }
     t.write(&dir.join("verti_bench.csv"))
+}
+
+/// The results page's section from `dir/verti_bench.csv`: success per method and alpha (rows)
+/// and difficulty (columns), each cell the rate and successes over trials.
+pub fn results_section(dir: &Path) -> Result<String> {
+    let csv = CsvFile::read(&dir.join("verti_bench.csv"))?;
+    let (cm, ca, cd, cn, ck, cr) = (
+        csv.col("method")?,
+        csv.col("alpha")?,
+        csv.col("difficulty")?,
+        csv.col("n_trials")?,
+        csv.col("n_success")?,
+        csv.col("success_rate")?,
+    );
+    let mut difficulties: Vec<&str> = Vec::new();
+    // (method, alpha) in file order -> difficulty -> cell.
+    type Cells<'a> = BTreeMap<&'a str, String>;
+    let mut rows: Vec<((&str, &str), Cells)> = Vec::new();
+    for r in &csv.rows {
+        let key = (r[cm].as_str(), r[ca].as_str());
+        if !difficulties.contains(&r[cd].as_str()) {
+            difficulties.push(&r[cd]);
+        }
+        let cell = format!("{} ({}/{})", r[cr], r[ck], r[cn]);
+        match rows.iter_mut().find(|(k, _)| *k == key) {
+            Some((_, cells)) => {
+                cells.insert(&r[cd], cell);
+            }
+            None => rows.push((key, BTreeMap::from([(r[cd].as_str(), cell)]))),
+        }
+    }
+    let mut s = String::from(
+        "\n### Verti-Bench worlds by difficulty\n\n`navigation/verti_bench.csv`: success rate (successes / trials) per method and alpha on the worlds of each Verti-Bench difficulty, and over all of them.\n\n",
+    );
+    let _ = writeln!(
+        s,
+        "| method | alpha | {} |\n|---|---|{}",
+        difficulties.join(" | "),
+        "---|".repeat(difficulties.len())
+    );
+    for ((m, a), cells) in &rows {
+        let c: Vec<&str> = difficulties
+            .iter()
+            .map(|d| cells.get(d).map_or("-", String::as_str))
+            .collect();
+        let _ = writeln!(s, "| {m} | {a} | {} |", c.join(" | "));
+    }
+    Ok(s)
 }

@@ -177,3 +177,14 @@ pub fn smoke_variant(dir: &Path, name: &str, edit: impl Fn(String) -> String) ->
     std::fs::write(&p, edit(text)).unwrap();
     p.to_string_lossy().to_string()
 }
+
+/// A CSV file's header and rows, as strings.
+pub fn read_csv(p: &Path) -> (Vec<String>, Vec<Vec<String>>) {
+    let mut r = csv::Reader::from_path(p).unwrap();
+    let h = r.headers().unwrap().iter().map(String::from).collect();
+    let rows = r
+        .records()
+        .map(|x| x.unwrap().iter().map(String::from).collect())
+        .collect();
+    (h, rows)
+}
