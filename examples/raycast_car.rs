@@ -55,6 +55,16 @@ trait LightCar {
     fn step(&mut self, speed_mps: f64, steer_rad: f64);
     fn body(&self) -> (&PhysicsWorld, RigidBodyHandle);
 
+    /// Whether the chassis touches the ground.
+    fn body_contact(&self) -> bool {
+        let (pw, h) = self.body();
+        pw.bodies[h].colliders().iter().any(|c| {
+            pw.narrow_phase
+                .contact_pairs_with(*c)
+                .any(|p| p.has_any_active_contact())
+        })
+    }
+
     fn state(&self) -> State {
         let (pw, h) = self.body();
         let rb = &pw.bodies[h];
@@ -625,9 +635,14 @@ fn light_episode<C: LightCar>(
     let mut car = C::new(m, n, s.x_m, s.y_m, s.yaw_rad);
     let (mut slow_s, mut path, mut last) = (0.0, 0.0, [s.x_m, s.y_m, 0.0]);
     let steps = (tc.time_limit_s / dt).round() as usize;
+    let mut touching = Vec::with_capacity(steps);
+    let mut ride = 0.0;
+    let share = |t: &[bool]| body_share(t, tc.stuck_time_s / dt);
     for i in 0..steps {
         car.step(2.0, steer_of(k, i as f64 * dt));
+        touching.push(car.body_contact());
         let st = car.state();
+        ride += st.pos[2] - m.height_at(st.pos[0], st.pos[1]);
         path += (st.pos[0] - last[0]).hypot(st.pos[1] - last[1]);
         last = st.pos;
         slow_s = if st.fwd_mps < tc.stuck_speed_mps {
@@ -650,6 +665,8 @@ fn light_episode<C: LightCar>(
                 end,
                 at: [last[0], last[1]],
                 path,
+                body: share(&touching),
+                ride: ride / touching.len() as f64,
             };
         }
     }
@@ -657,14 +674,26 @@ fn light_episode<C: LightCar>(
         end: EndReason::TimeLimit,
         at: [last[0], last[1]],
         path,
+        body: share(&touching),
+        ride: ride / touching.len() as f64,
     }
 }
 
-/// How a drive ended, where (m, map frame) and after how long a path (m).
+/// The share of the last `window` steps in which the chassis touched the ground.
+fn body_share(touching: &[bool], window: f64) -> f64 {
+    let tail = &touching[touching.len().saturating_sub(window.round() as usize)..];
+    tail.iter().filter(|t| **t).count() as f64 / tail.len().max(1) as f64
+}
+
+/// How a drive ended, where (m, map frame), after how long a path (m), and the share of its
+/// last 3 s (the stuck window) in which the chassis touched the ground.
 struct Ending {
     end: EndReason,
     at: [f64; 2],
     path: f64,
+    body: f64,
+    /// The chassis centre's mean height above the ground below it (m) over the drive.
+    ride: f64,
 }
 
 /// Our car's drive `k` from `s`.
@@ -679,10 +708,22 @@ fn our_episode(m: &Map, s: &SpawnPose, k: usize, tc: &TrialConfig) -> Ending {
             ((w[1].pos_m[0] - w[0].pos_m[0]) as f64).hypot((w[1].pos_m[1] - w[0].pos_m[1]) as f64)
         })
         .sum();
+    let t_end = e.log.last().map_or(0.0, |l| l.t_s);
+    let window: Vec<bool> = (e.log.iter())
+        .filter(|l| l.t_s > t_end - tc.stuck_time_s as f32)
+        .map(|l| l.body_contact)
+        .collect();
     Ending {
         end: e.end,
         at: [last[0] as f64, last[1] as f64],
         path,
+        body: body_share(&window, window.len() as f64),
+        ride: e
+            .log
+            .iter()
+            .map(|l| l.pos_m[2] as f64 - m.height_at(l.pos_m[0] as f64, l.pos_m[1] as f64))
+            .sum::<f64>()
+            / e.log.len().max(1) as f64,
     }
 }
 
@@ -723,6 +764,34 @@ fn drives(n: usize, split: Split, maps: std::ops::Range<usize>, per_map: usize) 
         println!("| {e:?} | {} | {} | {} |", c[0], c[1], c[2]);
     }
     let stuck = |x: &Ending| x.end == EndReason::Stuck;
+    let body_mean = |i: usize, f: &dyn Fn(&[Ending; 3]) -> bool| {
+        let v: Vec<f64> = rows.iter().filter(|r| f(r)).map(|r| r[i].body).collect();
+        if v.is_empty() {
+            return "- (0 drives)".to_string();
+        }
+        format!(
+            "{:.2} ({} drives)",
+            v.iter().sum::<f64>() / v.len() as f64,
+            v.len()
+        )
+    };
+    let ride: Vec<String> = (0..3)
+        .map(|i| {
+            format!(
+                "{:.3}",
+                rows.iter().map(|r| r[i].ride).sum::<f64>() / rows.len() as f64
+            )
+        })
+        .collect();
+    println!(
+        "\nchassis centre above the ground below it, mean over the drives (m): ours {}, ray-cast car {}, ball-cast car {}",
+        ride[0], ride[1], ride[2]
+    );
+    println!(
+        "ours, chassis on the ground over the stuck window: stuck drives {}, the others' last 3 s {}",
+        body_mean(0, &|r| stuck(&r[0])),
+        body_mean(0, &|r| !stuck(&r[0]))
+    );
     for (i, name) in [(1, RayCar::NAME), (2, BallCar::NAME)] {
         let mean =
             |f: &dyn Fn(&[Ending; 3]) -> f64| rows.iter().map(f).sum::<f64>() / rows.len() as f64;
@@ -736,6 +805,12 @@ fn drives(n: usize, split: Split, maps: std::ops::Range<usize>, per_map: usize) 
             mean(&|r| r[i].path),
             mean(&|r| r[0].path),
             mean(&|r| (r[0].at[0] - r[i].at[0]).hypot(r[0].at[1] - r[i].at[1])),
+        );
+        println!(
+            "{name}, chassis on the ground over the stuck window: stuck in both {}, stuck only {name} {}, not stuck {}",
+            body_mean(i, &|r| stuck(&r[0]) && stuck(&r[i])),
+            body_mean(i, &|r| !stuck(&r[0]) && stuck(&r[i])),
+            body_mean(i, &|r| !stuck(&r[i])),
         );
     }
 }

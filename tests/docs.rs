@@ -182,3 +182,37 @@ fn the_learning_table_and_the_results_page_agree_digit_for_digit() {
     }
     assert!(checked >= 6, "Table 1 has its rows");
 }
+
+/// docs/results/verti_bench.md is a generated page with the success by Verti-Bench difficulty,
+/// and every row of the success table in docs/verti_bench.md is one of its rows, verbatim.
+#[test]
+fn the_verti_bench_page_is_generated_and_quoted_verbatim() {
+    let page = std::fs::read_to_string(root().join("docs/results/verti_bench.md")).unwrap();
+    assert!(page.contains("Written by `pietra report`"));
+    assert!(page.contains(pietra::report::results_page::PROVENANCE));
+    let table = section(&page, "### Verti-Bench worlds by difficulty");
+    let table = &table[..table[3..].find("\n#").map_or(table.len(), |i| i + 3)];
+    let page_rows: Vec<&str> = table.lines().filter(|l| l.starts_with("| ")).collect();
+    // 8 sources x 3 alphas, each over low, mid and all.
+    assert_eq!(page_rows.len(), 1 + 8 * 3, "{table}");
+    assert!(
+        page_rows[0].ends_with("| low | mid | all |"),
+        "{}",
+        page_rows[0]
+    );
+    let doc = std::fs::read_to_string(root().join("docs/verti_bench.md")).unwrap();
+    let quoted: Vec<&str> = section(&doc, "## Navigation on the worlds")
+        .lines()
+        .filter(|l| l.starts_with("| "))
+        .collect();
+    assert!(
+        quoted.len() >= 4,
+        "docs/verti_bench.md quotes the success table"
+    );
+    for r in quoted {
+        assert!(
+            page_rows.contains(&r),
+            "not a row of the generated page: {r}"
+        );
+    }
+}
