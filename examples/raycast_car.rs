@@ -21,8 +21,11 @@
 //! speed").
 //!
 //! `cargo run --release --example raycast_car -- [SUBSTEPS] [MAP_SET]` (default: ours, 8; map set
-//! 0: the drives on quick's training maps 0-3 and test maps 20-23; 1: maps 4-7 and 24-27).
+//! 0: the drives on quick's training maps 0-3 and test maps 20-23; 1: maps 4-7 and 24-27; 2:
+//! maps 0-3 and 20-23 of seed 2025; `ours` as a third argument: the candidates' chassis collides
+//! with our chassis's friction and never sleeps).
 
+use std::sync::atomic::{AtomicU8, Ordering};
 use std::time::Instant;
 
 use pietra::Split;
@@ -85,6 +88,11 @@ trait LightCar {
     }
 }
 
+/// 1 where the candidates' chassis collides as ours does (friction 0.8 against the ground, the
+/// lower of the two, and never asleep: the third argument `ours`); 0 for rapier's defaults
+/// (friction 0.5 averaged with the ground's 0.8, sleeping allowed), the measured version.
+static CHASSIS_AS_OURS: AtomicU8 = AtomicU8::new(0);
+
 /// The world both candidates share: the map's ground, one box chassis of the car's whole mass
 /// above `(x, y)` facing `yaw`, and the four suspension tops in the chassis frame (x forward,
 /// y up, z right), front left first, counter-clockwise.
@@ -107,6 +115,7 @@ fn chassis_world(
             Vector::new(x as f32, z0 as f32, -y as f32),
             Rotation::from_axis_angle(Vector::Y, yaw as f32),
         ))
+        .can_sleep(CHASSIS_AS_OURS.load(Ordering::Relaxed) == 0)
         .build();
     let chassis = pw.bodies.insert(body);
     let (hl, hh, hw) = (
@@ -114,9 +123,14 @@ fn chassis_world(
         v.chassis_height_m as f32 / 2.0,
         v.chassis_width_m as f32 / 2.0,
     );
-    let col = ColliderBuilder::cuboid(hl, hh, hw)
-        .mass(car_mass(&v))
-        .build();
+    let mut col = ColliderBuilder::cuboid(hl, hh, hw).mass(car_mass(&v));
+    if CHASSIS_AS_OURS.load(Ordering::Relaxed) == 1 {
+        // Our chassis's: the tyre friction against the ground (the lower of the two), never asleep.
+        col = col
+            .friction(v.friction as f32)
+            .friction_combine_rule(CoefficientCombineRule::Min);
+    }
+    let col = col.build();
     pw.colliders
         .insert_with_parent(col, chassis, &mut pw.bodies);
     let (lx, ly) = (v.wheelbase_m as f32 / 2.0, v.track_m as f32 / 2.0);
@@ -729,15 +743,15 @@ fn our_episode(m: &Map, s: &SpawnPose, k: usize, tc: &TrialConfig) -> Ending {
 
 /// The three cars on the same drives over quick's maps `maps` of `split`: endings, paths and
 /// how each candidate agrees with ours.
-fn drives(n: usize, split: Split, maps: std::ops::Range<usize>, per_map: usize) {
+fn drives(n: usize, seed: u64, split: Split, maps: std::ops::Range<usize>, per_map: usize) {
     let tc = TrialConfig {
         time_limit_s: 20.0,
         ..TrialConfig::default()
     };
     let mut rows: Vec<[Ending; 3]> = Vec::new();
-    let label = format!("{split:?} maps {maps:?}");
+    let label = format!("{split:?} maps {maps:?} of seed {seed}");
     for map_id in maps {
-        let m = generate_map(&TerrainConfig::default(), 2024, map_id, split, per_map);
+        let m = generate_map(&TerrainConfig::default(), seed, map_id, split, per_map);
         for (j, s) in m.spawns.iter().enumerate() {
             let k = map_id * per_map + j;
             let [r, b] = both!(light_episode, &m, n, s, k, &tc);
@@ -747,10 +761,7 @@ fn drives(n: usize, split: Split, maps: std::ops::Range<usize>, per_map: usize) 
     let count = |i: usize, f: &dyn Fn(&Ending, &Ending) -> bool| {
         rows.iter().filter(|r| f(&r[0], &r[i])).count()
     };
-    println!(
-        "\n{} drives of at most 20 s on the quick seed's {label}:\n",
-        rows.len()
-    );
+    println!("\n{} drives of at most 20 s on the {label}:\n", rows.len());
     println!("| ending | multibody car (ours) | ray-cast car | ball-cast car |\n|---|---|---|---|");
     for e in [
         EndReason::TimeLimit,
@@ -823,11 +834,20 @@ fn main() {
         _ => usage(),
     };
     // The drives' maps: set 0, quick's training maps 0-3 and test maps 20-23; set 1, the next
-    // four of each (4-7, 24-27).
+    // four of each (4-7, 24-27); set 2, maps 0-3 and 20-23 of seed 2025.
     let set = match args.get(1).map(|a| a.parse::<usize>()) {
         None => 0,
-        Some(Ok(s)) if s <= 1 => s,
+        Some(Ok(s)) if s <= 2 => s,
         _ => usage(),
+    };
+    match args.get(2).map(String::as_str) {
+        None => {}
+        Some("ours") => CHASSIS_AS_OURS.store(1, Ordering::Relaxed),
+        Some(_) => usage(),
+    }
+    let (seed, first) = match set {
+        2 => (2025, 0),
+        s => (2024, 4 * s),
     };
     println!(
         "| check | multibody car (ours) | ray-cast car, {n} substeps | ball-cast car, {n} substeps |\n|---|---|---|---|"
@@ -835,11 +855,11 @@ fn main() {
     flat_checks(n);
     slope_checks(n);
     rock_map(n);
-    drives(n, Split::Train, 4 * set..4 * set + 4, 10);
-    drives(n, Split::Test, 20 + 4 * set..24 + 4 * set, 10);
+    drives(n, seed, Split::Train, first..first + 4, 10);
+    drives(n, seed, Split::Test, 20 + first..24 + first, 10);
 }
 
 fn usage() -> ! {
-    eprintln!("usage: raycast_car [SUBSTEPS] [MAP_SET: 0 or 1]");
+    eprintln!("usage: raycast_car [SUBSTEPS] [MAP_SET: 0, 1 or 2] [ours]");
     std::process::exit(2);
 }
