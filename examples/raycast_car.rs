@@ -25,7 +25,7 @@
 //! maps 0-3 and 20-23 of seed 2025; `ours` as a third argument: the candidates' chassis collides
 //! with our chassis's friction and never sleeps).
 
-use std::sync::atomic::{AtomicU8, Ordering};
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
 use pietra::Split;
@@ -88,10 +88,10 @@ trait LightCar {
     }
 }
 
-/// 1 where the candidates' chassis collides as ours does (friction 0.8 against the ground, the
-/// lower of the two, and never asleep: the third argument `ours`); 0 for rapier's defaults
+/// Whether the candidates' chassis collides as ours does (friction 0.8 against the ground, the
+/// lower of the two, and never asleep: the third argument `ours`); otherwise rapier's defaults
 /// (friction 0.5 averaged with the ground's 0.8, sleeping allowed), the measured version.
-static CHASSIS_AS_OURS: AtomicU8 = AtomicU8::new(0);
+static CHASSIS_AS_OURS: AtomicBool = AtomicBool::new(false);
 
 /// The world both candidates share: the map's ground, one box chassis of the car's whole mass
 /// above `(x, y)` facing `yaw`, and the four suspension tops in the chassis frame (x forward,
@@ -115,7 +115,7 @@ fn chassis_world(
             Vector::new(x as f32, z0 as f32, -y as f32),
             Rotation::from_axis_angle(Vector::Y, yaw as f32),
         ))
-        .can_sleep(CHASSIS_AS_OURS.load(Ordering::Relaxed) == 0)
+        .can_sleep(!CHASSIS_AS_OURS.load(Ordering::Relaxed))
         .build();
     let chassis = pw.bodies.insert(body);
     let (hl, hh, hw) = (
@@ -124,7 +124,7 @@ fn chassis_world(
         v.chassis_width_m as f32 / 2.0,
     );
     let mut col = ColliderBuilder::cuboid(hl, hh, hw).mass(car_mass(&v));
-    if CHASSIS_AS_OURS.load(Ordering::Relaxed) == 1 {
+    if CHASSIS_AS_OURS.load(Ordering::Relaxed) {
         // Our chassis's: the tyre friction against the ground (the lower of the two), never asleep.
         col = col
             .friction(v.friction as f32)
@@ -842,7 +842,7 @@ fn main() {
     };
     match args.get(2).map(String::as_str) {
         None => {}
-        Some("ours") => CHASSIS_AS_OURS.store(1, Ordering::Relaxed),
+        Some("ours") => CHASSIS_AS_OURS.store(true, Ordering::Relaxed),
         Some(_) => usage(),
     }
     let (seed, first) = match set {
