@@ -5,25 +5,28 @@
 //!   suspension (stiffness and damping per unit mass, travel), tyre friction 0.8 as its friction
 //!   slip, our wheel radius, and a drive force from our wheel-speed gain and torque limit.
 //! - **Ball-cast car**: each wheel a ball of our wheel radius swept down its suspension onto the
-//!   map's surface, sampled at 17 points within the wheel's radius (the point below the wheel and
-//!   two rings), so a rock's edge meets the wheel's front as it meets a ball wheel, with its
-//!   normal tilted back, instead of a step under the ray. The spring and damper (ours, in N/m and
-//!   N s/m) push along the contact normal at the contact point; the tyre drives along the contact
-//!   plane and resists side slip with the same bilateral impulse as rapier's controller, both
-//!   held inside one friction circle of 0.8 times the wheel's load.
+//!   map's surface as rapier triangulates it (every vertex, edge and face near the sweep tested
+//!   exactly: `sweep_ball`, checked against parry's shape cast on the rock map), so a sloped
+//!   surface or a rock's edge meets the wheel as it meets a ball wheel. The spring and damper
+//!   (ours, in N/m and N s/m) push along the contact normal at the contact point; the tyre drives
+//!   along the contact plane and resists side slip with the same bilateral impulse as rapier's
+//!   controller, both held inside one friction circle of 0.8 times the wheel's load.
 //!
 //! Both springs are preloaded as ours is: the car stands on flat ground with its belly at our
 //! clearance, and the wheels travel our 0.2 m up from there.
 //!
 //! It runs the physical checks of docs/simulator.md beside our multibody car's values
-//! (`sim::checks`), times the three cars on the engine comparison's rock map and drives them on
-//! the same sinusoids over quick's training and test maps (docs/performance.md, "Navigation
-//! speed").
+//! (`sim::checks`), times the three cars on the engine comparison's rock map, drives them
+//! straight at single boulders, and drives them on the same sinusoids over quick's training and
+//! test maps beside ours at twice the substeps and ours from a start 1 cm away, the spread of our
+//! own car (docs/performance.md, "Navigation speed").
 //!
 //! `cargo run --release --example raycast_car -- [SUBSTEPS] [MAP_SET]` (default: ours, 8; map set
 //! 0: the drives on quick's training maps 0-3 and test maps 20-23; 1: maps 4-7 and 24-27; 2:
 //! maps 0-3 and 20-23 of seed 2025; `ours` as a third argument: the candidates' chassis collides
-//! with our chassis's friction and never sleeps).
+//! with our chassis's friction and never sleeps). `raycast_car boulder HEIGHT OFFSET`: the three
+//! cars' crossing of one boulder of radius 1.5 m, with the ground's forces on wheels and chassis
+//! and the wheels' extension while the chassis touches.
 
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
@@ -36,6 +39,8 @@ use pietra::sim::{
 };
 use pietra::terrain::{Map, SpawnPose, generate_map};
 use rapier3d::control::{DynamicRayCastVehicleController, WheelTuning};
+use rapier3d::parry::query::{ShapeCastOptions, cast_shapes};
+use rapier3d::parry::shape::Ball;
 use rapier3d::prelude::*;
 
 /// The state in the map frame: position, forward speed, yaw rate, roll, tilt.
@@ -57,6 +62,9 @@ trait LightCar {
     fn new(m: &Map, substeps: usize, x: f64, y: f64, yaw: f64) -> Self;
     fn step(&mut self, speed_mps: f64, steer_rad: f64);
     fn body(&self) -> (&PhysicsWorld, RigidBodyHandle);
+    /// The wheels' summed normal load (N) and their mean extension below the static position
+    /// (m).
+    fn wheels(&self) -> (f64, f64);
 
     /// Whether the chassis touches the ground.
     fn body_contact(&self) -> bool {
@@ -232,6 +240,16 @@ impl LightCar for RayCar {
     fn body(&self) -> (&PhysicsWorld, RigidBodyHandle) {
         (&self.pw, self.chassis)
     }
+
+    fn wheels(&self) -> (f64, f64) {
+        let w = self.car.wheels();
+        let load = w.iter().map(|w| w.wheel_suspension_force as f64).sum();
+        let ext = w
+            .iter()
+            .map(|w| (w.raycast_info().suspension_length - static_length(&self.v)) as f64)
+            .sum::<f64>();
+        (load, ext / 4.0)
+    }
 }
 
 /// A wheel's contact with the ground this step: the ground's point and outward normal, and the
@@ -242,64 +260,209 @@ struct BallContact {
     load_n: f32,
 }
 
+fn from_map(p: [f64; 3]) -> Vector {
+    Vector::new(p[0] as f32, p[2] as f32, -p[1] as f32)
+}
+
+fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
+}
+
+fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+}
+
+fn axpy(s: f64, a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [b[0] + s * a[0], b[1] + s * a[1], b[2] + s * a[2]]
+}
+
+fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [
+        a[1] * b[2] - a[2] * b[1],
+        a[2] * b[0] - a[0] * b[2],
+        a[0] * b[1] - a[1] * b[0],
+    ]
+}
+
+/// The first touch of a ball of radius `r` whose centre moves from `c0` along the unit `a`: the
+/// distance, the touched point and the outward normal at it (all in the map frame), for a
+/// vertex `p`.
+fn touch_vertex(c0: [f64; 3], a: [f64; 3], r: f64, p: [f64; 3]) -> Option<(f64, [f64; 3])> {
+    let w = sub(p, c0);
+    let t = dot(w, a);
+    let d2 = dot(w, w) - t * t;
+    (d2 <= r * r).then(|| (t - (r * r - d2).sqrt(), p))
+}
+
+/// The same for the segment from `p` to `q` (its inside; the ends are vertices).
+fn touch_edge(
+    c0: [f64; 3],
+    a: [f64; 3],
+    r: f64,
+    p: [f64; 3],
+    q: [f64; 3],
+) -> Option<(f64, [f64; 3])> {
+    let e = sub(q, p);
+    let ee = dot(e, e);
+    let w = sub(c0, p);
+    let perp = |v: [f64; 3]| axpy(-dot(v, e) / ee, e, v);
+    let (wp, ap) = (perp(w), perp(a));
+    let (qa, qb, qc) = (dot(ap, ap), dot(ap, wp), dot(wp, wp) - r * r);
+    let disc = qb * qb - qa * qc;
+    if qa < 1e-12 || disc < 0.0 {
+        return None;
+    }
+    let s = (-qb - disc.sqrt()) / qa;
+    let u = dot(axpy(s, a, w), e) / ee;
+    (0.0..=1.0).contains(&u).then(|| (s, axpy(u, e, p)))
+}
+
+/// The same for the inside of the triangle `t` (counter-clockwise seen from above).
+fn touch_face(c0: [f64; 3], a: [f64; 3], r: f64, t: [[f64; 3]; 3]) -> Option<(f64, [f64; 3])> {
+    let n = cross(sub(t[1], t[0]), sub(t[2], t[0]));
+    let n = {
+        let l = dot(n, n).sqrt();
+        [n[0] / l, n[1] / l, n[2] / l]
+    };
+    let an = dot(a, n);
+    if an > -1e-9 {
+        return None;
+    }
+    let s = (r - dot(sub(c0, t[0]), n)) / an;
+    let q = axpy(-r, n, axpy(s, a, c0));
+    let side =
+        |u: [f64; 3], v: [f64; 3]| (v[0] - u[0]) * (q[1] - u[1]) - (v[1] - u[1]) * (q[0] - u[0]);
+    (side(t[0], t[1]) >= 0.0 && side(t[1], t[2]) >= 0.0 && side(t[2], t[0]) >= 0.0)
+        .then_some((s, q))
+}
+
+/// A ball of radius `r` swept from `c0` along the unit `a` for at most `max` (map frame) against
+/// the map's surface as rapier's heightfield triangulates it (each cell cut along the diagonal
+/// from its (ix, iy) node to its (ix + 1, iy + 1) node): the first touch's distance, ground
+/// point and outward normal; none within `max`. Every vertex, edge and face near the sweep is
+/// tested exactly.
+fn sweep_ball(
+    m: &Map,
+    c0: [f64; 3],
+    a: [f64; 3],
+    r: f64,
+    max: f64,
+) -> Option<(f64, [f64; 3], [f64; 3])> {
+    let c1 = axpy(max, a, c0);
+    let cell = m.cell_m;
+    let range = |i: usize, n: usize| {
+        let lo = ((c0[i].min(c1[i]) - r) / cell).floor().max(0.0) as usize;
+        let hi = (((c0[i].max(c1[i]) + r) / cell).ceil().max(0.0) as usize).min(n - 1);
+        (lo, hi)
+    };
+    let ((x0, x1), (y0, y1)) = (range(0, m.nx), range(1, m.ny));
+    let node = |ix: usize, iy: usize| [ix as f64 * cell, iy as f64 * cell, m.node(ix, iy) as f64];
+    let mut best: Option<(f64, [f64; 3])> = None;
+    let mut keep = |h: Option<(f64, [f64; 3])>| {
+        if let Some((s, p)) = h
+            && s <= max
+            && best.is_none_or(|(b, _)| s < b)
+        {
+            best = Some((s, p));
+        }
+    };
+    for iy in y0..=y1 {
+        for ix in x0..=x1 {
+            let p = node(ix, iy);
+            keep(touch_vertex(c0, a, r, p));
+            if ix < x1 {
+                keep(touch_edge(c0, a, r, p, node(ix + 1, iy)));
+            }
+            if iy < y1 {
+                keep(touch_edge(c0, a, r, p, node(ix, iy + 1)));
+            }
+            if ix < x1 && iy < y1 {
+                let (e, ne, n) = (node(ix + 1, iy), node(ix + 1, iy + 1), node(ix, iy + 1));
+                keep(touch_edge(c0, a, r, p, ne));
+                keep(touch_face(c0, a, r, [p, e, ne]));
+                keep(touch_face(c0, a, r, [p, ne, n]));
+            }
+        }
+    }
+    let (s, p) = best?;
+    let centre = axpy(s, a, c0);
+    let n = sub(centre, p);
+    let l = dot(n, n).sqrt().max(1e-12);
+    Some((s, p, [n[0] / l, n[1] / l, n[2] / l]))
+}
+
 struct BallCar {
     pw: PhysicsWorld,
     chassis: RigidBodyHandle,
     tops: [Vector; 4],
+    ground: ColliderHandle,
     map: Map,
-    samples: Vec<[f32; 2]>,
     v: VehicleConfig,
     steer: f64,
     dt: f64,
 }
 
-/// Where a wheel's ball looks for the ground, in units of the wheel radius around the point
-/// below its centre: the centre and rings at a half and at 0.9 of the radius, 8 points each.
-fn ball_samples() -> Vec<[f32; 2]> {
-    let mut v = vec![[0.0, 0.0]];
-    for ring in [0.5f32, 0.9] {
-        for k in 0..8 {
-            let a = k as f32 * std::f32::consts::FRAC_PI_4;
-            v.push([ring * a.cos(), ring * a.sin()]);
-        }
-    }
-    v
-}
-
 impl BallCar {
-    /// Wheel `k`'s contact: the first point of the ground (the map's surface at the samples
-    /// around the wheel) that its ball meets when swept from the suspension's top down the
-    /// suspension to the free length; none when the ground is farther.
+    /// Wheel `k`'s suspension top and axis (down) in rapier's frame.
+    fn axis(&self, k: usize) -> (Vector, Vector) {
+        let pose = self.pw.bodies[self.chassis].position();
+        (*pose * self.tops[k], pose.rotation * -Vector::Y)
+    }
+
+    /// Where wheel `k`'s ball, swept from the suspension's top down its axis, first meets the
+    /// map's triangulated surface within the free length ([`sweep_ball`]): distance swept, ground
+    /// point and outward normal, in rapier's frame.
+    fn hit(&self, k: usize) -> Option<(f32, Vector, Vector)> {
+        let (top, down) = self.axis(k);
+        let r = self.v.wheel_radius_m;
+        let (s, p, n) = sweep_ball(
+            &self.map,
+            to_map(top),
+            to_map(down),
+            r,
+            free_length(&self.v) as f64,
+        )?;
+        Some((s as f32, from_map(p), from_map(n)))
+    }
+
+    /// The same sweep by parry's shape cast against the ground collider (the reference the
+    /// example checks [`sweep_ball`] against; 30 times slower).
+    fn parry_hit(&self, k: usize) -> Option<(f32, Vector, Vector)> {
+        let (top, down) = self.axis(k);
+        let ground = &self.pw.colliders[self.ground];
+        let options = ShapeCastOptions {
+            max_time_of_impact: free_length(&self.v),
+            stop_at_penetration: true,
+            compute_impact_geometry_on_penetration: true,
+            ..ShapeCastOptions::default()
+        };
+        let hit = cast_shapes(
+            &Pose::from_translation(top),
+            down,
+            &Ball::new(self.v.wheel_radius_m as f32),
+            ground.position(),
+            Vector::ZERO,
+            ground.shape(),
+            options,
+        )
+        .ok()??;
+        let normal = (ground.position().rotation * hit.normal2).normalize_or(-down);
+        Some((
+            hit.time_of_impact,
+            *ground.position() * hit.witness2,
+            normal,
+        ))
+    }
+
+    /// Wheel `k`'s contact: the ground point and normal where its swept ball first meets the
+    /// surface, and the spring and damper's load there; none when the ground is farther than
+    /// the free length.
     fn contact(&self, k: usize) -> Option<BallContact> {
         let rb = &self.pw.bodies[self.chassis];
-        let pose = rb.position();
-        let down = pose.rotation * -Vector::Y;
-        let top = *pose * self.tops[k];
-        let r = self.v.wheel_radius_m as f32;
+        let down = rb.rotation() * -Vector::Y;
         let free = free_length(&self.v);
-        let mut best: Option<(f32, Vector)> = None;
-        for [dx, dz] in &self.samples {
-            // The ground point below the sample (map frame: x, -z; height up).
-            let (x, y) = ((top.x + dx * r) as f64, (-(top.z + dz * r)) as f64);
-            let p = Vector::new(
-                top.x + dx * r,
-                self.map.height_at(x, y) as f32,
-                top.z + dz * r,
-            );
-            let along = (p - top).dot(down);
-            let off = (p - top - down * along).length_squared();
-            if off >= r * r {
-                continue;
-            }
-            let s = along - (r * r - off).sqrt();
-            if s <= free && best.is_none_or(|(b, _)| s < b) {
-                best = Some((s, p));
-            }
-        }
-        let (s, point) = best?;
+        let (s, point, normal) = self.hit(k)?;
         let length = s.max(static_length(&self.v) - self.v.suspension_travel_m as f32);
-        let centre = top + down * s;
-        let normal = (centre - point).normalize_or(-down);
         // How fast the chassis closes on the ground along the normal, per unit of suspension.
         let along = normal.dot(-down).max(0.1);
         let closing = -normal.dot(rb.velocity_at_point(point)) / along;
@@ -346,12 +509,16 @@ impl LightCar for BallCar {
     fn new(m: &Map, substeps: usize, x: f64, y: f64, yaw: f64) -> BallCar {
         let v = VehicleConfig::default();
         let (pw, chassis, tops) = chassis_world(m, substeps, x, y, yaw);
+        let ground = (pw.colliders.iter())
+            .find(|(_, c)| c.parent().is_none())
+            .map(|(h, _)| h)
+            .expect("the world has its ground");
         BallCar {
             pw,
             chassis,
             tops,
+            ground,
             map: m.clone(),
-            samples: ball_samples(),
             v,
             steer: 0.0,
             dt: SimConfig::default().dt_s,
@@ -380,6 +547,17 @@ impl LightCar for BallCar {
 
     fn body(&self) -> (&PhysicsWorld, RigidBodyHandle) {
         (&self.pw, self.chassis)
+    }
+
+    fn wheels(&self) -> (f64, f64) {
+        let load = (0..4)
+            .filter_map(|k| self.contact(k))
+            .map(|c| c.load_n as f64);
+        let ext = (0..4).map(|k| {
+            let s = self.hit(k).map_or(free_length(&self.v), |h| h.0.max(0.0));
+            (s - static_length(&self.v)) as f64
+        });
+        (load.sum(), ext.sum::<f64>() / 4.0)
     }
 }
 
@@ -602,9 +780,43 @@ fn our_rate(m: &Map, n: usize) -> f64 {
     steps as f64 / secs
 }
 
+/// The ball-cast car's own sweep against parry's shape cast on the rock map, at every 10th step
+/// of a 20 s sinusoid drive from each of the map's spawns: the largest differences.
+fn sweep_check(m: &Map, n: usize) {
+    let (mut ds, mut dp, mut dn, mut missed, mut tests) = (0.0f32, 0.0f32, 0.0f32, 0, 0);
+    for (j, sp) in m.spawns.iter().enumerate() {
+        let mut car = BallCar::new(m, n, sp.x_m, sp.y_m, sp.yaw_rad);
+        for i in 0..2000 {
+            car.step(2.0, steer_of(j, i as f64 * 0.01));
+            if i % 10 != 0 {
+                continue;
+            }
+            for k in 0..4 {
+                tests += 1;
+                match (car.hit(k), car.parry_hit(k)) {
+                    (Some(a), Some(b)) if b.0 > 0.0 => {
+                        ds = ds.max((a.0 - b.0).abs());
+                        dp = dp.max((a.1 - b.1).length());
+                        dn = dn.max((a.2 - b.2).length());
+                    }
+                    (None, None) => {}
+                    (Some(_), Some(_)) => {}
+                    _ => missed += 1,
+                }
+            }
+        }
+    }
+    println!(
+        "\nball-cast car's sweep against parry's shape cast, {tests} wheel sweeps on rock map 20: \
+         largest difference in distance {ds:.2e} m, in the ground point {dp:.2e} m, in the normal \
+         {dn:.2e}; found by one and not the other: {missed}"
+    );
+}
+
 /// The three cars' physics steps/s on the same 4 drives of the rock map, one after the other.
 fn rock_map(n: usize) {
     let m = generate_map(&TerrainConfig::default(), 2024, 20, Split::Test, 4);
+    sweep_check(&m, n);
     let o = our_rate(&m, n);
     let [r, b] = both!(light_rate, &m, n);
     println!(
@@ -613,6 +825,67 @@ fn rock_map(n: usize) {
         r / o,
         b / o
     );
+}
+
+/// A 60 x 60 m flat map at 0.1 m (quick's cell) with one of the generator's boulders: a
+/// paraboloid of radius `radius` and height `height`, 8 m ahead of the checks' start (30, 30)
+/// and `offset` to its left.
+fn one_rock(radius: f64, height: f64, offset: f64) -> Map {
+    let (n, cell) = (601, 0.1);
+    let mut m = Map::flat(0, Split::Train, n, n, cell);
+    for iy in 0..n {
+        for ix in 0..n {
+            let (dx, dy) = (ix as f64 * cell - 38.0, iy as f64 * cell - 30.0 - offset);
+            let q = (dx * dx + dy * dy) / (radius * radius);
+            if q < 1.0 {
+                m.elevation_m[iy * n + ix] = (height * (1.0 - q)) as f32;
+            }
+        }
+    }
+    m
+}
+
+/// One boulder in the way of a straight drive at 2 m/s: for each radius and lateral offset, the
+/// heights (the generator's, at most 0.45 of the radius) each car drives past ('P': its centre
+/// 2 m beyond the rock within 12 s) or not ('.').
+fn rock_climbs(n: usize) {
+    let sim = SimConfig {
+        solver_iterations: n,
+        ..SimConfig::default()
+    };
+    let past = |radius: f64, x: f64| x > 38.0 + radius + 2.0;
+    println!(
+        "\none boulder, straight at 2 m/s, heights 0.10, 0.15, ... m up to 0.45 of the radius \
+         (P: drove past it within 12 s):\n"
+    );
+    println!(
+        "| radius, offset to the left | heights | multibody car (ours) | ray-cast car | ball-cast car |\n|---|---|---|---|---|"
+    );
+    for radius in [0.75, 1.5] {
+        for offset in [0.0, 0.4, 0.75] {
+            let heights: Vec<f64> = (2..=14)
+                .map(|i| i as f64 * 0.05)
+                .filter(|h| *h <= 0.45 * radius + 1e-9)
+                .collect();
+            let (mut o, mut r, mut b) = (String::new(), String::new(), String::new());
+            for &h in &heights {
+                let m = one_rock(radius, h, offset);
+                let e = drive(&m, &sim, 2.0, 0.0, 0.0, 12.0);
+                let x = e.log.last().map_or(0.0, |l| l.pos_m[0] as f64);
+                let mark = |ok: bool| if ok { 'P' } else { '.' };
+                o.push(mark(past(radius, x)));
+                let [xr, xb] = both!(light_drive, &m, n, 2.0, 0.0, 0.0, (11.99, 12.0), |s| s.pos
+                    [0]);
+                r.push(mark(past(radius, xr)));
+                b.push(mark(past(radius, xb)));
+            }
+            println!(
+                "| {radius} m, {offset} m | {:.2}-{:.2} | {o} | {r} | {b} |",
+                heights[0],
+                heights[heights.len() - 1]
+            );
+        }
+    }
 }
 
 /// The k-th drive's steering: amplitudes 5-30 degrees and periods 4-12 s, the trials' ranges.
@@ -710,9 +983,13 @@ struct Ending {
     ride: f64,
 }
 
-/// Our car's drive `k` from `s`.
-fn our_episode(m: &Map, s: &SpawnPose, k: usize, tc: &TrialConfig) -> Ending {
-    let (sim, v) = (SimConfig::default(), VehicleConfig::default());
+/// Our car's drive `k` from `s`, at `substeps` solver substeps.
+fn our_episode(m: &Map, s: &SpawnPose, k: usize, tc: &TrialConfig, substeps: usize) -> Ending {
+    let sim = SimConfig {
+        solver_iterations: substeps,
+        ..SimConfig::default()
+    };
+    let v = VehicleConfig::default();
     let e = run_episode(m, &v, &sim, tc, *s, &mut Sinusoid(k));
     let last = e.log.last().map(|l| l.pos_m).unwrap_or([0.0; 3]);
     let path: f64 = e
@@ -748,44 +1025,43 @@ fn drives(n: usize, seed: u64, split: Split, maps: std::ops::Range<usize>, per_m
         time_limit_s: 20.0,
         ..TrialConfig::default()
     };
-    let mut rows: Vec<[Ending; 3]> = Vec::new();
+    let mut rows: Vec<[Ending; 5]> = Vec::new();
     let label = format!("{split:?} maps {maps:?} of seed {seed}");
     for map_id in maps {
         let m = generate_map(&TerrainConfig::default(), seed, map_id, split, per_map);
         for (j, s) in m.spawns.iter().enumerate() {
             let k = map_id * per_map + j;
             let [r, b] = both!(light_episode, &m, n, s, k, &tc);
-            rows.push([our_episode(&m, s, k, &tc), r, b]);
+            let ours = SimConfig::default().solver_iterations;
+            let shifted = SpawnPose {
+                x_m: s.x_m + 0.01,
+                ..*s
+            };
+            rows.push([
+                our_episode(&m, s, k, &tc, ours),
+                r,
+                b,
+                our_episode(&m, s, k, &tc, 2 * ours),
+                our_episode(&m, &shifted, k, &tc, ours),
+            ]);
         }
     }
-    let count = |i: usize, f: &dyn Fn(&Ending, &Ending) -> bool| {
-        rows.iter().filter(|r| f(&r[0], &r[i])).count()
-    };
     println!("\n{} drives of at most 20 s on the {label}:\n", rows.len());
-    println!("| ending | multibody car (ours) | ray-cast car | ball-cast car |\n|---|---|---|---|");
+    println!(
+        "| ending | multibody car (ours) | ray-cast car | ball-cast car | ours at twice the substeps | ours from 1 cm further along x |\n|---|---|---|---|---|---|"
+    );
     for e in [
         EndReason::TimeLimit,
         EndReason::Stuck,
         EndReason::LeftMap,
         EndReason::Rollover,
     ] {
-        let c: Vec<usize> = (0..3)
-            .map(|i| rows.iter().filter(|r| r[i].end == e).count())
+        let c: Vec<String> = (0..5)
+            .map(|i| rows.iter().filter(|r| r[i].end == e).count().to_string())
             .collect();
-        println!("| {e:?} | {} | {} | {} |", c[0], c[1], c[2]);
+        println!("| {e:?} | {} |", c.join(" | "));
     }
     let stuck = |x: &Ending| x.end == EndReason::Stuck;
-    let body_mean = |i: usize, f: &dyn Fn(&[Ending; 3]) -> bool| {
-        let v: Vec<f64> = rows.iter().filter(|r| f(r)).map(|r| r[i].body).collect();
-        if v.is_empty() {
-            return "- (0 drives)".to_string();
-        }
-        format!(
-            "{:.2} ({} drives)",
-            v.iter().sum::<f64>() / v.len() as f64,
-            v.len()
-        )
-    };
     let ride: Vec<String> = (0..3)
         .map(|i| {
             format!(
@@ -800,12 +1076,40 @@ fn drives(n: usize, seed: u64, split: Split, maps: std::ops::Range<usize>, per_m
     );
     println!(
         "ours, chassis on the ground over the stuck window: stuck drives {}, the others' last 3 s {}",
-        body_mean(0, &|r| stuck(&r[0])),
-        body_mean(0, &|r| !stuck(&r[0]))
+        body_mean(&rows, 0, &|r| stuck(&r[0])),
+        body_mean(&rows, 0, &|r| !stuck(&r[0]))
     );
-    for (i, name) in [(1, RayCar::NAME), (2, BallCar::NAME)] {
+    compare(&rows);
+}
+
+/// The mean share of the stuck window with the chassis on the ground, of car `i` over the
+/// drives where `f` holds.
+fn body_mean(rows: &[[Ending; 5]], i: usize, f: &dyn Fn(&[Ending; 5]) -> bool) -> String {
+    let v: Vec<f64> = rows.iter().filter(|r| f(r)).map(|r| r[i].body).collect();
+    if v.is_empty() {
+        return "- (0 drives)".to_string();
+    }
+    format!(
+        "{:.2} ({} drives)",
+        v.iter().sum::<f64>() / v.len() as f64,
+        v.len()
+    )
+}
+
+/// Each other car's endings against ours (column 0 of `rows`).
+fn compare(rows: &[[Ending; 5]]) {
+    let stuck = |x: &Ending| x.end == EndReason::Stuck;
+    let count = |i: usize, f: &dyn Fn(&Ending, &Ending) -> bool| {
+        rows.iter().filter(|r| f(&r[0], &r[i])).count()
+    };
+    for (i, name) in [
+        (1, RayCar::NAME),
+        (2, BallCar::NAME),
+        (3, "ours at twice the substeps"),
+        (4, "ours from 1 cm further along x"),
+    ] {
         let mean =
-            |f: &dyn Fn(&[Ending; 3]) -> f64| rows.iter().map(f).sum::<f64>() / rows.len() as f64;
+            |f: &dyn Fn(&[Ending; 5]) -> f64| rows.iter().map(f).sum::<f64>() / rows.len() as f64;
         println!(
             "\n{name} against ours: same ending {} of {}; both stuck {}; stuck only ours {}; stuck only {name} {}; mean path {:.2} m against {:.2} m; mean distance between the ends {:.2} m",
             count(i, &|o, c| o.end == c.end),
@@ -819,15 +1123,27 @@ fn drives(n: usize, seed: u64, split: Split, maps: std::ops::Range<usize>, per_m
         );
         println!(
             "{name}, chassis on the ground over the stuck window: stuck in both {}, stuck only {name} {}, not stuck {}",
-            body_mean(i, &|r| stuck(&r[0]) && stuck(&r[i])),
-            body_mean(i, &|r| !stuck(&r[0]) && stuck(&r[i])),
-            body_mean(i, &|r| !stuck(&r[i])),
+            body_mean(rows, i, &|r| stuck(&r[0]) && stuck(&r[i])),
+            body_mean(rows, i, &|r| !stuck(&r[0]) && stuck(&r[i])),
+            body_mean(rows, i, &|r| !stuck(&r[i])),
         );
     }
 }
 
 fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
+    if args.first().map(String::as_str) == Some("boulder") {
+        let num = |i: usize| {
+            args.get(i)
+                .and_then(|a| a.parse::<f64>().ok())
+                .filter(|x| x.is_finite())
+        };
+        match (num(1), num(2)) {
+            (Some(h), Some(o)) if h > 0.0 && h <= 0.675 && o.abs() <= 5.0 => boulder(h, o),
+            _ => usage(),
+        }
+        return;
+    }
     let n = match args.first().map(|a| a.parse::<usize>()) {
         None => SimConfig::default().solver_iterations,
         Some(Ok(n)) if n > 0 => n,
@@ -855,11 +1171,157 @@ fn main() {
     flat_checks(n);
     slope_checks(n);
     rock_map(n);
+    rock_climbs(n);
     drives(n, seed, Split::Train, first..first + 4, 10);
     drives(n, seed, Split::Test, 20 + first..24 + first, 10);
 }
 
+/// The ground's contact forces this step (N, a pair's impulse over the step): on each wheel
+/// ball in the order of the contact pairs, and on the chassis box.
+fn ground_forces(pw: &PhysicsWorld, dt: f64) -> (Vec<f64>, f64) {
+    let (mut wheels, mut body) = (Vec::new(), 0.0);
+    for pair in pw.narrow_phase.contact_pairs() {
+        let f = pair.total_impulse().length() as f64 / dt;
+        let (c1, c2) = (&pw.colliders[pair.collider1], &pw.colliders[pair.collider2]);
+        let car = if c1.parent().is_some() { c1 } else { c2 };
+        if car.shape().as_ball().is_some() {
+            wheels.push(f);
+        } else {
+            body += f;
+        }
+    }
+    (wheels, body)
+}
+
+/// One step of a boulder crossing: time, chassis x, forward speed, the wheels' summed normal
+/// load and the chassis's contact force (N).
+struct Crossing {
+    t: f64,
+    x: f64,
+    v: f64,
+    wheels: f64,
+    body: f64,
+    /// The wheels' mean extension below their static position in the chassis frame (m).
+    ext: f64,
+}
+
+/// Our car's wheels' mean extension below their static position in the chassis frame (m).
+fn our_extension(pw: &PhysicsWorld, v: &VehicleConfig) -> f64 {
+    let body_of = |ball: bool| {
+        pw.colliders
+            .iter()
+            .filter(move |(_, c)| c.parent().is_some() && c.shape().as_ball().is_some() == ball)
+            .filter_map(|(_, c)| c.parent())
+    };
+    let Some(chassis) = body_of(false).next() else {
+        return f64::NAN;
+    };
+    let pose = pw.bodies[chassis].position();
+    let static_y = v.wheel_radius_m - v.belly_clearance_m - v.chassis_height_m / 2.0;
+    let ext: Vec<f64> = body_of(true)
+        .map(|w| static_y - pose.inverse_transform_point(pw.bodies[w].translation()).y as f64)
+        .collect();
+    ext.iter().sum::<f64>() / ext.len().max(1) as f64
+}
+
+/// Ours, the ray-cast and the ball-cast car driven straight at 2 m/s at one boulder (radius
+/// 1.5 m, `height`, `offset` to the left) for 10 s: the ground's forces on wheels and chassis.
+fn boulder(height: f64, offset: f64) {
+    let m = one_rock(1.5, height, offset);
+    let runs = [
+        ("multibody car (ours)", our_crossing(&m)),
+        (RayCar::NAME, light_crossing::<RayCar>(&m)),
+        (BallCar::NAME, light_crossing::<BallCar>(&m)),
+    ];
+    println!(
+        "one boulder of radius 1.5 m, {height} m high, {offset} m to the left, straight at 2 m/s:\n"
+    );
+    println!(
+        "| car | drove past it | steps with the chassis on the ground | mean wheel load then (N) | mean chassis force then (N) | wheels' mean extension below static then (m) |\n|---|---|---|---|---|---|"
+    );
+    for (name, log) in &runs {
+        let on: Vec<&Crossing> = log.iter().filter(|c| c.body > 0.0).collect();
+        let mean = |f: &dyn Fn(&Crossing) -> f64| {
+            on.iter().map(|c| f(c)).sum::<f64>() / on.len().max(1) as f64
+        };
+        let past = log.last().is_some_and(|c| c.x > 38.0 + 1.5 + 2.0);
+        println!(
+            "| {name} | {} | {} | {:.0} | {:.0} | {:.3} |",
+            if past { "yes" } else { "no" },
+            on.len(),
+            mean(&|c| c.wheels),
+            mean(&|c| c.body),
+            mean(&|c| c.ext)
+        );
+    }
+    for (name, log) in &runs {
+        println!(
+            "\n{name}, every 0.2 s from 3.6 s: t, x, forward speed, wheel load, chassis force, extension"
+        );
+        for c in log.iter().filter(|c| {
+            c.t > 3.55 && c.t < 5.45 && ((c.t * 100.0).round() as usize).is_multiple_of(20)
+        }) {
+            println!(
+                "  {:.1} s  x {:.2} m  v {:.2} m/s  wheels {:.0} N  chassis {:.0} N  extension {:.3} m",
+                c.t, c.x, c.v, c.wheels, c.body, c.ext
+            );
+        }
+    }
+}
+
+/// Our car's 10 s straight drive at 2 m/s from (30, 30) on `m`.
+fn our_crossing(m: &Map) -> Vec<Crossing> {
+    let (sim, v) = (SimConfig::default(), VehicleConfig::default());
+    let dt = sim.dt_s;
+    let mut w = SimWorld::new(m, &sim, v.friction);
+    let mut car = Car::spawn(&mut w, &v, 30.0, 30.0, 0.0, |x, y| m.height_at(x, y));
+    let cmd = Command {
+        speed_mps: 2.0,
+        steer_rad: 0.0,
+    };
+    (0..1000)
+        .map(|i| {
+            car.apply(&mut w, cmd, dt);
+            w.step();
+            let (st, (wh, body)) = (car.state(&w), ground_forces(w.physics(), dt));
+            Crossing {
+                t: (i + 1) as f64 * dt,
+                x: st.pos_m[0],
+                v: st.vel_body_mps[0],
+                wheels: wh.iter().sum(),
+                body,
+                ext: our_extension(w.physics(), &v),
+            }
+        })
+        .collect()
+}
+
+/// A candidate's 10 s straight drive at 2 m/s from (30, 30) on `m`.
+fn light_crossing<C: LightCar>(m: &Map) -> Vec<Crossing> {
+    let dt = SimConfig::default().dt_s;
+    let mut car = C::new(m, SimConfig::default().solver_iterations, 30.0, 30.0, 0.0);
+    (0..1000)
+        .map(|i| {
+            car.step(2.0, 0.0);
+            let st = car.state();
+            let (pw, _) = car.body();
+            let (wheels, ext) = car.wheels();
+            Crossing {
+                t: (i + 1) as f64 * dt,
+                x: st.pos[0],
+                v: st.fwd_mps,
+                wheels,
+                body: ground_forces(pw, dt).1,
+                ext,
+            }
+        })
+        .collect()
+}
+
 fn usage() -> ! {
-    eprintln!("usage: raycast_car [SUBSTEPS] [MAP_SET: 0, 1 or 2] [ours]");
+    eprintln!(
+        "usage: raycast_car [SUBSTEPS] [MAP_SET: 0, 1 or 2] [ours] | raycast_car boulder HEIGHT OFFSET \
+         (HEIGHT in (0, 0.675] m, |OFFSET| <= 5 m)"
+    );
     std::process::exit(2);
 }

@@ -114,6 +114,12 @@ impl SimWorld {
         self.time_s = self.steps as f64 * self.pw.integration_parameters.dt as f64;
     }
 
+    /// The rapier world, read-only: for diagnostics such as contact forces (a contact pair's
+    /// `total_impulse` over the step) and joint states.
+    pub fn physics(&self) -> &PhysicsWorld {
+        &self.pw
+    }
+
     /// Physics steps taken so far.
     pub fn steps(&self) -> u64 {
         self.steps
