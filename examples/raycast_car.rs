@@ -62,9 +62,8 @@ trait LightCar {
     fn new(m: &Map, substeps: usize, x: f64, y: f64, yaw: f64) -> Self;
     fn step(&mut self, speed_mps: f64, steer_rad: f64);
     fn body(&self) -> (&PhysicsWorld, RigidBodyHandle);
-    /// The wheels' summed normal load (N) and their mean extension below the static position
-    /// (m).
-    fn wheels(&self) -> (f64, f64);
+    /// The wheels' summed normal load (N) and their extensions below the static position (m).
+    fn wheels(&self) -> (f64, [f64; 4]);
 
     /// Whether the chassis touches the ground.
     fn body_contact(&self) -> bool {
@@ -241,14 +240,13 @@ impl LightCar for RayCar {
         (&self.pw, self.chassis)
     }
 
-    fn wheels(&self) -> (f64, f64) {
+    fn wheels(&self) -> (f64, [f64; 4]) {
         let w = self.car.wheels();
         let load = w.iter().map(|w| w.wheel_suspension_force as f64).sum();
-        let ext = w
-            .iter()
-            .map(|w| (w.raycast_info().suspension_length - static_length(&self.v)) as f64)
-            .sum::<f64>();
-        (load, ext / 4.0)
+        let ext = std::array::from_fn(|k| {
+            (w[k].raycast_info().suspension_length - static_length(&self.v)) as f64
+        });
+        (load, ext)
     }
 }
 
@@ -549,15 +547,15 @@ impl LightCar for BallCar {
         (&self.pw, self.chassis)
     }
 
-    fn wheels(&self) -> (f64, f64) {
+    fn wheels(&self) -> (f64, [f64; 4]) {
         let load = (0..4)
             .filter_map(|k| self.contact(k))
             .map(|c| c.load_n as f64);
-        let ext = (0..4).map(|k| {
+        let ext = std::array::from_fn(|k| {
             let s = self.hit(k).map_or(free_length(&self.v), |h| h.0.max(0.0));
             (s - static_length(&self.v)) as f64
         });
-        (load.sum(), ext.sum::<f64>() / 4.0)
+        (load.sum(), ext)
     }
 }
 
@@ -1203,10 +1201,22 @@ struct Crossing {
     body: f64,
     /// The wheels' mean extension below their static position in the chassis frame (m).
     ext: f64,
+    /// The least extended wheel's extension (m).
+    ext_min: f64,
+    /// The chassis's roll (degrees, right side down positive).
+    roll_deg: f64,
 }
 
-/// Our car's wheels' mean extension below their static position in the chassis frame (m).
-fn our_extension(pw: &PhysicsWorld, v: &VehicleConfig) -> f64 {
+/// The mean and the least of four wheels' extensions.
+fn mean_min(e: [f64; 4]) -> (f64, f64) {
+    (
+        e.iter().sum::<f64>() / 4.0,
+        e.iter().copied().fold(f64::INFINITY, f64::min),
+    )
+}
+
+/// Our car's wheels' extension below their static position in the chassis frame (m).
+fn our_extension(pw: &PhysicsWorld, v: &VehicleConfig) -> [f64; 4] {
     let body_of = |ball: bool| {
         pw.colliders
             .iter()
@@ -1214,14 +1224,15 @@ fn our_extension(pw: &PhysicsWorld, v: &VehicleConfig) -> f64 {
             .filter_map(|(_, c)| c.parent())
     };
     let Some(chassis) = body_of(false).next() else {
-        return f64::NAN;
+        return [f64::NAN; 4];
     };
     let pose = pw.bodies[chassis].position();
     let static_y = v.wheel_radius_m - v.belly_clearance_m - v.chassis_height_m / 2.0;
-    let ext: Vec<f64> = body_of(true)
-        .map(|w| static_y - pose.inverse_transform_point(pw.bodies[w].translation()).y as f64)
-        .collect();
-    ext.iter().sum::<f64>() / ext.len().max(1) as f64
+    let mut ext = [f64::NAN; 4];
+    for (e, w) in ext.iter_mut().zip(body_of(true)) {
+        *e = static_y - pose.inverse_transform_point(pw.bodies[w].translation()).y as f64;
+    }
+    ext
 }
 
 /// Ours, the ray-cast and the ball-cast car driven straight at 2 m/s at one boulder (radius
@@ -1237,7 +1248,7 @@ fn boulder(height: f64, offset: f64) {
         "one boulder of radius 1.5 m, {height} m high, {offset} m to the left, straight at 2 m/s:\n"
     );
     println!(
-        "| car | drove past it | steps with the chassis on the ground | mean wheel load then (N) | mean chassis force then (N) | wheels' mean extension below static then (m) |\n|---|---|---|---|---|---|"
+        "| car | drove past it | steps with the chassis on the ground | mean wheel load then (N) | mean chassis force then (N) | wheels' mean extension below static then (m) | the least extended wheel's then (m) | roll then (degrees) |\n|---|---|---|---|---|---|---|---|"
     );
     for (name, log) in &runs {
         let on: Vec<&Crossing> = log.iter().filter(|c| c.body > 0.0).collect();
@@ -1246,24 +1257,26 @@ fn boulder(height: f64, offset: f64) {
         };
         let past = log.last().is_some_and(|c| c.x > 38.0 + 1.5 + 2.0);
         println!(
-            "| {name} | {} | {} | {:.0} | {:.0} | {:.3} |",
+            "| {name} | {} | {} | {:.0} | {:.0} | {:.3} | {:.3} | {:.1} |",
             if past { "yes" } else { "no" },
             on.len(),
             mean(&|c| c.wheels),
             mean(&|c| c.body),
-            mean(&|c| c.ext)
+            mean(&|c| c.ext),
+            mean(&|c| c.ext_min),
+            mean(&|c| c.roll_deg)
         );
     }
     for (name, log) in &runs {
         println!(
-            "\n{name}, every 0.2 s from 3.6 s: t, x, forward speed, wheel load, chassis force, extension"
+            "\n{name}, every 0.2 s from 3.6 s: t, x, forward speed, wheel load, chassis force, extension (mean, least), roll"
         );
         for c in log.iter().filter(|c| {
             c.t > 3.55 && c.t < 5.45 && ((c.t * 100.0).round() as usize).is_multiple_of(20)
         }) {
             println!(
-                "  {:.1} s  x {:.2} m  v {:.2} m/s  wheels {:.0} N  chassis {:.0} N  extension {:.3} m",
-                c.t, c.x, c.v, c.wheels, c.body, c.ext
+                "  {:.1} s  x {:.2} m  v {:.2} m/s  wheels {:.0} N  chassis {:.0} N  extension {:.3} / {:.3} m  roll {:.1} degrees",
+                c.t, c.x, c.v, c.wheels, c.body, c.ext, c.ext_min, c.roll_deg
             );
         }
     }
@@ -1284,13 +1297,16 @@ fn our_crossing(m: &Map) -> Vec<Crossing> {
             car.apply(&mut w, cmd, dt);
             w.step();
             let (st, (wh, body)) = (car.state(&w), ground_forces(w.physics(), dt));
+            let (ext, ext_min) = mean_min(our_extension(w.physics(), &v));
             Crossing {
                 t: (i + 1) as f64 * dt,
                 x: st.pos_m[0],
                 v: st.vel_body_mps[0],
                 wheels: wh.iter().sum(),
                 body,
-                ext: our_extension(w.physics(), &v),
+                ext,
+                ext_min,
+                roll_deg: st.rpy_rad[0].to_degrees(),
             }
         })
         .collect()
@@ -1306,6 +1322,7 @@ fn light_crossing<C: LightCar>(m: &Map) -> Vec<Crossing> {
             let st = car.state();
             let (pw, _) = car.body();
             let (wheels, ext) = car.wheels();
+            let (ext, ext_min) = mean_min(ext);
             Crossing {
                 t: (i + 1) as f64 * dt,
                 x: st.pos[0],
@@ -1313,6 +1330,8 @@ fn light_crossing<C: LightCar>(m: &Map) -> Vec<Crossing> {
                 wheels,
                 body: ground_forces(pw, dt).1,
                 ext,
+                ext_min,
+                roll_deg: st.roll.to_degrees(),
             }
         })
         .collect()
