@@ -1,5 +1,7 @@
 //! Two lighter car models, measured as candidates and not used by the harness, beside our
-//! multibody car: one rigid chassis (our box and sprung plus wheel mass) on four suspensions.
+//! multibody car: one rigid chassis on four suspensions, the box carrying our sprung mass and the
+//! wheels' mass placed at their static centres, spawned at rest above the highest ground under it
+//! as ours is.
 //!
 //! - **Ray-cast car**: rapier's `DynamicRayCastVehicleController`, one ray per wheel, with our
 //!   suspension (stiffness and damping per unit mass, travel), tyre friction 0.8 as its friction
@@ -8,9 +10,10 @@
 //!   map's surface as rapier triangulates it (every vertex, edge and face near the sweep tested
 //!   exactly: `sweep_ball`, checked against parry's shape cast on the rock map), so a sloped
 //!   surface or a rock's edge meets the wheel as it meets a ball wheel. The spring and damper
-//!   (ours, in N/m and N s/m) push along the contact normal at the contact point; the tyre drives
-//!   along the contact plane and resists side slip with the same bilateral impulse as rapier's
-//!   controller, both held inside one friction circle of 0.8 times the wheel's load.
+//!   (ours, in N/m and N s/m) push along the contact normal at the contact point; the tyres,
+//!   steered with our Ackermann angles, drive along their contact planes and hold the side slip
+//!   at zero, solved together by sequential impulses over the chassis's velocity
+//!   (`grip_impulses`), each inside a friction circle of 0.8 times its wheel's load.
 //!
 //! Both springs are preloaded as ours is: the car stands on flat ground with its belly at our
 //! clearance, and the wheels travel our 0.2 m up from there.
@@ -95,6 +98,35 @@ trait LightCar {
     }
 }
 
+/// The highest ground under the centre and the wheels of a car at map pose `(x, y, yaw)`: the
+/// candidates spawn at rest above it, as our car does.
+fn spawn_top(m: &Map, v: &VehicleConfig, x: f64, y: f64, yaw: f64) -> f64 {
+    let (c, s) = (yaw.cos(), yaw.sin());
+    pietra::sim::wheel_offsets(v)
+        .iter()
+        .map(|[f, l]| m.height_at(x + f * c - l * s, y + f * s + l * c))
+        .fold(m.height_at(x, y), f64::max)
+}
+
+/// The four wheels' masses as point masses at their static centres in the chassis frame.
+fn wheel_masses(v: &VehicleConfig) -> MassProperties {
+    let (lx, ly) = (v.wheelbase_m as f32 / 2.0, v.track_m as f32 / 2.0);
+    let wheel_y = (v.wheel_radius_m - v.belly_clearance_m - v.chassis_height_m / 2.0) as f32;
+    [(lx, ly), (-lx, ly), (-lx, -ly), (lx, -ly)]
+        .map(|(f, l)| {
+            MassProperties::new(
+                Vector::new(f, wheel_y, -l),
+                v.wheel_mass_kg as f32,
+                Vector::ZERO,
+            )
+        })
+        .into_iter()
+        .fold(
+            MassProperties::new(Vector::ZERO, 0.0, Vector::ZERO),
+            |a, b| a + b,
+        )
+}
+
 /// Whether the candidates' chassis collides as ours does (friction 0.8 against the ground, the
 /// lower of the two, and never asleep: the third argument `ours`); otherwise rapier's defaults
 /// (friction 0.5 averaged with the ground's 0.8, sleeping allowed), the measured version.
@@ -116,12 +148,16 @@ fn chassis_world(
     pw.integration_parameters.dt = sim.dt_s as f32;
     pw.integration_parameters.num_solver_iterations = substeps;
     pw.colliders.insert(ground_collider(m, v.friction));
-    let z0 = m.height_at(x, y) + v.belly_clearance_m + v.chassis_height_m / 2.0 + 0.05;
+    let z0 = spawn_top(m, &v, x, y, yaw) + v.belly_clearance_m + v.chassis_height_m / 2.0 + 0.03;
+    let (lx, ly) = (v.wheelbase_m as f32 / 2.0, v.track_m as f32 / 2.0);
+    let wheels = wheel_masses(&v);
+    // The box carries the sprung mass; the wheels' mass sits at their static centres, as ours.
     let body = RigidBodyBuilder::dynamic()
         .pose(Pose::from_parts(
             Vector::new(x as f32, z0 as f32, -y as f32),
             Rotation::from_axis_angle(Vector::Y, yaw as f32),
         ))
+        .additional_mass_properties(wheels)
         .can_sleep(!CHASSIS_AS_OURS.load(Ordering::Relaxed))
         .build();
     let chassis = pw.bodies.insert(body);
@@ -130,7 +166,7 @@ fn chassis_world(
         v.chassis_height_m as f32 / 2.0,
         v.chassis_width_m as f32 / 2.0,
     );
-    let mut col = ColliderBuilder::cuboid(hl, hh, hw).mass(car_mass(&v));
+    let mut col = ColliderBuilder::cuboid(hl, hh, hw).mass(v.chassis_mass_kg as f32);
     if CHASSIS_AS_OURS.load(Ordering::Relaxed) {
         // Our chassis's: the tyre friction against the ground (the lower of the two), never asleep.
         col = col
@@ -140,7 +176,6 @@ fn chassis_world(
     let col = col.build();
     pw.colliders
         .insert_with_parent(col, chassis, &mut pw.bodies);
-    let (lx, ly) = (v.wheelbase_m as f32 / 2.0, v.track_m as f32 / 2.0);
     let tops = [(lx, ly), (-lx, ly), (-lx, -ly), (lx, -ly)].map(|(f, l)| Vector::new(f, 0.0, -l));
     (pw, chassis, tops)
 }
@@ -472,32 +507,81 @@ impl BallCar {
             load_n,
         })
     }
+}
 
-    /// The tyre's impulses at `c` for wheel `k`: the drive along the contact plane and the
-    /// bilateral impulse that removes a fifth of the side slip (rapier's controller's), inside
-    /// the friction circle of the wheel's load.
-    fn tyre_impulse(&self, c: &BallContact, k: usize, drive_n: f32) -> Vector {
+/// Sequential-impulse sweeps over the four tyres per step (the side slip converges within them).
+const GRIP_PASSES: usize = 4;
+
+/// The wheels' steering angles (FL, RL, RR, FR) for the bicycle angle `steer`: Ackermann's, as
+/// our car's `Car::apply` sets them.
+fn ackermann(v: &VehicleConfig, steer: f64) -> [f64; 4] {
+    let (l, half_t, tan_d) = (v.wheelbase_m, v.track_m / 2.0, steer.tan());
+    [
+        (l * tan_d / (l - half_t * tan_d)).atan(),
+        0.0,
+        0.0,
+        (l * tan_d / (l + half_t * tan_d)).atan(),
+    ]
+}
+
+impl BallCar {
+    /// The tyres' impulses at `contacts` solved together: the drive along each contact plane and
+    /// side impulses that remove the side slip at every contact, by sequential impulses over the
+    /// chassis's velocity (`passes` sweeps), each wheel's total inside its friction circle.
+    fn grip_impulses(
+        &self,
+        contacts: &[(usize, BallContact)],
+        drive_n: f32,
+        passes: usize,
+    ) -> Vec<Vector> {
         let rb = &self.pw.bodies[self.chassis];
-        let rot = rb.rotation();
-        let steer = if k == 0 || k == 3 {
-            self.steer as f32
-        } else {
-            0.0
-        };
-        let up = *rot * Vector::Y;
-        let axle = Rotation::from_axis_angle(up, steer) * (*rot * Vector::Z);
-        let axle = (axle - c.normal * axle.dot(c.normal)).normalize_or_zero();
-        let fwd = c.normal.cross(axle).normalize_or_zero();
-        let arm = c.point - rb.center_of_mass();
-        let inv_inertia = rb.mass_properties().effective_world_inv_inertia;
-        let ang = arm.cross(axle);
-        let denom = 1.0 / rb.mass() + ang.dot(inv_inertia * ang);
-        let side = -0.2 * axle.dot(rb.velocity_at_point(c.point)) / denom;
-        let forward = drive_n * self.dt as f32;
-        let max = self.v.friction as f32 * c.load_n * self.dt as f32;
-        let total = forward.hypot(side);
-        let scale = if total > max { max / total } else { 1.0 };
-        (fwd * forward + axle * side) * scale
+        let rot = *rb.rotation();
+        let com = rb.center_of_mass();
+        let inv_i = rb.mass_properties().effective_world_inv_inertia;
+        let inv_m = 1.0 / rb.mass();
+        let (mut lin, mut ang) = (rb.linvel(), rb.angvel());
+        let dt = self.dt as f32;
+        let frames: Vec<(Vector, Vector, Vector, f32, f32)> = contacts
+            .iter()
+            .map(|(k, c)| {
+                let steer = ackermann(&self.v, self.steer)[*k] as f32;
+                let up = rot * Vector::Y;
+                let axle = Rotation::from_axis_angle(up, steer) * (rot * Vector::Z);
+                let axle = (axle - c.normal * axle.dot(c.normal)).normalize_or_zero();
+                let fwd = c.normal.cross(axle).normalize_or_zero();
+                let arm = c.point - com;
+                let a = arm.cross(axle);
+                let denom = inv_m + a.dot(inv_i * a);
+                (
+                    axle,
+                    fwd,
+                    arm,
+                    denom,
+                    self.v.friction as f32 * c.load_n * dt,
+                )
+            })
+            .collect();
+        let forward = drive_n * dt;
+        let mut acc = vec![(0.0f32, 0.0f32); contacts.len()];
+        for _ in 0..passes {
+            for (j, &(axle, fwd, arm, denom, max)) in frames.iter().enumerate() {
+                let slip = axle.dot(lin + ang.cross(arm));
+                let (mut f, mut sd) = (forward, acc[j].1 - slip / denom);
+                let total = f.hypot(sd);
+                if total > max {
+                    (f, sd) = (f * max / total, sd * max / total);
+                }
+                let d = fwd * (f - acc[j].0) + axle * (sd - acc[j].1);
+                lin += d * inv_m;
+                ang += inv_i * arm.cross(d);
+                acc[j] = (f, sd);
+            }
+        }
+        frames
+            .iter()
+            .zip(&acc)
+            .map(|(&(axle, fwd, ..), &(f, sd))| fwd * f + axle * sd)
+            .collect()
     }
 }
 
@@ -529,12 +613,11 @@ impl LightCar for BallCar {
         let contacts: Vec<(usize, BallContact)> = (0..4)
             .filter_map(|k| self.contact(k).map(|c| (k, c)))
             .collect();
+        let tyres = self.grip_impulses(&contacts, drive_n, GRIP_PASSES);
         let impulses: Vec<(Vector, Vector)> = contacts
             .iter()
-            .map(|(k, c)| {
-                let load = c.normal * c.load_n * self.dt as f32;
-                (load + self.tyre_impulse(c, *k, drive_n), c.point)
-            })
+            .zip(tyres)
+            .map(|((_, c), t)| (c.normal * c.load_n * self.dt as f32 + t, c.point))
             .collect();
         let rb = &mut self.pw.bodies[self.chassis];
         for (j, at) in impulses {
