@@ -800,6 +800,20 @@ fn slope_checks(n: usize) {
         &o,
         &both!(uphill, n, &steep),
     );
+    // The same slopes over 12-16 s of a 16 s drive: past the start's slide.
+    let o = steep.map(|d| ours(&up(d), 2.0, 0.0, 0.0, 16.0, |l| l.vel_body_mps[0]));
+    print_row(
+        "climb limit after the start: speed over 12-16 s at 30, 35, 40 deg",
+        &o,
+        &both!(uphill_late, n, &steep),
+    );
+}
+
+fn uphill_late<C: LightCar>(n: usize, slopes: &[f64]) -> Vec<f64> {
+    slopes
+        .iter()
+        .map(|&d| light_drive::<C>(&up(d), n, 2.0, 0.0, 0.0, (12.0, 16.0), |x| x.fwd_mps))
+        .collect()
 }
 
 /// The comparison's sinusoid at step `i`.
