@@ -29,7 +29,8 @@
 //! maps 0-3 and 20-23 of seed 2025; `ours` as a third argument: the candidates' chassis collides
 //! with our chassis's friction and never sleeps). `raycast_car boulder HEIGHT OFFSET`: the three
 //! cars' crossing of one boulder of radius 1.5 m, with the ground's forces on wheels and chassis
-//! and the wheels' extension while the chassis touches.
+//! and the wheels' extension while the chassis touches; `raycast_car slope DEGREES`: ours' and
+//! the ball-cast car's tyre loads and traction straight up a slope.
 
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
@@ -1227,6 +1228,13 @@ fn compare(rows: &[[Ending; 5]]) {
 
 fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
+    if args.first().map(String::as_str) == Some("slope") {
+        match args.get(1).and_then(|a| a.parse::<f64>().ok()) {
+            Some(d) if (0.0..=45.0).contains(&d) => slope(d),
+            _ => usage(),
+        }
+        return;
+    }
     if args.first().map(String::as_str) == Some("boulder") {
         let num = |i: usize| {
             args.get(i)
@@ -1286,6 +1294,76 @@ fn ground_forces(pw: &PhysicsWorld, dt: f64) -> (Vec<f64>, f64) {
         }
     }
     (wheels, body)
+}
+
+/// Our car's wheels' normal and friction forces from the ground (N, the solver's impulses over
+/// the step), in the order of the contact pairs.
+fn our_tyre_forces(pw: &PhysicsWorld, dt: f64) -> Vec<(f64, f64)> {
+    let mut out = Vec::new();
+    for pair in pw.narrow_phase.contact_pairs() {
+        let (c1, c2) = (&pw.colliders[pair.collider1], &pw.colliders[pair.collider2]);
+        let car = if c1.parent().is_some() { c1 } else { c2 };
+        if car.shape().as_ball().is_none() {
+            continue;
+        }
+        let points = pair.solver_manifolds().iter().flat_map(|m| m.points.iter());
+        let (n, t) = points.fold((0.0, 0.0), |(n, t), p| {
+            (
+                n + p.data.impulse as f64,
+                t + p.data.tangent_impulse.norm() as f64,
+            )
+        });
+        out.push((n / dt, t / dt));
+    }
+    out
+}
+
+/// Ours and the ball-cast car driven straight up a `deg` slope at 2 m/s: speed, and each
+/// wheel's load and traction, every second.
+fn slope(deg: f64) {
+    let m = up(deg);
+    let (sim, v) = (SimConfig::default(), VehicleConfig::default());
+    let dt = sim.dt_s;
+    let mut w = SimWorld::new(&m, &sim, v.friction);
+    let mut car = Car::spawn(&mut w, &v, 30.0, 30.0, 0.0, |x, y| m.height_at(x, y));
+    let mut ball = BallCar::new(&m, sim.solver_iterations, 30.0, 30.0, 0.0);
+    let cmd = Command {
+        speed_mps: 2.0,
+        steer_rad: 0.0,
+    };
+    let show = |f: &[(f64, f64)]| {
+        let v: Vec<String> = f.iter().map(|(n, t)| format!("{n:.0} / {t:.0}")).collect();
+        let sum = f.iter().map(|(_, t)| t).sum::<f64>();
+        format!("{} (traction {sum:.0} N)", v.join(", "))
+    };
+    println!(
+        "straight up a {deg} degree slope at 2 m/s: speed, then each wheel's load / traction (N)"
+    );
+    for i in 1..=800 {
+        car.apply(&mut w, cmd, dt);
+        w.step();
+        ball.step(2.0, 0.0);
+        if i % 100 == 0 {
+            let drive_n = drive_force(&v, 2.0, ball.state().fwd_mps) as f32;
+            let contacts: Vec<(usize, BallContact)> = (0..4)
+                .filter_map(|k| ball.contact(k).map(|c| (k, c)))
+                .collect();
+            let tyres = ball.grip_impulses(&contacts, drive_n, GRIP_PASSES);
+            let bf: Vec<(f64, f64)> = contacts
+                .iter()
+                .zip(&tyres)
+                .map(|((_, c), t)| (c.load_n as f64, t.length() as f64 / dt))
+                .collect();
+            println!(
+                "  {:.0} s  ours {:.2} m/s: {}\n       ball-cast car {:.2} m/s: {}",
+                i as f64 * dt,
+                car.state(&w).vel_body_mps[0],
+                show(&our_tyre_forces(w.physics(), dt)),
+                ball.state().fwd_mps,
+                show(&bf)
+            );
+        }
+    }
 }
 
 /// One step of a boulder crossing: time, chassis x, forward speed, the wheels' summed normal
@@ -1437,7 +1515,7 @@ fn light_crossing<C: LightCar>(m: &Map) -> Vec<Crossing> {
 fn usage() -> ! {
     eprintln!(
         "usage: raycast_car [SUBSTEPS] [MAP_SET: 0, 1 or 2] [ours] | raycast_car boulder HEIGHT OFFSET \
-         (HEIGHT in (0, 0.675] m, |OFFSET| <= 5 m)"
+         (HEIGHT in (0, 0.675] m, |OFFSET| <= 5 m) | raycast_car slope DEGREES (0-45)"
     );
     std::process::exit(2);
 }
