@@ -1050,6 +1050,7 @@ fn light_episode<C: LightCar>(
                 path,
                 body: share(&touching),
                 ride: ride / touching.len() as f64,
+                under: 0.0,
             };
         }
     }
@@ -1059,6 +1060,7 @@ fn light_episode<C: LightCar>(
         path,
         body: share(&touching),
         ride: ride / touching.len() as f64,
+        under: 0.0,
     }
 }
 
@@ -1077,6 +1079,31 @@ struct Ending {
     body: f64,
     /// The chassis centre's mean height above the ground below it (m) over the drive.
     ride: f64,
+    /// How far the highest ground within 0.8 m of the end (the chassis's half width) rises
+    /// above the mean ground 2 m around it (m): the rock under the chassis.
+    under: f64,
+}
+
+/// The rise of the highest ground within 0.8 m of `at` over the mean ground on the circle of
+/// 2 m around it.
+fn rock_under(m: &Map, at: [f64; 2]) -> f64 {
+    let mut top = f64::NEG_INFINITY;
+    for i in -8..=8 {
+        for j in -8..=8 {
+            let (dx, dy) = (i as f64 * 0.1, j as f64 * 0.1);
+            if dx.hypot(dy) <= 0.8 {
+                top = top.max(m.height_at(at[0] + dx, at[1] + dy));
+            }
+        }
+    }
+    let ring: f64 = (0..36)
+        .map(|k| {
+            let a = k as f64 * std::f64::consts::TAU / 36.0;
+            m.height_at(at[0] + 2.0 * a.cos(), at[1] + 2.0 * a.sin())
+        })
+        .sum::<f64>()
+        / 36.0;
+    top - ring
 }
 
 /// Our car's drive `k` from `s`, at `substeps` solver substeps.
@@ -1105,6 +1132,7 @@ fn our_episode(m: &Map, s: &SpawnPose, k: usize, tc: &TrialConfig, substeps: usi
         at: [last[0] as f64, last[1] as f64],
         path,
         body: body_share(&window, window.len() as f64),
+        under: 0.0,
         ride: e
             .log
             .iter()
@@ -1133,13 +1161,17 @@ fn drives(n: usize, seed: u64, split: Split, maps: std::ops::Range<usize>, per_m
                 x_m: s.x_m + 0.01,
                 ..*s
             };
-            rows.push([
+            let mut row = [
                 our_episode(&m, s, k, &tc, ours),
                 r,
                 b,
                 our_episode(&m, s, k, &tc, 2 * ours),
                 our_episode(&m, &shifted, k, &tc, ours),
-            ]);
+            ];
+            for e in &mut row {
+                e.under = rock_under(&m, e.at);
+            }
+            rows.push(row);
         }
     }
     println!("\n{} drives of at most 20 s on the {label}:\n", rows.len());
@@ -1216,6 +1248,29 @@ fn compare(rows: &[[Ending; 5]]) {
             mean(&|r| r[i].path),
             mean(&|r| r[0].path),
             mean(&|r| (r[0].at[0] - r[i].at[0]).hypot(r[0].at[1] - r[i].at[1])),
+        );
+        let only: Vec<String> = (rows.iter().enumerate())
+            .filter(|(_, r)| !stuck(&r[0]) && stuck(&r[i]))
+            .map(|(d, r)| {
+                format!(
+                    "drive {d} at ({:.1}, {:.1}), rock {:.2} m",
+                    r[i].at[0], r[i].at[1], r[i].under
+                )
+            })
+            .collect();
+        let rock = |j: usize| {
+            let v: Vec<f64> = rows
+                .iter()
+                .filter(|r| stuck(&r[j]))
+                .map(|r| r[j].under)
+                .collect();
+            v.iter().sum::<f64>() / v.len().max(1) as f64
+        };
+        println!(
+            "{name}, stuck only it: [{}]; mean rock under its stuck ends {:.2} m, ours' {:.2} m",
+            only.join("; "),
+            rock(i),
+            rock(0)
         );
         println!(
             "{name}, chassis on the ground over the stuck window: stuck in both {}, stuck only {name} {}, not stuck {}",
