@@ -54,6 +54,7 @@ struct State {
     yaw_rate: f64,
     roll: f64,
     tilt: f64,
+    yaw: f64,
 }
 
 fn to_map(v: Vector) -> [f64; 3] {
@@ -94,6 +95,7 @@ trait LightCar {
             fwd_mps: fwd[0] * vel[0] + fwd[1] * vel[1] + fwd[2] * vel[2],
             yaw_rate: to_map(rb.angvel())[2],
             roll: left[2].atan2(up[2]),
+            yaw: fwd[1].atan2(fwd[0]),
             tilt: up[2].clamp(-1.0, 1.0).acos(),
         }
     }
@@ -1009,7 +1011,7 @@ fn light_episode<C: LightCar>(
     m: &Map,
     n: usize,
     s: &SpawnPose,
-    k: usize,
+    steer: &dyn Fn(f64) -> f64,
     tc: &TrialConfig,
 ) -> Ending {
     let v = VehicleConfig::default();
@@ -1019,12 +1021,15 @@ fn light_episode<C: LightCar>(
     let (mut slow_s, mut path, mut last) = (0.0, 0.0, [s.x_m, s.y_m, 0.0]);
     let steps = (tc.time_limit_s / dt).round() as usize;
     let mut touching = Vec::with_capacity(steps);
+    let mut poses: Vec<[f64; 3]> = Vec::with_capacity(steps);
+    let approach = |p: &[[f64; 3]]| p[p.len().saturating_sub(500)];
     let mut ride = 0.0;
     let share = |t: &[bool]| body_share(t, tc.stuck_time_s / dt);
     for i in 0..steps {
-        car.step(2.0, steer_of(k, i as f64 * dt));
+        car.step(2.0, steer(i as f64 * dt));
         touching.push(car.body_contact());
         let st = car.state();
+        poses.push([st.pos[0], st.pos[1], st.yaw]);
         ride += st.pos[2] - m.height_at(st.pos[0], st.pos[1]);
         path += (st.pos[0] - last[0]).hypot(st.pos[1] - last[1]);
         last = st.pos;
@@ -1051,6 +1056,8 @@ fn light_episode<C: LightCar>(
                 body: share(&touching),
                 ride: ride / touching.len() as f64,
                 under: 0.0,
+                approach: approach(&poses),
+                replay: None,
             };
         }
     }
@@ -1061,6 +1068,8 @@ fn light_episode<C: LightCar>(
         body: share(&touching),
         ride: ride / touching.len() as f64,
         under: 0.0,
+        approach: approach(&poses),
+        replay: None,
     }
 }
 
@@ -1082,6 +1091,11 @@ struct Ending {
     /// How far the highest ground within 0.8 m of the end (the chassis's half width) rises
     /// above the mean ground 2 m around it (m): the rock under the chassis.
     under: f64,
+    /// The pose (x, y, yaw) 5 s before the end: 2 s before a stuck drive's slow window.
+    approach: [f64; 3],
+    /// For a drive stuck where ours is not: whether ours and this car stick when each drives
+    /// straight at 2 m/s from this car's approach pose.
+    replay: Option<[bool; 2]>,
 }
 
 /// The rise of the highest ground within 0.8 m of `at` over the mean ground on the circle of
@@ -1108,12 +1122,34 @@ fn rock_under(m: &Map, at: [f64; 2]) -> f64 {
 
 /// Our car's drive `k` from `s`, at `substeps` solver substeps.
 fn our_episode(m: &Map, s: &SpawnPose, k: usize, tc: &TrialConfig, substeps: usize) -> Ending {
+    our_episode_with(m, s, &mut Sinusoid(k), tc, substeps)
+}
+
+/// Straight ahead at 2 m/s.
+struct Straight;
+impl Driver for Straight {
+    fn command(&mut self, _t: f64, _s: &CarState) -> Command {
+        Command {
+            speed_mps: 2.0,
+            steer_rad: 0.0,
+        }
+    }
+}
+
+/// Our car's drive by `d` from `s`, at `substeps` solver substeps.
+fn our_episode_with(
+    m: &Map,
+    s: &SpawnPose,
+    d: &mut dyn Driver,
+    tc: &TrialConfig,
+    substeps: usize,
+) -> Ending {
     let sim = SimConfig {
         solver_iterations: substeps,
         ..SimConfig::default()
     };
     let v = VehicleConfig::default();
-    let e = run_episode(m, &v, &sim, tc, *s, &mut Sinusoid(k));
+    let e = run_episode(m, &v, &sim, tc, *s, d);
     let last = e.log.last().map(|l| l.pos_m).unwrap_or([0.0; 3]);
     let path: f64 = e
         .log
@@ -1133,6 +1169,13 @@ fn our_episode(m: &Map, s: &SpawnPose, k: usize, tc: &TrialConfig, substeps: usi
         path,
         body: body_share(&window, window.len() as f64),
         under: 0.0,
+        approach: e
+            .log
+            .get(e.log.len().saturating_sub(500))
+            .map_or([s.x_m, s.y_m, s.yaw_rad], |l| {
+                [l.pos_m[0] as f64, l.pos_m[1] as f64, l.rpy_rad[2] as f64]
+            }),
+        replay: None,
         ride: e
             .log
             .iter()
@@ -1155,7 +1198,7 @@ fn drives(n: usize, seed: u64, split: Split, maps: std::ops::Range<usize>, per_m
         let m = generate_map(&TerrainConfig::default(), seed, map_id, split, per_map);
         for (j, s) in m.spawns.iter().enumerate() {
             let k = map_id * per_map + j;
-            let [r, b] = both!(light_episode, &m, n, s, k, &tc);
+            let [r, b] = both!(light_episode, &m, n, s, &|t| steer_of(k, t), &tc);
             let ours = SimConfig::default().solver_iterations;
             let shifted = SpawnPose {
                 x_m: s.x_m + 0.01,
@@ -1171,6 +1214,7 @@ fn drives(n: usize, seed: u64, split: Split, maps: std::ops::Range<usize>, per_m
             for e in &mut row {
                 e.under = rock_under(&m, e.at);
             }
+            replay_stuck_only(&m, n, &mut row, &tc);
             rows.push(row);
         }
     }
@@ -1208,6 +1252,35 @@ fn drives(n: usize, seed: u64, split: Split, maps: std::ops::Range<usize>, per_m
         body_mean(&rows, 0, &|r| !stuck(&r[0]))
     );
     compare(&rows);
+}
+
+/// For each candidate stuck where ours is not in `row`: both cars driven straight at 2 m/s for
+/// 10 s from the candidate's pose 5 s before its end, stuck or not ([`Ending::replay`]).
+fn replay_stuck_only(m: &Map, n: usize, row: &mut [Ending; 5], tc: &TrialConfig) {
+    let stuck = |e: &Ending| e.end == EndReason::Stuck;
+    let short = TrialConfig {
+        time_limit_s: 10.0,
+        ..tc.clone()
+    };
+    for i in 1..3 {
+        if stuck(&row[0]) || !stuck(&row[i]) {
+            continue;
+        }
+        let [x, y, yaw] = row[i].approach;
+        let from = SpawnPose {
+            x_m: x,
+            y_m: y,
+            yaw_rad: yaw,
+        };
+        let substeps = SimConfig::default().solver_iterations;
+        let ours = our_episode_with(m, &from, &mut Straight, &short, substeps);
+        let it = if i == 1 {
+            light_episode::<RayCar>(m, n, &from, &|_| 0.0, &short)
+        } else {
+            light_episode::<BallCar>(m, n, &from, &|_| 0.0, &short)
+        };
+        row[i].replay = Some([stuck(&ours), stuck(&it)]);
+    }
 }
 
 /// The mean share of the stuck window with the chassis on the ground, of car `i` over the
@@ -1252,8 +1325,16 @@ fn compare(rows: &[[Ending; 5]]) {
         let only: Vec<String> = (rows.iter().enumerate())
             .filter(|(_, r)| !stuck(&r[0]) && stuck(&r[i]))
             .map(|(d, r)| {
+                let replay = match r[i].replay {
+                    Some([o, c]) => format!(
+                        ", straight from 5 s before: ours {}, it {}",
+                        if o { "stuck" } else { "through" },
+                        if c { "stuck" } else { "through" }
+                    ),
+                    None => String::new(),
+                };
                 format!(
-                    "drive {d} at ({:.1}, {:.1}), rock {:.2} m",
+                    "drive {d} at ({:.1}, {:.1}), rock {:.2} m{replay}",
                     r[i].at[0], r[i].at[1], r[i].under
                 )
             })
