@@ -588,6 +588,18 @@ impl BallCar {
     }
 }
 
+impl BallCar {
+    /// This step's wheel contacts and their tyres' impulses at a commanded `speed_mps`.
+    fn tyres(&self, speed_mps: f64) -> Vec<(BallContact, Vector)> {
+        let drive_n = drive_force(&self.v, speed_mps, self.state().fwd_mps) as f32;
+        let contacts: Vec<(usize, BallContact)> = (0..4)
+            .filter_map(|k| self.contact(k).map(|c| (k, c)))
+            .collect();
+        let tyres = self.grip_impulses(&contacts, drive_n, GRIP_PASSES);
+        contacts.into_iter().map(|(_, c)| c).zip(tyres).collect()
+    }
+}
+
 impl LightCar for BallCar {
     const NAME: &'static str = "ball-cast car";
 
@@ -612,15 +624,8 @@ impl LightCar for BallCar {
 
     fn step(&mut self, speed_mps: f64, steer_rad: f64) {
         self.steer = steer_toward(&self.v, self.steer, steer_rad, self.dt);
-        let drive_n = drive_force(&self.v, speed_mps, self.state().fwd_mps) as f32;
-        let contacts: Vec<(usize, BallContact)> = (0..4)
-            .filter_map(|k| self.contact(k).map(|c| (k, c)))
-            .collect();
-        let tyres = self.grip_impulses(&contacts, drive_n, GRIP_PASSES);
-        let impulses: Vec<(Vector, Vector)> = contacts
-            .iter()
-            .zip(tyres)
-            .map(|((_, c), t)| (c.normal * c.load_n * self.dt as f32 + t, c.point))
+        let impulses: Vec<(Vector, Vector)> = (self.tyres(speed_mps).into_iter())
+            .map(|(c, t)| (c.normal * c.load_n * self.dt as f32 + t, c.point))
             .collect();
         let rb = &mut self.pw.bodies[self.chassis];
         for (j, at) in impulses {
@@ -1480,15 +1485,8 @@ fn slope(deg: f64) {
         w.step();
         ball.step(2.0, 0.0);
         if i % 100 == 0 {
-            let drive_n = drive_force(&v, 2.0, ball.state().fwd_mps) as f32;
-            let contacts: Vec<(usize, BallContact)> = (0..4)
-                .filter_map(|k| ball.contact(k).map(|c| (k, c)))
-                .collect();
-            let tyres = ball.grip_impulses(&contacts, drive_n, GRIP_PASSES);
-            let bf: Vec<(f64, f64)> = contacts
-                .iter()
-                .zip(&tyres)
-                .map(|((_, c), t)| (c.load_n as f64, t.length() as f64 / dt))
+            let bf: Vec<(f64, f64)> = (ball.tyres(2.0).iter())
+                .map(|(c, t)| (c.load_n as f64, t.length() as f64 / dt))
                 .collect();
             println!(
                 "  {:.0} s  ours {:.2} m/s: {}\n       ball-cast car {:.2} m/s: {}",
