@@ -26,7 +26,8 @@
 //!
 //! `cargo run --release --example raycast_car -- [SUBSTEPS] [MAP_SET]` (default: ours, 8; map set
 //! 0: the drives on quick's training maps 0-3 and test maps 20-23; 1: maps 4-7 and 24-27; 2:
-//! maps 0-3 and 20-23 of seed 2025; `ours` as a third argument: the candidates' chassis collides
+//! maps 0-3 and 20-23 of seed 2025; 3: the same of seed 2026, with the third rule's replays from
+//! ours' poses; `ours` as a third argument: the candidates' chassis collides
 //! with our chassis's friction and never sleeps). `raycast_car boulder HEIGHT OFFSET`: the three
 //! cars' crossing of one boulder of radius 1.5 m, with the ground's forces on wheels and chassis
 //! and the wheels' extension while the chassis touches; `raycast_car slope DEGREES`: ours' and
@@ -1063,6 +1064,7 @@ fn light_episode<C: LightCar>(
                 under: 0.0,
                 approach: approach(&poses),
                 replay: None,
+                starts: Vec::new(),
             };
         }
     }
@@ -1075,6 +1077,7 @@ fn light_episode<C: LightCar>(
         under: 0.0,
         approach: approach(&poses),
         replay: None,
+        starts: Vec::new(),
     }
 }
 
@@ -1101,7 +1104,12 @@ struct Ending {
     /// For a drive stuck where ours is not: whether ours and this car stick when each drives
     /// straight at 2 m/s from this car's approach pose.
     replay: Option<[bool; 2]>,
+    /// Ours only: the poses (x, y, yaw) at [`REPLAY_FROM_S`] that the drive reached.
+    starts: Vec<[f64; 3]>,
 }
+
+/// The times of ours' drives from whose poses the third rule's replays start (s).
+const REPLAY_FROM_S: [f32; 3] = [3.0, 6.0, 9.0];
 
 /// The rise of the highest ground within 0.8 m of `at` over the mean ground on the circle of
 /// 2 m around it.
@@ -1181,6 +1189,11 @@ fn our_episode_with(
                 [l.pos_m[0] as f64, l.pos_m[1] as f64, l.rpy_rad[2] as f64]
             }),
         replay: None,
+        starts: REPLAY_FROM_S
+            .iter()
+            .filter_map(|&t| e.log.iter().find(|l| l.t_s >= t))
+            .map(|l| [l.pos_m[0] as f64, l.pos_m[1] as f64, l.rpy_rad[2] as f64])
+            .collect(),
         ride: e
             .log
             .iter()
@@ -1192,16 +1205,26 @@ fn our_episode_with(
 
 /// The three cars on the same drives over quick's maps `maps` of `split`: endings, paths and
 /// how each candidate agrees with ours.
-fn drives(n: usize, seed: u64, split: Split, maps: std::ops::Range<usize>, per_map: usize) {
+fn drives(
+    n: usize,
+    seed: u64,
+    split: Split,
+    maps: std::ops::Range<usize>,
+    per_map: usize,
+    replays: bool,
+) {
     let tc = TrialConfig {
         time_limit_s: 20.0,
         ..TrialConfig::default()
     };
     let mut rows: Vec<[Ending; 5]> = Vec::new();
     let label = format!("{split:?} maps {maps:?} of seed {seed}");
-    for map_id in maps {
-        let m = generate_map(&TerrainConfig::default(), seed, map_id, split, per_map);
+    let first = maps.start;
+    let maps = maps_of(seed, split, maps, per_map);
+    let mut on_map = Vec::new();
+    for (i, (map_id, m)) in (first..).zip(&maps).enumerate() {
         for (j, s) in m.spawns.iter().enumerate() {
+            on_map.push(i);
             let k = map_id * per_map + j;
             let [r, b] = both!(light_episode, &m, n, s, &|t| steer_of(k, t), &tc);
             let ours = SimConfig::default().solver_iterations;
@@ -1210,16 +1233,16 @@ fn drives(n: usize, seed: u64, split: Split, maps: std::ops::Range<usize>, per_m
                 ..*s
             };
             let mut row = [
-                our_episode(&m, s, k, &tc, ours),
+                our_episode(m, s, k, &tc, ours),
                 r,
                 b,
-                our_episode(&m, s, k, &tc, 2 * ours),
-                our_episode(&m, &shifted, k, &tc, ours),
+                our_episode(m, s, k, &tc, 2 * ours),
+                our_episode(m, &shifted, k, &tc, ours),
             ];
             for e in &mut row {
-                e.under = rock_under(&m, e.at);
+                e.under = rock_under(m, e.at);
             }
-            replay_stuck_only(&m, n, &mut row, &tc);
+            replay_stuck_only(m, n, &mut row, &tc);
             rows.push(row);
         }
     }
@@ -1257,6 +1280,89 @@ fn drives(n: usize, seed: u64, split: Split, maps: std::ops::Range<usize>, per_m
         body_mean(&rows, 0, &|r| !stuck(&r[0]))
     );
     compare(&rows);
+    if replays {
+        let of_row: Vec<&Map> = on_map.iter().map(|&i| &maps[i]).collect();
+        same_approaches(&of_row, n, &rows, &tc);
+    }
+}
+
+fn maps_of(seed: u64, split: Split, maps: std::ops::Range<usize>, per_map: usize) -> Vec<Map> {
+    let t = TerrainConfig::default();
+    maps.map(|id| generate_map(&t, seed, id, split, per_map))
+        .collect()
+}
+
+/// The third rule's replays (`maps`: each row's map): from each of ours' poses at [`REPLAY_FROM_S`], ours, ours at twice
+/// the substeps and both candidates drive straight at 2 m/s for 8 s; each one's endings against
+/// ours', and item 4 of the rule for the ball-cast car on this split.
+fn same_approaches(maps: &[&Map], n: usize, rows: &[[Ending; 5]], tc: &TrialConfig) {
+    let short = TrialConfig {
+        time_limit_s: 8.0,
+        ..tc.clone()
+    };
+    let substeps = SimConfig::default().solver_iterations;
+    let mut ends: Vec<[EndReason; 4]> = Vec::new();
+    for (row, &m) in rows.iter().zip(maps) {
+        for &[x, y, yaw] in &row[0].starts {
+            let from = SpawnPose {
+                x_m: x,
+                y_m: y,
+                yaw_rad: yaw,
+            };
+            let [r, b] = both!(light_episode, m, n, &from, &|_| 0.0, &short);
+            ends.push([
+                our_episode_with(m, &from, &mut Straight, &short, substeps).end,
+                our_episode_with(m, &from, &mut Straight, &short, 2 * substeps).end,
+                r.end,
+                b.end,
+            ]);
+        }
+    }
+    let stuck = |i: usize| ends.iter().filter(|e| e[i] == EndReason::Stuck).count();
+    let same = |i: usize| ends.iter().filter(|e| e[i] == e[0]).count();
+    println!(
+        "
+{} replays, straight at 2 m/s for 8 s from ours' poses at {REPLAY_FROM_S:?} s:
+",
+        ends.len()
+    );
+    println!(
+        "| car | ending as ours | stuck | left the map | time limit | rollover |
+|---|---|---|---|---|---|"
+    );
+    for (i, name) in [
+        "multibody car (ours)",
+        "ours at twice the substeps",
+        RayCar::NAME,
+        BallCar::NAME,
+    ]
+    .iter()
+    .enumerate()
+    {
+        let count = |r: EndReason| ends.iter().filter(|e| e[i] == r).count();
+        println!(
+            "| {name} | {} | {} | {} | {} | {} |",
+            same(i),
+            stuck(i),
+            count(EndReason::LeftMap),
+            count(EndReason::TimeLimit),
+            count(EndReason::Rollover)
+        );
+    }
+    let need = same(1).saturating_sub((0.05 * ends.len() as f64).ceil() as usize);
+    let gap = |i: usize| stuck(i).abs_diff(stuck(0));
+    let (a, b) = (same(3) >= need, gap(3) <= gap(1) + 2);
+    println!(
+        "
+third rule, item 4, ball-cast car: (a) ending as ours {} against at least {need}: {}; (b) stuck {} against ours' {}, a difference of {} against at most {}: {}",
+        same(3),
+        if a { "pass" } else { "fail" },
+        stuck(3),
+        stuck(0),
+        gap(3),
+        gap(1) + 2,
+        if b { "pass" } else { "fail" }
+    );
 }
 
 /// For each candidate stuck where ours is not in `row`: both cars driven straight at 2 m/s for
@@ -1394,10 +1500,11 @@ fn main() {
         _ => usage(),
     };
     // The drives' maps: set 0, quick's training maps 0-3 and test maps 20-23; set 1, the next
-    // four of each (4-7, 24-27); set 2, maps 0-3 and 20-23 of seed 2025.
+    // four of each (4-7, 24-27); set 2, maps 0-3 and 20-23 of seed 2025; set 3, the same of
+    // seed 2026, with the third rule's replays (docs/performance.md).
     let set = match args.get(1).map(|a| a.parse::<usize>()) {
         None => 0,
-        Some(Ok(s)) if s <= 2 => s,
+        Some(Ok(s)) if s <= 3 => s,
         _ => usage(),
     };
     match args.get(2).map(String::as_str) {
@@ -1407,6 +1514,7 @@ fn main() {
     }
     let (seed, first) = match set {
         2 => (2025, 0),
+        3 => (2026, 0),
         s => (2024, 4 * s),
     };
     println!(
@@ -1416,8 +1524,8 @@ fn main() {
     slope_checks(n);
     rock_map(n);
     rock_climbs(n);
-    drives(n, seed, Split::Train, first..first + 4, 10);
-    drives(n, seed, Split::Test, 20 + first..24 + first, 10);
+    drives(n, seed, Split::Train, first..first + 4, 10, set == 3);
+    drives(n, seed, Split::Test, 20 + first..24 + first, 10, set == 3);
 }
 
 /// The ground's contact forces this step (N, a pair's impulse over the step): on each wheel
@@ -1648,7 +1756,7 @@ fn light_crossing<C: LightCar>(m: &Map) -> Vec<Crossing> {
 
 fn usage() -> ! {
     eprintln!(
-        "usage: raycast_car [SUBSTEPS] [MAP_SET: 0, 1 or 2] [ours] | raycast_car boulder HEIGHT OFFSET \
+        "usage: raycast_car [SUBSTEPS] [MAP_SET: 0, 1, 2 or 3] [ours] | raycast_car boulder HEIGHT OFFSET \
          (HEIGHT in (0, 0.675] m, |OFFSET| <= 5 m) | raycast_car slope DEGREES (0-45)"
     );
     std::process::exit(2);
