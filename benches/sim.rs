@@ -6,7 +6,7 @@ use criterion::{BatchSize, Criterion, Throughput, criterion_group, criterion_mai
 use pietra::Split;
 use pietra::config::{DatasetConfig, SimConfig, TerrainConfig, VehicleConfig};
 use pietra::dataset::{FeatureLayout, extract_patch, prior_inputs};
-use pietra::sim::{Car, Command, SimWorld};
+use pietra::sim::{BallCar, Car, Command, SimWorld};
 use pietra::terrain::generate_map;
 
 const STEPS: u64 = 500;
@@ -54,6 +54,34 @@ fn sim_step(c: &mut Criterion) {
             )
         });
     }
+    // The ball-cast car (`sim.car = "ball_cast"`) at the default substeps, on the same drives.
+    let sim = SimConfig::default();
+    g.bench_function("ball_car_on_rock_map_500_steps/iters_8", |b| {
+        b.iter_batched(
+            || {
+                let s = map.spawns[k % map.spawns.len()];
+                k += 1;
+                let mut w = SimWorld::new(&map, &sim, v.friction);
+                let car = BallCar::spawn(&mut w, &v, s.x_m, s.y_m, s.yaw_rad, |x, y| {
+                    map.height_at(x, y)
+                });
+                (w, car)
+            },
+            |(mut w, mut car)| {
+                for i in 0..STEPS {
+                    let steer = 0.3 * (i as f64 * 0.01).sin();
+                    let cmd = Command {
+                        speed_mps: 2.0,
+                        steer_rad: steer,
+                    };
+                    car.apply(&mut w, &map, cmd, 0.01, false);
+                    w.step();
+                }
+                car.state(&w)
+            },
+            BatchSize::PerIteration,
+        )
+    });
     g.finish();
 }
 

@@ -8,9 +8,10 @@
 //!   slip, our wheel radius, and a drive force from our wheel-speed gain and torque limit.
 //! - **Ball-cast car**: each wheel a ball of our wheel radius swept down its suspension onto the
 //!   map's surface as rapier triangulates it (every vertex, edge and face near the sweep tested
-//!   exactly: `sweep_ball`, checked against parry's shape cast on the rock map), so a sloped
-//!   surface or a rock's edge meets the wheel as it meets a ball wheel. The spring and damper
-//!   (ours, in N/m and N s/m) push along the contact normal at the contact point; the tyres,
+//!   exactly: `pietra::sim::sweep_ball`, checked here against parry's shape cast on the rock
+//!   map), so a sloped surface or a rock's edge meets the wheel as it meets a ball wheel. The
+//!   spring and damper (ours, in N/m and N s/m) push along the contact normal at the contact
+//!   point; the tyres,
 //!   steered with our Ackermann angles, drive along their contact planes and hold the side slip
 //!   at zero, solved together by sequential impulses over the chassis's velocity
 //!   (`grip_impulses`), each inside a friction circle of 0.8 times its wheel's load.
@@ -40,7 +41,7 @@ use pietra::Split;
 use pietra::config::{SimConfig, TerrainConfig, TrialConfig, VehicleConfig};
 use pietra::sim::checks::{climb_speed, drive, plane, window_mean};
 use pietra::sim::{
-    Car, CarState, Command, Driver, EndReason, SimWorld, ground_collider, run_episode,
+    Car, CarState, Command, Driver, EndReason, SimWorld, ground_collider, run_episode, sweep_ball,
 };
 use pietra::terrain::{Map, SpawnPose, generate_map};
 use rapier3d::control::{DynamicRayCastVehicleController, WheelTuning};
@@ -299,133 +300,6 @@ struct BallContact {
 
 fn from_map(p: [f64; 3]) -> Vector {
     Vector::new(p[0] as f32, p[2] as f32, -p[1] as f32)
-}
-
-fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
-}
-
-fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
-    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
-}
-
-fn axpy(s: f64, a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [b[0] + s * a[0], b[1] + s * a[1], b[2] + s * a[2]]
-}
-
-fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [
-        a[1] * b[2] - a[2] * b[1],
-        a[2] * b[0] - a[0] * b[2],
-        a[0] * b[1] - a[1] * b[0],
-    ]
-}
-
-/// The first touch of a ball of radius `r` whose centre moves from `c0` along the unit `a`: the
-/// distance, the touched point and the outward normal at it (all in the map frame), for a
-/// vertex `p`.
-fn touch_vertex(c0: [f64; 3], a: [f64; 3], r: f64, p: [f64; 3]) -> Option<(f64, [f64; 3])> {
-    let w = sub(p, c0);
-    let t = dot(w, a);
-    let d2 = dot(w, w) - t * t;
-    (d2 <= r * r).then(|| (t - (r * r - d2).sqrt(), p))
-}
-
-/// The same for the segment from `p` to `q` (its inside; the ends are vertices).
-fn touch_edge(
-    c0: [f64; 3],
-    a: [f64; 3],
-    r: f64,
-    p: [f64; 3],
-    q: [f64; 3],
-) -> Option<(f64, [f64; 3])> {
-    let e = sub(q, p);
-    let ee = dot(e, e);
-    let w = sub(c0, p);
-    let perp = |v: [f64; 3]| axpy(-dot(v, e) / ee, e, v);
-    let (wp, ap) = (perp(w), perp(a));
-    let (qa, qb, qc) = (dot(ap, ap), dot(ap, wp), dot(wp, wp) - r * r);
-    let disc = qb * qb - qa * qc;
-    if qa < 1e-12 || disc < 0.0 {
-        return None;
-    }
-    let s = (-qb - disc.sqrt()) / qa;
-    let u = dot(axpy(s, a, w), e) / ee;
-    (0.0..=1.0).contains(&u).then(|| (s, axpy(u, e, p)))
-}
-
-/// The same for the inside of the triangle `t` (counter-clockwise seen from above).
-fn touch_face(c0: [f64; 3], a: [f64; 3], r: f64, t: [[f64; 3]; 3]) -> Option<(f64, [f64; 3])> {
-    let n = cross(sub(t[1], t[0]), sub(t[2], t[0]));
-    let n = {
-        let l = dot(n, n).sqrt();
-        [n[0] / l, n[1] / l, n[2] / l]
-    };
-    let an = dot(a, n);
-    if an > -1e-9 {
-        return None;
-    }
-    let s = (r - dot(sub(c0, t[0]), n)) / an;
-    let q = axpy(-r, n, axpy(s, a, c0));
-    let side =
-        |u: [f64; 3], v: [f64; 3]| (v[0] - u[0]) * (q[1] - u[1]) - (v[1] - u[1]) * (q[0] - u[0]);
-    (side(t[0], t[1]) >= 0.0 && side(t[1], t[2]) >= 0.0 && side(t[2], t[0]) >= 0.0)
-        .then_some((s, q))
-}
-
-/// A ball of radius `r` swept from `c0` along the unit `a` for at most `max` (map frame) against
-/// the map's surface as rapier's heightfield triangulates it (each cell cut along the diagonal
-/// from its (ix, iy) node to its (ix + 1, iy + 1) node): the first touch's distance, ground
-/// point and outward normal; none within `max`. Every vertex, edge and face near the sweep is
-/// tested exactly.
-fn sweep_ball(
-    m: &Map,
-    c0: [f64; 3],
-    a: [f64; 3],
-    r: f64,
-    max: f64,
-) -> Option<(f64, [f64; 3], [f64; 3])> {
-    let c1 = axpy(max, a, c0);
-    let cell = m.cell_m;
-    let range = |i: usize, n: usize| {
-        let lo = ((c0[i].min(c1[i]) - r) / cell).floor().max(0.0) as usize;
-        let hi = (((c0[i].max(c1[i]) + r) / cell).ceil().max(0.0) as usize).min(n - 1);
-        (lo, hi)
-    };
-    let ((x0, x1), (y0, y1)) = (range(0, m.nx), range(1, m.ny));
-    let node = |ix: usize, iy: usize| [ix as f64 * cell, iy as f64 * cell, m.node(ix, iy) as f64];
-    let mut best: Option<(f64, [f64; 3])> = None;
-    let mut keep = |h: Option<(f64, [f64; 3])>| {
-        if let Some((s, p)) = h
-            && s <= max
-            && best.is_none_or(|(b, _)| s < b)
-        {
-            best = Some((s, p));
-        }
-    };
-    for iy in y0..=y1 {
-        for ix in x0..=x1 {
-            let p = node(ix, iy);
-            keep(touch_vertex(c0, a, r, p));
-            if ix < x1 {
-                keep(touch_edge(c0, a, r, p, node(ix + 1, iy)));
-            }
-            if iy < y1 {
-                keep(touch_edge(c0, a, r, p, node(ix, iy + 1)));
-            }
-            if ix < x1 && iy < y1 {
-                let (e, ne, n) = (node(ix + 1, iy), node(ix + 1, iy + 1), node(ix, iy + 1));
-                keep(touch_edge(c0, a, r, p, ne));
-                keep(touch_face(c0, a, r, [p, e, ne]));
-                keep(touch_face(c0, a, r, [p, ne, n]));
-            }
-        }
-    }
-    let (s, p) = best?;
-    let centre = axpy(s, a, c0);
-    let n = sub(centre, p);
-    let l = dot(n, n).sqrt().max(1e-12);
-    Some((s, p, [n[0] / l, n[1] / l, n[2] / l]))
 }
 
 struct BallCar {

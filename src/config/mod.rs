@@ -27,7 +27,7 @@ pub use dataset::{DatasetConfig, ImportConfig, PriorConfig, PriorValues};
 pub use learning::{LearningConfig, LearningPoint};
 pub use models::{AVOID_SUFFIX, ModelConfig, ModelKind, user_nav_method};
 pub use navigation::{CostToGoKind, NavigationConfig, RecordSpec, RerunConfig, TaskConfig};
-pub use sim::{SimConfig, TrialConfig, VegetationConfig, VehicleConfig};
+pub use sim::{CarModel, SimConfig, TrialConfig, VegetationConfig, VehicleConfig};
 pub use terrain::{ArenaConfig, CalibrationConfig, TerrainConfig, UserMapConfig};
 pub use verti_bench::{VertiBenchConfig, World, read_world};
 
@@ -565,5 +565,22 @@ mod tests {
         assert_eq!(a.data_fingerprint(), b.data_fingerprint());
         b.trials.speed_mps = 1.0;
         assert_ne!(a.data_fingerprint(), b.data_fingerprint());
+    }
+
+    #[test]
+    fn the_car_model_is_read_named_when_wrong_and_only_the_ball_cast_car_changes_the_fingerprint() {
+        let a = Scenario::parse(MIN, "x").unwrap();
+        assert_eq!(a.sim.car, CarModel::Multibody);
+        let named = |v: &str| Scenario::parse(&format!("{MIN}[sim]\ncar = \"{v}\"\n"), "x");
+        let m = named("multibody").unwrap();
+        assert_eq!(a.data_fingerprint(), m.data_fingerprint());
+        let b = named("ball_cast").unwrap();
+        assert_eq!(b.sim.car, CarModel::BallCast);
+        assert_ne!(a.data_fingerprint(), b.data_fingerprint());
+        let e = named("raycast").unwrap_err().to_string();
+        assert!(
+            e.contains("unknown variant `raycast`") && e.contains("line"),
+            "{e}"
+        );
     }
 }

@@ -138,6 +138,11 @@ pub struct SimConfig {
     /// tyre friction at high drive torque (on a 25 degree climb the car makes 1.53 m/s against
     /// 1.79 m/s with 16, the converged value); 8 is within 3 % of converged (docs/simulator.md).
     pub solver_iterations: usize,
+    /// The car model: `"multibody"` (rapier's reduced-coordinate multibody, `sim::Car`) or
+    /// `"ball_cast"` (one rigid chassis on four swept-ball suspensions, `sim::BallCar`; about
+    /// 6 times as fast). docs/simulator.md, "Car models".
+    #[serde(skip_serializing_if = "CarModel::is_multibody")]
+    pub car: CarModel,
     /// `[sim.vegetation]`: how vegetation resists the car (`sim::vegetation`).
     pub vegetation: VegetationConfig,
 }
@@ -147,8 +152,30 @@ impl Default for SimConfig {
         Self {
             dt_s: 0.01,
             solver_iterations: 8,
+            car: CarModel::Multibody,
             vegetation: VegetationConfig::default(),
         }
+    }
+}
+
+/// `sim.car`: which car model the simulator steps.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum CarModel {
+    /// The multibody car (`sim::Car`): chassis, suspension links, steering knuckles and wheels
+    /// jointed in one reduced-coordinate multibody.
+    #[default]
+    Multibody,
+    /// The ball-cast car (`sim::BallCar`): one rigid chassis; swept-ball wheels, springs and
+    /// tyres as impulses on it.
+    BallCast,
+}
+
+impl CarModel {
+    /// Whether this is the multibody car (left out of the data fingerprint's key, so that the
+    /// multibody car's outputs keep their fingerprints).
+    pub fn is_multibody(&self) -> bool {
+        *self == CarModel::Multibody
     }
 }
 

@@ -237,11 +237,6 @@ impl Car {
         let mass = c.chassis_mass_kg + 4.0 * c.wheel_mass_kg;
         let load = mass * 9.81 / 4.0;
         let d = 2.0 * c.wheel_radius_m;
-        // A horizontal drag of magnitude `f` against the map-frame velocity `v`.
-        let against = |v: [f64; 3], f: f64| -> Option<Vector> {
-            let s = (v[0] * v[0] + v[1] * v[1]).sqrt();
-            (f > 0.0 && s > 1e-9).then(|| to_rapier(-f * v[0] / s, -f * v[1] / s, 0.0))
-        };
         if let Some(mu) = c.vegetation_friction {
             // The tyre friction of the surface under each wheel centre (nearest cell).
             for (h, wc) in self.wheel_bodies.iter().zip(self.wheel_colliders) {
@@ -272,26 +267,7 @@ impl Car {
             }
         }
         let rb = &mut bodies[self.chassis];
-        let r = map_rotation(*rb.rotation());
-        let centre = to_map(rb.translation());
-        let half = c.chassis_length_m / 2.0;
-        let front = [
-            centre[0] + r.x_axis.x as f64 * half,
-            centre[1] + r.x_axis.y as f64 * half,
-            centre[2],
-        ];
-        let v = to_map(rb.linvel());
-        let speed = (v[0] * v[0] + v[1] * v[1]).sqrt();
-        let f = vegetation::chassis_drag_n(
-            cfg,
-            map.veg_height_at(front[0], front[1]),
-            map.veg_density_at(front[0], front[1]),
-            c.belly_clearance_m,
-            c.chassis_width_m,
-            speed,
-        );
-        if let Some(force) = against(v, f) {
-            let at = to_rapier(front[0], front[1], front[2]);
+        if let Some((force, at)) = chassis_drag(rb, c, map, cfg) {
             rb.add_force_at_point(force, at, true);
             self.veg_forces = true;
         }
@@ -349,14 +325,6 @@ impl Car {
     pub fn state(&self, world: &SimWorld) -> CarState {
         let pw = &world.pw;
         let rb = &pw.bodies[self.chassis];
-        let r = map_rotation(*rb.rotation());
-        let (fwd, left, up) = (r.x_axis, r.y_axis, r.z_axis);
-        let yaw = (fwd.y as f64).atan2(fwd.x as f64);
-        let pitch = (-(fwd.z as f64)).clamp(-1.0, 1.0).asin();
-        let roll = (left.z as f64).atan2(up.z as f64);
-        let v = to_map(rb.linvel());
-        let w = to_map(rb.angvel());
-        let dot = |a: Vec3, b: [f64; 3]| a.x as f64 * b[0] + a.y as f64 * b[1] + a.z as f64 * b[2];
         let mut contacts = 0u8;
         for (i, wc) in self.wheel_colliders.iter().enumerate() {
             if pw
@@ -367,11 +335,6 @@ impl Car {
                 contacts |= 1 << i;
             }
         }
-        let body_contact = rb.colliders().iter().any(|c| {
-            pw.narrow_phase
-                .contact_pair(*c, world.ground)
-                .is_some_and(|p| p.has_any_active_contact())
-        });
         let wc = rb.angvel();
         let wheel_spin_mps = self
             .wheel_bodies
@@ -381,15 +344,10 @@ impl Car {
             / 4.0
             * self.cfg.wheel_radius_m;
         CarState {
-            pos_m: to_map(rb.translation()),
-            rpy_rad: [roll, pitch, yaw],
-            vel_body_mps: [dot(fwd, v), dot(left, v), dot(up, v)],
-            angvel_map_rps: w,
-            tilt_rad: (up.z as f64).clamp(-1.0, 1.0).acos(),
             contacts,
             steer_rad: self.steer_rad,
-            body_contact,
             wheel_spin_mps,
+            ..chassis_state(world, self.chassis)
         }
     }
 
@@ -398,6 +356,72 @@ impl Car {
         &self.cfg
     }
 }
+/// A horizontal drag of magnitude `f` against the map-frame velocity `v`, in rapier's frame.
+pub(super) fn against(v: [f64; 3], f: f64) -> Option<Vector> {
+    let s = (v[0] * v[0] + v[1] * v[1]).sqrt();
+    (f > 0.0 && s > 1e-9).then(|| to_rapier(-f * v[0] / s, -f * v[1] / s, 0.0))
+}
+
+/// The vegetation's drag on the chassis `rb` of a car `c` (`sim::vegetation`): the force and
+/// the point (the front face's centre) where it acts, in rapier's frame; none where nothing
+/// stands above the belly.
+pub(super) fn chassis_drag(
+    rb: &RigidBody,
+    c: &VehicleConfig,
+    map: &Map,
+    cfg: &VegetationConfig,
+) -> Option<(Vector, Vector)> {
+    let r = map_rotation(*rb.rotation());
+    let centre = to_map(rb.translation());
+    let half = c.chassis_length_m / 2.0;
+    let front = [
+        centre[0] + r.x_axis.x as f64 * half,
+        centre[1] + r.x_axis.y as f64 * half,
+        centre[2],
+    ];
+    let v = to_map(rb.linvel());
+    let speed = (v[0] * v[0] + v[1] * v[1]).sqrt();
+    let f = vegetation::chassis_drag_n(
+        cfg,
+        map.veg_height_at(front[0], front[1]),
+        map.veg_density_at(front[0], front[1]),
+        c.belly_clearance_m,
+        c.chassis_width_m,
+        speed,
+    );
+    against(v, f).map(|force| (force, to_rapier(front[0], front[1], front[2])))
+}
+
+/// The chassis's pose and motion in the map frame and whether its box touches the ground; no
+/// wheel contacts, zero steering and wheel spin, for the car model to fill in.
+pub(super) fn chassis_state(world: &SimWorld, chassis: RigidBodyHandle) -> CarState {
+    let pw = &world.pw;
+    let rb = &pw.bodies[chassis];
+    let r = map_rotation(*rb.rotation());
+    let (fwd, left, up) = (r.x_axis, r.y_axis, r.z_axis);
+    let yaw = (fwd.y as f64).atan2(fwd.x as f64);
+    let pitch = (-(fwd.z as f64)).clamp(-1.0, 1.0).asin();
+    let roll = (left.z as f64).atan2(up.z as f64);
+    let v = to_map(rb.linvel());
+    let dot = |a: Vec3, b: [f64; 3]| a.x as f64 * b[0] + a.y as f64 * b[1] + a.z as f64 * b[2];
+    let body_contact = rb.colliders().iter().any(|c| {
+        pw.narrow_phase
+            .contact_pair(*c, world.ground)
+            .is_some_and(|p| p.has_any_active_contact())
+    });
+    CarState {
+        pos_m: to_map(rb.translation()),
+        rpy_rad: [roll, pitch, yaw],
+        vel_body_mps: [dot(fwd, v), dot(left, v), dot(up, v)],
+        angvel_map_rps: to_map(rb.angvel()),
+        tilt_rad: (up.z as f64).clamp(-1.0, 1.0).acos(),
+        contacts: 0,
+        steer_rad: 0.0,
+        body_contact,
+        wheel_spin_mps: 0.0,
+    }
+}
+
 /// What every corner's links share: the chassis they join, its pose, the wheel centres' height
 /// in the body frame, the small links' mass properties and the collision groups.
 struct Links {

@@ -4,9 +4,10 @@
 use rand::RngExt;
 use std::f64::consts::TAU;
 
+use super::ball_car::BallCar;
 use super::car::{Car, CarState, Command};
 use super::world::SimWorld;
-use crate::config::{SimConfig, TrialConfig, VehicleConfig};
+use crate::config::{CarModel, SimConfig, TrialConfig, VehicleConfig};
 use crate::rng::Rng;
 use crate::terrain::{Map, SpawnPose};
 
@@ -287,7 +288,7 @@ impl Driver for WaypointDriver {
 #[derive(Clone)]
 pub struct Stepper {
     world: SimWorld,
-    car: Car,
+    car: AnyCar,
     state: CarState,
     log: Vec<StepLog>,
     stuck_since: Option<f64>,
@@ -296,6 +297,22 @@ pub struct Stepper {
     half: (f64, f64),
     rollover_rad: f64,
     end: Option<EndReason>,
+}
+
+/// The car model a [`Stepper`] steps (`sim.car`).
+#[derive(Clone)]
+enum AnyCar {
+    Multibody(Car),
+    BallCast(BallCar),
+}
+
+impl AnyCar {
+    fn state(&self, world: &SimWorld) -> CarState {
+        match self {
+            AnyCar::Multibody(c) => c.state(world),
+            AnyCar::BallCast(c) => c.state(world),
+        }
+    }
 }
 
 impl Stepper {
@@ -316,14 +333,15 @@ impl Stepper {
             _ => vehicle.friction,
         };
         let mut world = SimWorld::new(map, sim, ground_friction);
-        let car = Car::spawn(
-            &mut world,
-            vehicle,
-            spawn.x_m,
-            spawn.y_m,
-            spawn.yaw_rad,
-            |x, y| map.height_at(x, y),
-        );
+        let (x, y, yaw, h) = (spawn.x_m, spawn.y_m, spawn.yaw_rad, |x, y| {
+            map.height_at(x, y)
+        });
+        let car = match sim.car {
+            CarModel::Multibody => AnyCar::Multibody(Car::spawn(&mut world, vehicle, x, y, yaw, h)),
+            CarModel::BallCast => {
+                AnyCar::BallCast(BallCar::spawn(&mut world, vehicle, x, y, yaw, h))
+            }
+        };
         let max_steps = (trials.time_limit_s / world.dt_s()).round() as usize;
         let state = car.state(&world);
         Stepper {
@@ -386,11 +404,20 @@ impl Stepper {
             self.end = Some(EndReason::TimeLimit);
             return self.end;
         }
-        let dt = self.world.dt_s();
-        self.car.apply(&mut self.world, cmd, dt);
-        if self.vegetation {
-            self.car
-                .apply_vegetation(&mut self.world, map, &sim.vegetation);
+        let (dt, w) = (self.world.dt_s(), &mut self.world);
+        match &mut self.car {
+            AnyCar::Multibody(car) => {
+                car.apply(w, cmd, dt);
+                if self.vegetation {
+                    car.apply_vegetation(w, map, &sim.vegetation);
+                }
+            }
+            AnyCar::BallCast(car) => {
+                car.apply(w, map, cmd, dt, self.vegetation);
+                if self.vegetation {
+                    car.apply_vegetation(w, map, &sim.vegetation);
+                }
+            }
         }
         self.world.step();
         self.state = self.car.state(&self.world);
