@@ -3,7 +3,8 @@
 //! `cargo bench --bench plan`.
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use pietra::plan::{CvarMap, Mppi, MppiConfig};
+use pietra::config::NoiseSampler;
+use pietra::plan::{CostToGo, CvarMap, Mppi, MppiConfig, noise};
 
 fn solve(c: &mut Criterion) {
     // A hardware-sized map (81 x 96 cells, 13 yaw bins) with a blocked patch.
@@ -17,9 +18,37 @@ fn solve(c: &mut Criterion) {
     c.bench_function("mppi_solve_1024x50", |b| {
         b.iter(|| m.solve(&map, [5.0, 20.0, 0.3], [35.0, 40.0]))
     });
+    let cfg = MppiConfig {
+        noise_sampler: NoiseSampler::BoxMuller,
+        ..MppiConfig::default()
+    };
+    let mut m = Mppi::new(cfg.clone(), 1);
+    c.bench_function("mppi_solve_1024x50_box_muller", |b| {
+        b.iter(|| m.solve(&map, [5.0, 20.0, 0.3], [35.0, 40.0]))
+    });
+    // As navigation plans: the cost-to-go over the map's cells.
+    let (roll, pitch) = (cfg.roll_max_rad, cfg.pitch_max_rad);
+    let field = CostToGo::grid(&map, [35.0, 40.0], roll, pitch, 0.0);
+    let mut m = Mppi::new(cfg, 1).with_cost_to_go(field);
+    c.bench_function("mppi_solve_1024x50_box_muller_grid", |b| {
+        b.iter(|| m.solve(&map, [5.0, 20.0, 0.3], [35.0, 40.0]))
+    });
 }
 
-criterion_group!(benches, solve, cvar_map, inference_vs_gemm_peak);
+/// A solve's 102,400 standard normals (1024 rollouts x 50 steps x 2) by each sampler.
+fn normals(c: &mut Criterion) {
+    use rand::SeedableRng;
+    let mut rng = pietra::rng::Rng::seed_from_u64(1);
+    let mut out = vec![0.0f32; 102_400];
+    c.bench_function("normals_102400_ziggurat", |b| {
+        b.iter(|| noise::fill_ziggurat(&mut rng, &mut out))
+    });
+    c.bench_function("normals_102400_box_muller", |b| {
+        b.iter(|| noise::fill_box_muller(&mut rng, &mut out))
+    });
+}
+
+criterion_group!(benches, solve, normals, cvar_map, inference_vs_gemm_peak);
 criterion_main!(benches);
 
 /// Features to CVaR for a hardware-sized map: 81 x 96 cells of 0.5 m, 13 yaw bins, PIETRA-sized

@@ -1200,3 +1200,22 @@ fn paired_csv_is_the_recount_of_the_trials(dir: &Path) {
     }
     assert_eq!(lines.next(), None, "the script prints as many rows");
 }
+
+#[test]
+fn the_fast_scenario_is_quick_with_the_ball_cast_car_and_box_muller_normals_only() {
+    use pietra::config::{CarModel, NoiseSampler};
+    let quick = pietra::Scenario::load(&root().join("scenarios/quick.toml")).unwrap();
+    let fast = pietra::Scenario::load(&root().join("scenarios/quick_fast.toml")).unwrap();
+    assert_eq!(fast.sim.car, CarModel::BallCast);
+    assert_eq!(fast.navigation.noise_sampler, NoiseSampler::BoxMuller);
+    // Its own run folder, and nothing else differs.
+    assert_ne!(fast.scenario.name, quick.scenario.name);
+    let mut f = fast.clone();
+    f.scenario.name = quick.scenario.name.clone();
+    f.sim.car = CarModel::Multibody;
+    f.navigation.noise_sampler = NoiseSampler::Ziggurat;
+    assert_eq!(
+        serde_json::to_value(&f).unwrap(),
+        serde_json::to_value(&quick).unwrap()
+    );
+}

@@ -26,7 +26,9 @@ pub use crate::method::NAV_METHODS;
 pub use dataset::{DatasetConfig, ImportConfig, PriorConfig, PriorValues};
 pub use learning::{LearningConfig, LearningPoint};
 pub use models::{AVOID_SUFFIX, ModelConfig, ModelKind, user_nav_method};
-pub use navigation::{CostToGoKind, NavigationConfig, RecordSpec, RerunConfig, TaskConfig};
+pub use navigation::{
+    CostToGoKind, NavigationConfig, NoiseSampler, RecordSpec, RerunConfig, TaskConfig,
+};
 pub use sim::{CarModel, SimConfig, TrialConfig, VegetationConfig, VehicleConfig};
 pub use terrain::{ArenaConfig, CalibrationConfig, TerrainConfig, UserMapConfig};
 pub use verti_bench::{VertiBenchConfig, World, read_world};
@@ -580,6 +582,32 @@ mod tests {
         let e = named("raycast").unwrap_err().to_string();
         assert!(
             e.contains("unknown variant `raycast`") && e.contains("line"),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn the_noise_sampler_is_read_named_when_wrong_and_only_box_muller_changes_the_fingerprint() {
+        // What navigation's fingerprint hashes: the section's JSON.
+        let fp = |s: &Scenario| serde_json::to_string(&s.navigation).unwrap();
+        let a = Scenario::parse(MIN, "x").unwrap();
+        assert_eq!(a.navigation.noise_sampler, NoiseSampler::Ziggurat);
+        let named = |v: &str| {
+            Scenario::parse(
+                &format!("{MIN}[navigation]\nnoise_sampler = \"{v}\"\n"),
+                "x",
+            )
+        };
+        let z = named("ziggurat").unwrap();
+        assert_eq!(fp(&a), fp(&z));
+        let b = named("box_muller").unwrap();
+        assert_eq!(b.navigation.noise_sampler, NoiseSampler::BoxMuller);
+        assert_ne!(fp(&a), fp(&b));
+        // The sampler is navigation's alone: the data keep their fingerprint.
+        assert_eq!(a.data_fingerprint(), b.data_fingerprint());
+        let e = named("polar").unwrap_err().to_string();
+        assert!(
+            e.contains("unknown variant `polar`") && e.contains("line"),
             "{e}"
         );
     }

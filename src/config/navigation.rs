@@ -73,6 +73,11 @@ pub struct NavigationConfig {
     pub noise_std: [f64; 2],
     /// Correlation of consecutive perturbations (AR(1)).
     pub noise_correlation: f64,
+    /// How the perturbations' standard normals are drawn: `"ziggurat"` (`rand_distr`'s f64
+    /// ziggurat, one draw at a time; the default) or `"box_muller"` (in bulk and in f32,
+    /// `plan::noise`; docs/performance.md). Left out of the fingerprint when the default.
+    #[serde(skip_serializing_if = "NoiseSampler::is_ziggurat")]
+    pub noise_sampler: NoiseSampler,
     /// MPPI temperature (seconds of cost).
     pub lambda: f64,
     /// Weight of the distance-to-goal term per second.
@@ -127,6 +132,25 @@ pub enum CostToGoKind {
     /// The shortest time over the CVaR map's cells, in metres at full speed (the default).
     #[default]
     Grid,
+}
+
+/// `navigation.noise_sampler`: how MPPI draws its standard normals (`plan::noise`).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum NoiseSampler {
+    /// `rand_distr`'s standard normal, an f64 ziggurat, cast to f32.
+    #[default]
+    Ziggurat,
+    /// Box–Muller in f32 over the generator's bulk fill, two normals per 64-bit word.
+    BoxMuller,
+}
+
+impl NoiseSampler {
+    /// Whether this is the ziggurat (left out of the fingerprint, so that runs from before the
+    /// setting keep their files).
+    pub fn is_ziggurat(&self) -> bool {
+        *self == NoiseSampler::Ziggurat
+    }
 }
 
 /// One trial to record: method, alpha, map id (as in trials.csv) and pair index.
@@ -192,6 +216,7 @@ impl Default for NavigationConfig {
             delta_max_deg: 30.0,
             noise_std: [0.3, 0.3],
             noise_correlation: 0.9,
+            noise_sampler: NoiseSampler::Ziggurat,
             lambda: 0.5,
             distance_weight: 0.1,
             cost_to_go: CostToGoKind::Grid,

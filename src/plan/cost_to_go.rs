@@ -148,6 +148,36 @@ impl CostToGo {
         let hi = c + (d - c) * fu;
         lo + (hi - lo) * fv
     }
+
+    /// [`CostToGo::at`] at `L` points, bit for bit: the clamps, indices and fractions as lane
+    /// loops the compiler vectorises (indices in i32, exact for any map the checks allow), then
+    /// the four corner loads and the blend lane by lane.
+    #[inline(always)]
+    pub(super) fn at_lanes<const L: usize>(&self, x: &[f32; L], y: &[f32; L]) -> [f32; L] {
+        let (nx, ny) = (self.nx as i32, self.ny as i32);
+        let (hx, hy) = ((self.nx - 1) as f32, (self.ny - 1) as f32);
+        let (mx, my) = ((nx - 2).max(0), (ny - 2).max(0));
+        let (mut fu, mut fv) = ([0.0f32; L], [0.0f32; L]);
+        let (mut i0, mut i1, mut r0, mut r1) = ([0i32; L], [0i32; L], [0i32; L], [0i32; L]);
+        for l in 0..L {
+            let u = (x[l] * self.inv_cell - 0.5).clamp(0.0, hx);
+            let v = (y[l] * self.inv_cell - 0.5).clamp(0.0, hy);
+            let (i, j) = ((u as i32).min(mx), (v as i32).min(my));
+            (fu[l], fv[l]) = (u - i as f32, v - j as f32);
+            (i0[l], i1[l]) = (i, (i + 1).min(nx - 1));
+            (r0[l], r1[l]) = (j * nx, (j + 1).min(ny - 1) * nx);
+        }
+        let mut out = [0.0f32; L];
+        for l in 0..L {
+            let at = |r: i32, i: i32| self.values[(r + i) as usize];
+            let (a, b) = (at(r0[l], i0[l]), at(r0[l], i1[l]));
+            let (c, d) = (at(r1[l], i0[l]), at(r1[l], i1[l]));
+            let lo = a + (b - a) * fu[l];
+            let hi = c + (d - c) * fu[l];
+            out[l] = lo + (hi - lo) * fv[l];
+        }
+        out
+    }
 }
 
 #[cfg(test)]

@@ -10,6 +10,7 @@ mod cost_to_go;
 mod cvar_map;
 mod driver;
 mod mppi;
+pub mod noise;
 mod trig;
 
 pub use build::{MapGrid, MapInputs, MapModel, cvar_maps, map_inputs, maps_from_pmfs};

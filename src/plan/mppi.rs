@@ -5,14 +5,17 @@
 //! buffers: a solve allocates nothing.
 
 use rand::SeedableRng;
-use rand_distr::{Distribution, StandardNormal};
 
 use super::cost_to_go::CostToGo;
 use super::cvar_map::{CvarMap, Lookup};
+use super::noise;
 use super::trig::{
     SIN_COS_POLY_MAX, TAN_POLY_MAX, sin_cos_poly, sin_cos_small, tan_poly, tan_small,
 };
+use crate::config::NoiseSampler;
 use crate::rng::Rng;
+
+mod lockstep;
 
 /// Solver settings (paper: 1024 rollouts, 5 s horizon of 0.1 s steps, v in [0, 1] m/s,
 /// |delta| <= 30 degrees, roll and pitch limits 30 degrees).
@@ -52,6 +55,8 @@ pub struct MppiConfig {
     pub ood_cost: f32,
     /// Rollouts must keep this distance from the map's edges (a step outside is a violation).
     pub bounds_margin_m: f32,
+    /// How the perturbations' standard normals are drawn.
+    pub noise_sampler: NoiseSampler,
 }
 
 impl Default for MppiConfig {
@@ -74,6 +79,7 @@ impl Default for MppiConfig {
             distance_weight: 0.1,
             ood_cost: 0.0,
             bounds_margin_m: 0.0,
+            noise_sampler: NoiseSampler::Ziggurat,
         }
     }
 }
@@ -106,6 +112,7 @@ impl MppiConfig {
                 0.0
             },
             bounds_margin_m: n.bounds_margin_m as f32,
+            noise_sampler: n.noise_sampler,
         }
     }
 }
@@ -119,8 +126,8 @@ pub struct Mppi {
     sampled_nominal: Vec<[f32; 2]>,
     /// Perturbations `[rollout][step][2]` after clipping.
     eps: Vec<[f32; 2]>,
-    /// One rollout's standard normal draws, `[horizon]` (speed, steering).
-    z: Vec<[f32; 2]>,
+    /// The solve's standard normal draws, `[rollout][step][2]` (speed, steering).
+    z: Vec<f32>,
     costs: Vec<f32>,
     /// Weighted perturbation sum per step (f64).
     update: Vec<[f64; 2]>,
@@ -137,7 +144,7 @@ impl Mppi {
         let eps = vec![[0.0; 2]; cfg.n_rollouts * cfg.horizon];
         let costs = vec![0.0; cfg.n_rollouts];
         let update = vec![[0.0; 2]; cfg.horizon];
-        let z = vec![[0.0; 2]; cfg.horizon];
+        let z = vec![0.0; 2 * cfg.n_rollouts * cfg.horizon];
         Mppi {
             cfg,
             nominal,
@@ -210,112 +217,6 @@ impl Mppi {
             visit(s.x, s.y);
         }
         (s.cost + self.cost_to_go(s.x, s.y, goal), true)
-    }
-
-    /// The costs of sampled rollouts `k0 .. k0 + L` into `out`, stepped in lockstep as
-    /// structure-of-arrays lanes: per step, a scalar pass per lane does what branches (goal,
-    /// map lookup, constraints) and gathers (CVaR cells, controls), then the bicycle update runs
-    /// as branch-free loops over the lanes, which the compiler turns into vector instructions.
-    /// Each lane does exactly the operations of [`Mppi::step`] in the same order (no fused
-    /// multiply-adds, IEEE square root and division), so the costs are bit for bit
-    /// [`Mppi::rollout_cost`]'s (`lockstep_rollouts_cost_exactly_what_single_rollouts_cost`).
-    #[inline(always)]
-    fn rollout_lanes<const L: usize>(
-        &self,
-        map: &CvarMap,
-        state: [f32; 3],
-        goal: [f32; 2],
-        k0: usize,
-        out: &mut [f32],
-    ) {
-        let (c, h) = (&self.cfg, self.cfg.horizon);
-        let k = Consts::new(c, map);
-        let s0 = Lane::new(state);
-        let (mut x, mut y, mut th) = ([s0.x; L], [s0.y; L], [s0.th; L]);
-        let (mut sn, mut cs, mut cost) = ([s0.sn; L], [s0.cs; L], [0.0f32; L]);
-        let mut done = [false; L];
-        let nom = &self.nominal;
-        let eps = &self.eps[k0 * h..(k0 + L) * h];
-        for t in 0..h {
-            let (mut d2, mut g) = ([0.0f32; L], [0.0f32; L]);
-            for l in 0..L {
-                let (dx, dy) = (x[l] - goal[0], y[l] - goal[1]);
-                d2[l] = dx * dx + dy * dy;
-            }
-            for l in 0..L {
-                g[l] = self.togo(x[l], y[l], d2[l].sqrt());
-            }
-            // Branches and gathers, lane by lane; `act` marks the lanes that step on.
-            let mut act = [false; L];
-            let (mut p1, mut p2, mut v, mut delta) = ([0.0f32; L], [0.0; L], [0.0; L], [0.0; L]);
-            let mut ood = [false; L];
-            for l in 0..L {
-                if done[l] {
-                    continue;
-                }
-                if d2[l] <= k.r2 {
-                    (out[l], done[l]) = (cost[l], true);
-                    continue;
-                }
-                let look = if t == 0 { &k.on_map } else { &k.look };
-                let Some(i) = look.index(x[l], y[l], th[l]) else {
-                    (out[l], done[l]) = (cost[l] + self.violation(t, g[l]), true);
-                    continue;
-                };
-                let [a, b, roll, pitch] = map.at(i);
-                if t > 0 && (roll > c.roll_max_rad || pitch > c.pitch_max_rad) {
-                    (out[l], done[l]) = (cost[l] + self.violation(t, g[l]), true);
-                    continue;
-                }
-                let e = eps[l * h + t];
-                (v[l], delta[l]) = (nom[t][0] + e[0], nom[t][1] + e[1]);
-                (p1[l], p2[l], ood[l], act[l]) = (a, b, map.ood[i] != 0, true);
-            }
-            if !act.contains(&true) {
-                return;
-            }
-            // The bicycle update of `step`, lane-parallel; inactive lanes are left as they are.
-            let mut tn = [0.0f32; L];
-            for l in 0..L {
-                tn[l] = tan_poly(delta[l]);
-            }
-            for l in 0..L {
-                if act[l] && delta[l].abs() > TAN_POLY_MAX {
-                    tn[l] = delta[l].tan();
-                }
-            }
-            let mut dth = [0.0f32; L];
-            for l in 0..L {
-                dth[l] = k.turn * p2[l] * v[l] * tn[l];
-            }
-            let (mut sd, mut cd) = ([0.0f32; L], [0.0f32; L]);
-            for l in 0..L {
-                (sd[l], cd[l]) = sin_cos_poly(dth[l]);
-            }
-            for l in 0..L {
-                if act[l] && dth[l].abs() > SIN_COS_POLY_MAX {
-                    (sd[l], cd[l]) = dth[l].sin_cos();
-                }
-            }
-            for l in 0..L {
-                let dist = c.dt_s * p1[l] * v[l];
-                let nsn = sn[l] * cd[l] + cs[l] * sd[l];
-                let ncs = cs[l] * cd[l] - sn[l] * sd[l];
-                let step = cost[l] + (k.step_cost + k.dist_cost * g[l]);
-                let step = if ood[l] { step + k.ood_cost } else { step };
-                if act[l] {
-                    x[l] += dist * cs[l];
-                    y[l] += dist * sn[l];
-                    th[l] += dth[l];
-                    (sn[l], cs[l], cost[l]) = (nsn, ncs, step);
-                }
-            }
-        }
-        for l in 0..L {
-            if !done[l] {
-                out[l] = cost[l] + self.cost_to_go(x[l], y[l], goal);
-            }
-        }
     }
 
     /// One step of a rollout from `s` at step `t`: `Some((cost, feasible))` if the rollout ends
@@ -443,37 +344,37 @@ impl Mppi {
         let [sv, sd] = self.cfg.noise_std;
         let a = self.cfg.noise_correlation;
         let b = (1.0 - a * a).max(0.0).sqrt();
-        let (rng, z) = (&mut self.rng, &mut self.z);
-        for eps in self.eps.chunks_exact_mut(h.max(1)) {
-            // The rollout's draws first (the same stream order: step by step, speed then
-            // steering), then the filter over them: two tight loops instead of one whose
-            // sampler spills the filter's registers.
-            for zt in z.iter_mut() {
-                *zt = [StandardNormal.sample(rng), StandardNormal.sample(rng)];
-            }
-            let (mut n0, mut n1) = (0.0f32, 0.0f32);
-            for (t, ((e, &[z0, z1]), &[v0, d0])) in
-                eps.iter_mut().zip(z.iter()).zip(&self.nominal).enumerate()
-            {
-                // AR(1): stationary with unit variance.
-                (n0, n1) = if t == 0 {
-                    (z0, z1)
-                } else {
-                    (a * n0 + b * z0, a * n1 + b * z1)
-                };
-                // Store the perturbation that survives clipping, so the update stays in bounds.
-                let v = (v0 + sv * n0).clamp(0.0, vmax);
-                let d = (d0 + sd * n1).clamp(-dmax, dmax);
-                *e = [v - v0, d - d0];
-            }
+        // All the solve's draws first (rollout by rollout, step by step, speed then steering),
+        // then the filter over them: two tight loops.
+        match self.cfg.noise_sampler {
+            NoiseSampler::Ziggurat => noise::fill_ziggurat(&mut self.rng, &mut self.z),
+            NoiseSampler::BoxMuller => noise::fill_box_muller(&mut self.rng, &mut self.z),
+        }
+        // The AR(1) filter, eight rollouts side by side (independent chains, so the latency of
+        // one step's multiply-add is hidden by the others'), the same operations per rollout.
+        let p = Perturb {
+            a,
+            b,
+            std: [sv, sd],
+            max: [vmax, dmax],
+        };
+        let full = k_n / LANES * LANES;
+        let (h2, nom) = (2 * h, &self.nominal);
+        for (eps, z) in self.eps[..full * h]
+            .chunks_exact_mut(LANES * h.max(1))
+            .zip(self.z.chunks_exact(LANES * h2.max(1)))
+        {
+            p.filter::<LANES>(z, eps, nom);
+        }
+        for (eps, z) in self.eps[full * h..]
+            .chunks_exact_mut(h.max(1))
+            .zip(self.z[full * h2..].chunks_exact(h2.max(1)))
+        {
+            p.filter::<1>(z, eps, nom);
         }
         self.sampled_nominal.copy_from_slice(&self.nominal);
-        const LANES: usize = 8;
         let mut costs = std::mem::take(&mut self.costs);
-        let full = k_n / LANES * LANES;
-        for k0 in (0..full).step_by(LANES) {
-            self.rollout_lanes::<LANES>(map, state, goal, k0, &mut costs[k0..k0 + LANES]);
-        }
+        self.rollouts_lockstep(map, state, goal, &mut costs[..full]);
         for (k, c) in costs.iter_mut().enumerate().skip(full) {
             let (nom, eps) = (&self.nominal, &self.eps[k * h..(k + 1) * h]);
             *c = self
@@ -513,6 +414,45 @@ impl Mppi {
             self.nominal[h - 1] = self.nominal[h - 2];
         }
         u0
+    }
+}
+
+/// Rollouts stepped side by side.
+const LANES: usize = 8;
+
+/// The perturbations' AR(1) filter and clipping.
+struct Perturb {
+    /// Correlation of consecutive draws, and `sqrt(1 - a^2)`.
+    a: f32,
+    b: f32,
+    /// Standard deviations of speed and steering.
+    std: [f32; 2],
+    /// Speed bound and steering bound.
+    max: [f32; 2],
+}
+
+impl Perturb {
+    /// The perturbations `eps` (`[L][horizon]`) of the draws `z` (`[L][horizon][2]`) around
+    /// `nominal`: AR(1), stationary with unit variance, scaled, and stored as what survives
+    /// clipping to the bounds, so the update stays in bounds.
+    #[inline(always)]
+    fn filter<const L: usize>(&self, z: &[f32], eps: &mut [[f32; 2]], nominal: &[[f32; 2]]) {
+        let (a, b, [sv, sd], [vmax, dmax]) = (self.a, self.b, self.std, self.max);
+        let h = nominal.len();
+        let (mut n0, mut n1) = ([0.0f32; L], [0.0f32; L]);
+        for (t, &[v0, d0]) in nominal.iter().enumerate() {
+            for l in 0..L {
+                let (z0, z1) = (z[2 * (l * h + t)], z[2 * (l * h + t) + 1]);
+                (n0[l], n1[l]) = if t == 0 {
+                    (z0, z1)
+                } else {
+                    (a * n0[l] + b * z0, a * n1[l] + b * z1)
+                };
+                let v = (v0 + sv * n0[l]).clamp(0.0, vmax);
+                let d = (d0 + sd * n1[l]).clamp(-dmax, dmax);
+                eps[l * h + t] = [v - v0, d - d0];
+            }
+        }
     }
 }
 
@@ -769,11 +709,22 @@ pub(super) mod tests {
 
     #[test]
     fn the_perturbations_are_the_interleaved_draws_of_the_seed() {
-        // The sampler draws a rollout's normals before filtering them; the perturbations must
-        // be exactly those of drawing and filtering step by step (the stream every result was
-        // made with), also on the second solve around a moved nominal.
+        // The sampler draws all of a solve's normals before filtering them; the perturbations
+        // must be exactly those of drawing and filtering step by step (for the ziggurat, the
+        // stream every result so far was made with), also on the second solve around a moved
+        // nominal.
+        for sampler in [NoiseSampler::Ziggurat, NoiseSampler::BoxMuller] {
+            perturbations_are_the_draws_of_the_seed(sampler);
+        }
+    }
+
+    fn perturbations_are_the_draws_of_the_seed(sampler: NoiseSampler) {
+        use rand_distr::{Distribution, StandardNormal};
         let map = CvarMap::uniform(60, 60, 0.5, 13, [0.8, 0.9, 0.0, 0.0]);
-        let cfg = MppiConfig::default();
+        let cfg = MppiConfig {
+            noise_sampler: sampler,
+            ..MppiConfig::default()
+        };
         let mut m = Mppi::new(cfg.clone(), 11);
         let mut rng = Rng::seed_from_u64(11);
         let (k_n, h) = (cfg.n_rollouts, cfg.horizon);
@@ -783,11 +734,20 @@ pub(super) mod tests {
         for _ in 0..2 {
             let nominal = m.nominal.clone();
             m.solve(&map, [5.0, 5.0, 0.0], [25.0, 20.0]);
+            // Box-Muller: the pairs of the stream's 64-bit words in order.
+            let mut bm = vec![0.0f32; 2 * k_n * h];
+            noise::fill_box_muller(&mut rng.clone(), &mut bm);
+            let mut next = bm.into_iter();
             for k in 0..k_n {
                 let (mut n0, mut n1) = (0.0f32, 0.0f32);
                 for (t, &[v0, d0]) in nominal.iter().enumerate() {
-                    let z0: f32 = StandardNormal.sample(&mut rng);
-                    let z1: f32 = StandardNormal.sample(&mut rng);
+                    let [z0, z1]: [f32; 2] = match sampler {
+                        NoiseSampler::Ziggurat => [
+                            StandardNormal.sample(&mut rng),
+                            StandardNormal.sample(&mut rng),
+                        ],
+                        NoiseSampler::BoxMuller => [next.next().unwrap(), next.next().unwrap()],
+                    };
                     (n0, n1) = if t == 0 {
                         (z0, z1)
                     } else {
@@ -799,8 +759,14 @@ pub(super) mod tests {
                     assert_eq!(
                         [e[0].to_bits(), e[1].to_bits()],
                         [(v - v0).to_bits(), (d - d0).to_bits()],
-                        "rollout {k} step {t}"
+                        "{sampler:?} rollout {k} step {t}"
                     );
+                }
+            }
+            if sampler == NoiseSampler::BoxMuller {
+                // The solve drew 2 k_n h words of 32 bits.
+                for _ in 0..k_n * h {
+                    rand::Rng::next_u64(&mut rng);
                 }
             }
         }
