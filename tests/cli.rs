@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
 mod common;
-use common::{arena_stage, bin, read_csv, root, run, smoke_stage};
+use common::{arena_stage, bin, outputs, read_csv, root, run, run_stage, smoke_stage};
 
 fn generate(out: &Path, threads: usize) -> Output {
     smoke_stage("generate", out, threads)
@@ -1217,5 +1217,40 @@ fn the_fast_scenario_is_quick_with_the_ball_cast_car_and_box_muller_normals_only
     assert_eq!(
         serde_json::to_value(&f).unwrap(),
         serde_json::to_value(&quick).unwrap()
+    );
+}
+
+#[test]
+fn the_fast_levers_on_the_smoke_suite_are_deterministic_across_threads_and_change_the_trials() {
+    // Smoke with the ball-cast car and Box-Muller normals, from nothing on 1 and 2 threads: every
+    // output the same bytes; the trials differ from the default smoke run's.
+    let tmp = tempfile::tempdir().unwrap();
+    let smoke = std::fs::read_to_string(root().join("scenarios/smoke.toml")).unwrap();
+    let fast = smoke
+        .replace(
+            "[navigation]\n",
+            "[navigation]\nnoise_sampler = \"box_muller\"\n",
+        )
+        .replace("[trials]\n", "[sim]\ncar = \"ball_cast\"\n\n[trials]\n");
+    assert!(fast.contains("box_muller") && fast.contains("ball_cast"));
+    let file = tmp.path().join("fast.toml");
+    std::fs::write(&file, fast).unwrap();
+    let f = file.to_str().unwrap();
+    let (a, b, d) = (
+        tmp.path().join("a"),
+        tmp.path().join("b"),
+        tmp.path().join("d"),
+    );
+    run_stage(f, "run", &a, 1);
+    run_stage(f, "run", &b, 2);
+    let (oa, ob) = (outputs(&a), outputs(&b));
+    assert!(oa.contains_key("navigation/trials.csv") && oa.len() > 20);
+    common::assert_same(&oa, &ob, "the fast smoke run on 1 and 2 threads");
+    smoke_stage("navigate", &d, 2);
+    let trials = |dir: &Path| std::fs::read(dir.join("navigation/trials.csv")).unwrap();
+    assert_ne!(
+        trials(&a),
+        trials(&d),
+        "the levers left the trials as the default's"
     );
 }
