@@ -131,27 +131,12 @@ impl CostToGo {
     /// centres.
     #[inline(always)]
     pub fn at(&self, x: f32, y: f32) -> f32 {
-        let u = (x * self.inv_cell - 0.5).clamp(0.0, (self.nx - 1) as f32);
-        let v = (y * self.inv_cell - 0.5).clamp(0.0, (self.ny - 1) as f32);
-        let (i, j) = (
-            (u as usize).min(self.nx.saturating_sub(2)),
-            (v as usize).min(self.ny.saturating_sub(2)),
-        );
-        let (fu, fv) = (u - i as f32, v - j as f32);
-        let i1 = (i + 1).min(self.nx - 1);
-        let j1 = (j + 1).min(self.ny - 1);
-        let r0 = j * self.nx;
-        let r1 = j1 * self.nx;
-        let (a, b) = (self.values[r0 + i], self.values[r0 + i1]);
-        let (c, d) = (self.values[r1 + i], self.values[r1 + i1]);
-        let lo = a + (b - a) * fu;
-        let hi = c + (d - c) * fu;
-        lo + (hi - lo) * fv
+        self.at_lanes(&[x], &[y])[0]
     }
 
-    /// [`CostToGo::at`] at `L` points, bit for bit: the clamps, indices and fractions as lane
-    /// loops the compiler vectorises (indices in i32, exact for any map the checks allow), then
-    /// the four corner loads and the blend lane by lane.
+    /// [`CostToGo::at`] at `L` points: the clamps, indices (i32, exact for any map the checks
+    /// allow) and fractions as lane loops the compiler vectorises, then the four corner loads and
+    /// the blend lane by lane; each lane does `at`'s operations, so the same bits.
     #[inline(always)]
     pub(super) fn at_lanes<const L: usize>(&self, x: &[f32; L], y: &[f32; L]) -> [f32; L] {
         let (nx, ny) = (self.nx as i32, self.ny as i32);

@@ -734,9 +734,11 @@ pub(super) mod tests {
         for _ in 0..2 {
             let nominal = m.nominal.clone();
             m.solve(&map, [5.0, 5.0, 0.0], [25.0, 20.0]);
-            // Box-Muller: the pairs of the stream's 64-bit words in order.
+            // Box-Muller: the pairs of the stream's 64-bit words in order (the whole solve's).
             let mut bm = vec![0.0f32; 2 * k_n * h];
-            noise::fill_box_muller(&mut rng.clone(), &mut bm);
+            if sampler == NoiseSampler::BoxMuller {
+                noise::fill_box_muller(&mut rng, &mut bm);
+            }
             let mut next = bm.into_iter();
             for k in 0..k_n {
                 let (mut n0, mut n1) = (0.0f32, 0.0f32);
@@ -761,12 +763,6 @@ pub(super) mod tests {
                         [(v - v0).to_bits(), (d - d0).to_bits()],
                         "{sampler:?} rollout {k} step {t}"
                     );
-                }
-            }
-            if sampler == NoiseSampler::BoxMuller {
-                // The solve drew 2 k_n h words of 32 bits.
-                for _ in 0..k_n * h {
-                    rand::Rng::next_u64(&mut rng);
                 }
             }
         }

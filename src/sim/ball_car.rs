@@ -15,7 +15,9 @@
 
 use rapier3d::prelude::*;
 
-use super::car::{CarState, Command, against, chassis_drag, chassis_state, wheel_offsets};
+use super::car::{
+    CarState, Command, against, chassis_drag, chassis_state, highest_ground, wheel_offsets,
+};
 use super::sweep::sweep_ball;
 use super::vegetation;
 use super::world::{CAR, GROUND, SimWorld, to_map, to_rapier};
@@ -131,11 +133,8 @@ impl BallCar {
         yaw_rad: f64,
         ground_h: impl Fn(f64, f64) -> f64,
     ) -> BallCar {
-        let (c, s) = (yaw_rad.cos(), yaw_rad.sin());
         let offsets = wheel_offsets(cfg);
-        let top = (offsets.iter())
-            .map(|[f, l]| ground_h(x_m + f * c - l * s, y_m + f * s + l * c))
-            .fold(ground_h(x_m, y_m), f64::max);
+        let top = highest_ground(cfg, x_m, y_m, yaw_rad, ground_h);
         let z0 = top + cfg.belly_clearance_m + cfg.chassis_height_m / 2.0 + 0.03;
         let pw = &mut world.pw;
         let body = RigidBodyBuilder::dynamic()

@@ -85,6 +85,23 @@ pub fn wheel_offsets(cfg: &VehicleConfig) -> [[f64; 2]; 4] {
     [[l, t], [-l, t], [-l, -t], [l, -t]]
 }
 
+/// The highest ground under the chassis centre and the wheels of a car at map pose
+/// `(x, y, yaw)`, which both car models spawn above; `ground_h` gives the terrain height.
+pub(super) fn highest_ground(
+    cfg: &VehicleConfig,
+    x_m: f64,
+    y_m: f64,
+    yaw_rad: f64,
+    ground_h: impl Fn(f64, f64) -> f64,
+) -> f64 {
+    let (c, s) = (yaw_rad.cos(), yaw_rad.sin());
+    let mut top = ground_h(x_m, y_m);
+    for [f, l] in wheel_offsets(cfg) {
+        top = top.max(ground_h(x_m + f * c - l * s, y_m + f * s + l * c));
+    }
+    top
+}
+
 /// Map-frame rotation of a rapier rotation: C R C^T with C the frame change of `world.rs`.
 fn map_rotation(q: Quat) -> Mat3 {
     let c = Mat3::from_cols(
@@ -139,12 +156,8 @@ impl Car {
         yaw_rad: f64,
         ground_h: impl Fn(f64, f64) -> f64,
     ) -> Car {
-        let (cy, sy) = (yaw_rad.cos(), yaw_rad.sin());
         let offsets = wheel_offsets(cfg);
-        let mut top = ground_h(x_m, y_m);
-        for [f, l] in offsets {
-            top = top.max(ground_h(x_m + f * cy - l * sy, y_m + f * sy + l * cy));
-        }
+        let top = highest_ground(cfg, x_m, y_m, yaw_rad, ground_h);
         // Static geometry: box centre at clearance + half height; wheel centres at r.
         let centre_h = cfg.belly_clearance_m + cfg.chassis_height_m / 2.0;
         let wheel_y = (cfg.wheel_radius_m - centre_h) as f32;
