@@ -134,7 +134,7 @@ impl BallCar {
         ground_h: impl Fn(f64, f64) -> f64,
     ) -> BallCar {
         let offsets = wheel_offsets(cfg);
-        let top = highest_ground(cfg, x_m, y_m, yaw_rad, ground_h);
+        let top = highest_ground(cfg, [x_m, y_m, yaw_rad], ground_h);
         let z0 = top + cfg.belly_clearance_m + cfg.chassis_height_m / 2.0 + 0.03;
         let pw = &mut world.pw;
         let body = RigidBodyBuilder::dynamic()

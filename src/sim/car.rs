@@ -89,17 +89,14 @@ pub fn wheel_offsets(cfg: &VehicleConfig) -> [[f64; 2]; 4] {
 /// `(x, y, yaw)`, which both car models spawn above; `ground_h` gives the terrain height.
 pub(super) fn highest_ground(
     cfg: &VehicleConfig,
-    x_m: f64,
-    y_m: f64,
-    yaw_rad: f64,
-    ground_h: impl Fn(f64, f64) -> f64,
+    pose: [f64; 3],
+    h: impl Fn(f64, f64) -> f64,
 ) -> f64 {
-    let (c, s) = (yaw_rad.cos(), yaw_rad.sin());
-    let mut top = ground_h(x_m, y_m);
-    for [f, l] in wheel_offsets(cfg) {
-        top = top.max(ground_h(x_m + f * c - l * s, y_m + f * s + l * c));
-    }
-    top
+    let ([x, y, yaw], offsets) = (pose, wheel_offsets(cfg));
+    let (c, s) = (yaw.cos(), yaw.sin());
+    (offsets.iter())
+        .map(|[f, l]| h(x + f * c - l * s, y + f * s + l * c))
+        .fold(h(x, y), f64::max)
 }
 
 /// Map-frame rotation of a rapier rotation: C R C^T with C the frame change of `world.rs`.
@@ -157,7 +154,7 @@ impl Car {
         ground_h: impl Fn(f64, f64) -> f64,
     ) -> Car {
         let offsets = wheel_offsets(cfg);
-        let top = highest_ground(cfg, x_m, y_m, yaw_rad, ground_h);
+        let top = highest_ground(cfg, [x_m, y_m, yaw_rad], ground_h);
         // Static geometry: box centre at clearance + half height; wheel centres at r.
         let centre_h = cfg.belly_clearance_m + cfg.chassis_height_m / 2.0;
         let wheel_y = (cfg.wheel_radius_m - centre_h) as f32;
