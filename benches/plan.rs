@@ -14,23 +14,25 @@ fn solve(c: &mut Criterion) {
             map.set_cell(ix, iy, [0.5, 0.5, 0.7, 0.1]);
         }
     }
-    let mut m = Mppi::new(MppiConfig::default(), 1);
+    // The default sampler (Box-Muller), then the former one (the ziggurat).
+    let cfg = MppiConfig::default();
+    let mut m = Mppi::new(cfg.clone(), 1);
     c.bench_function("mppi_solve_1024x50", |b| {
         b.iter(|| m.solve(&map, [5.0, 20.0, 0.3], [35.0, 40.0]))
     });
-    let cfg = MppiConfig {
-        noise_sampler: NoiseSampler::BoxMuller,
-        ..MppiConfig::default()
+    let ziggurat = MppiConfig {
+        noise_sampler: NoiseSampler::Ziggurat,
+        ..cfg.clone()
     };
-    let mut m = Mppi::new(cfg.clone(), 1);
-    c.bench_function("mppi_solve_1024x50_box_muller", |b| {
+    let mut m = Mppi::new(ziggurat, 1);
+    c.bench_function("mppi_solve_1024x50_ziggurat", |b| {
         b.iter(|| m.solve(&map, [5.0, 20.0, 0.3], [35.0, 40.0]))
     });
     // As navigation plans: the cost-to-go over the map's cells.
     let (roll, pitch) = (cfg.roll_max_rad, cfg.pitch_max_rad);
     let field = CostToGo::grid(&map, [35.0, 40.0], roll, pitch, 0.0);
     let mut m = Mppi::new(cfg, 1).with_cost_to_go(field);
-    c.bench_function("mppi_solve_1024x50_box_muller_grid", |b| {
+    c.bench_function("mppi_solve_1024x50_grid", |b| {
         b.iter(|| m.solve(&map, [5.0, 20.0, 0.3], [35.0, 40.0]))
     });
 }

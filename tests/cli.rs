@@ -1202,18 +1202,20 @@ fn paired_csv_is_the_recount_of_the_trials(dir: &Path) {
 }
 
 #[test]
-fn the_fast_scenario_is_quick_with_the_ball_cast_car_and_box_muller_normals_only() {
+fn the_multibody_scenario_is_quick_with_the_multibody_car_and_ziggurat_normals_only() {
     use pietra::config::{CarModel, NoiseSampler};
     let quick = pietra::Scenario::load(&root().join("scenarios/quick.toml")).unwrap();
-    let fast = pietra::Scenario::load(&root().join("scenarios/quick_fast.toml")).unwrap();
-    assert_eq!(fast.sim.car, CarModel::BallCast);
-    assert_eq!(fast.navigation.noise_sampler, NoiseSampler::BoxMuller);
+    let old = pietra::Scenario::load(&root().join("scenarios/quick_multibody.toml")).unwrap();
+    assert_eq!(old.sim.car, CarModel::Multibody);
+    assert_eq!(old.navigation.noise_sampler, NoiseSampler::Ziggurat);
+    assert_eq!(quick.sim.car, CarModel::BallCast);
+    assert_eq!(quick.navigation.noise_sampler, NoiseSampler::BoxMuller);
     // Its own run folder, and nothing else differs.
-    assert_ne!(fast.scenario.name, quick.scenario.name);
-    let mut f = fast.clone();
+    assert_ne!(old.scenario.name, quick.scenario.name);
+    let mut f = old.clone();
     f.scenario.name = quick.scenario.name.clone();
-    f.sim.car = CarModel::Multibody;
-    f.navigation.noise_sampler = NoiseSampler::Ziggurat;
+    f.sim.car = CarModel::BallCast;
+    f.navigation.noise_sampler = NoiseSampler::BoxMuller;
     assert_eq!(
         serde_json::to_value(&f).unwrap(),
         serde_json::to_value(&quick).unwrap()
@@ -1221,20 +1223,20 @@ fn the_fast_scenario_is_quick_with_the_ball_cast_car_and_box_muller_normals_only
 }
 
 #[test]
-fn the_fast_levers_on_the_smoke_suite_are_deterministic_across_threads_and_change_the_trials() {
-    // Smoke with the ball-cast car and Box-Muller normals, from nothing on 1 and 2 threads: every
+fn the_former_car_and_sampler_on_the_smoke_suite_are_deterministic_across_threads() {
+    // Smoke with the multibody car and ziggurat normals, from nothing on 1 and 2 threads: every
     // output the same bytes; the trials differ from the default smoke run's.
     let tmp = tempfile::tempdir().unwrap();
     let smoke = std::fs::read_to_string(root().join("scenarios/smoke.toml")).unwrap();
-    let fast = smoke
+    let old = smoke
         .replace(
             "[navigation]\n",
-            "[navigation]\nnoise_sampler = \"box_muller\"\n",
+            "[navigation]\nnoise_sampler = \"ziggurat\"\n",
         )
-        .replace("[trials]\n", "[sim]\ncar = \"ball_cast\"\n\n[trials]\n");
-    assert!(fast.contains("box_muller") && fast.contains("ball_cast"));
-    let file = tmp.path().join("fast.toml");
-    std::fs::write(&file, fast).unwrap();
+        .replace("[trials]\n", "[sim]\ncar = \"multibody\"\n\n[trials]\n");
+    assert!(old.contains("ziggurat") && old.contains("multibody"));
+    let file = tmp.path().join("old.toml");
+    std::fs::write(&file, old).unwrap();
     let f = file.to_str().unwrap();
     let (a, b, d) = (
         tmp.path().join("a"),
@@ -1245,12 +1247,16 @@ fn the_fast_levers_on_the_smoke_suite_are_deterministic_across_threads_and_chang
     run_stage(f, "run", &b, 2);
     let (oa, ob) = (outputs(&a), outputs(&b));
     assert!(oa.contains_key("navigation/trials.csv") && oa.len() > 20);
-    common::assert_same(&oa, &ob, "the fast smoke run on 1 and 2 threads");
+    common::assert_same(
+        &oa,
+        &ob,
+        "the former defaults' smoke run on 1 and 2 threads",
+    );
     smoke_stage("navigate", &d, 2);
     let trials = |dir: &Path| std::fs::read(dir.join("navigation/trials.csv")).unwrap();
     assert_ne!(
         trials(&a),
         trials(&d),
-        "the levers left the trials as the default's"
+        "the former car and sampler left the trials as the default's"
     );
 }

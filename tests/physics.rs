@@ -534,10 +534,18 @@ fn at_the_arenas_density_and_friction_vegetation_slows_the_rc_car_the_taller_and
     // (stem density 0.8, vegetation friction 0.35, 0.4 / 0.8 / 1.2 m/s) slows the car more the
     // taller the vegetation and stalls it (psi1 below 1/12) at 0.2 m at every speed, while
     // 0.1 m still lets it through at most of its speed.
+    // Each car at its own calibrated drag: the ball-cast car's in arena.toml, the multibody
+    // car's in arena_ramp_centre.toml (pinned to it).
+    let root = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+    let load = |f: &str| pietra::Scenario::load(&root.join("scenarios").join(f)).unwrap();
+    let multibody = load("arena_ramp_centre.toml");
+    assert_eq!(multibody.sim.car, CarModel::Multibody);
     for car in [CarModel::Multibody, CarModel::BallCast] {
-        let root = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR"));
-        let mut sc = pietra::Scenario::load(&root.join("scenarios/arena.toml")).unwrap();
-        sc.sim.car = car;
+        let mut sc = load("arena.toml");
+        if car == CarModel::Multibody {
+            sc.sim = multibody.sim.clone();
+        }
+        assert_eq!(sc.sim.car, car);
         let heights = [0.0, 0.05, 0.1, 0.15, 0.2];
         let a = sc.arena.as_mut().unwrap();
         a.calibration.heights_m = heights.to_vec();

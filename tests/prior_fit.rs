@@ -58,10 +58,11 @@ fn fit_none_with_the_plateau_warm_up_reproduces_the_smoke_outputs_made_before_th
             .replace("[terrain]\n", "[terrain]\ntest_scale = 1.5\n")
             .replace(
                 "[navigation]\n",
-                "[navigation]\ncost_to_go = \"straight\"\nmethods = [\"PIETRA\", \"PIETRA+avoid\", \"EVORA\", \"PI\", \"Vanilla\", \"Physics prior\"]\n",
+                "[navigation]\nnoise_sampler = \"ziggurat\"\ncost_to_go = \"straight\"\nmethods = [\"PIETRA\", \"PIETRA+avoid\", \"EVORA\", \"PI\", \"Vanilla\", \"Physics prior\"]\n",
             )
-            + "\n[prior]\nfit = \"none\"\n"
+            + "\n[prior]\nfit = \"none\"\n\n[sim]\ncar = \"multibody\"\n"
     });
+    // (The car and the sampler of that code, too.)
     // Over a fitted run's folder: its fit's table and figure go with it.
     let out = t.path().join("out");
     copy_dir(reference(), &out);

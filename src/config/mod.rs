@@ -570,15 +570,23 @@ mod tests {
     }
 
     #[test]
-    fn the_car_model_is_read_named_when_wrong_and_only_the_ball_cast_car_changes_the_fingerprint() {
+    fn the_car_model_is_read_named_when_wrong_and_the_multibody_car_keeps_its_old_key() {
         let a = Scenario::parse(MIN, "x").unwrap();
-        assert_eq!(a.sim.car, CarModel::Multibody);
+        assert_eq!(a.sim.car, CarModel::BallCast);
         let named = |v: &str| Scenario::parse(&format!("{MIN}[sim]\ncar = \"{v}\"\n"), "x");
-        let m = named("multibody").unwrap();
-        assert_eq!(a.data_fingerprint(), m.data_fingerprint());
         let b = named("ball_cast").unwrap();
-        assert_eq!(b.sim.car, CarModel::BallCast);
-        assert_ne!(a.data_fingerprint(), b.data_fingerprint());
+        assert_eq!(a.data_fingerprint(), b.data_fingerprint());
+        let m = named("multibody").unwrap();
+        assert_eq!(m.sim.car, CarModel::Multibody);
+        assert_ne!(a.data_fingerprint(), m.data_fingerprint());
+        // The multibody car is left out of the key: the runs from before the setting, all of
+        // them multibody, keep their fingerprints.
+        assert!(!serde_json::to_string(&m.sim).unwrap().contains("car"));
+        assert!(
+            serde_json::to_string(&a.sim)
+                .unwrap()
+                .contains("\"car\":\"ball_cast\"")
+        );
         let e = named("raycast").unwrap_err().to_string();
         assert!(
             e.contains("unknown variant `raycast`") && e.contains("line"),
@@ -587,24 +595,26 @@ mod tests {
     }
 
     #[test]
-    fn the_noise_sampler_is_read_named_when_wrong_and_only_box_muller_changes_the_fingerprint() {
+    fn the_noise_sampler_is_read_named_when_wrong_and_the_ziggurat_keeps_its_old_key() {
         // What navigation's fingerprint hashes: the section's JSON.
         let fp = |s: &Scenario| serde_json::to_string(&s.navigation).unwrap();
         let a = Scenario::parse(MIN, "x").unwrap();
-        assert_eq!(a.navigation.noise_sampler, NoiseSampler::Ziggurat);
+        assert_eq!(a.navigation.noise_sampler, NoiseSampler::BoxMuller);
         let named = |v: &str| {
             Scenario::parse(
                 &format!("{MIN}[navigation]\nnoise_sampler = \"{v}\"\n"),
                 "x",
             )
         };
-        let z = named("ziggurat").unwrap();
-        assert_eq!(fp(&a), fp(&z));
         let b = named("box_muller").unwrap();
-        assert_eq!(b.navigation.noise_sampler, NoiseSampler::BoxMuller);
-        assert_ne!(fp(&a), fp(&b));
+        assert_eq!(fp(&a), fp(&b));
+        let z = named("ziggurat").unwrap();
+        assert_eq!(z.navigation.noise_sampler, NoiseSampler::Ziggurat);
+        assert_ne!(fp(&a), fp(&z));
+        // The ziggurat, every earlier run's sampler, is left out of the key.
+        assert!(!fp(&z).contains("noise_sampler"));
         // The sampler is navigation's alone: the data keep their fingerprint.
-        assert_eq!(a.data_fingerprint(), b.data_fingerprint());
+        assert_eq!(a.data_fingerprint(), z.data_fingerprint());
         let e = named("polar").unwrap_err().to_string();
         assert!(
             e.contains("unknown variant `polar`") && e.contains("line"),

@@ -73,9 +73,10 @@ pub struct NavigationConfig {
     pub noise_std: [f64; 2],
     /// Correlation of consecutive perturbations (AR(1)).
     pub noise_correlation: f64,
-    /// How the perturbations' standard normals are drawn: `"ziggurat"` (`rand_distr`'s f64
-    /// ziggurat, one draw at a time; the default) or `"box_muller"` (in bulk and in f32,
-    /// `plan::noise`; docs/performance.md). Left out of the fingerprint when the default.
+    /// How the perturbations' standard normals are drawn: `"box_muller"` (the default: in bulk
+    /// and in f32, `plan::noise`; docs/performance.md) or `"ziggurat"` (`rand_distr`'s f64
+    /// ziggurat, one draw at a time; the default before). Left out of the fingerprint when the
+    /// ziggurat, the sampler of every run before the setting.
     #[serde(skip_serializing_if = "NoiseSampler::is_ziggurat")]
     pub noise_sampler: NoiseSampler,
     /// MPPI temperature (seconds of cost).
@@ -139,15 +140,16 @@ pub enum CostToGoKind {
 #[serde(rename_all = "snake_case")]
 pub enum NoiseSampler {
     /// `rand_distr`'s standard normal, an f64 ziggurat, cast to f32.
-    #[default]
     Ziggurat,
-    /// Box–Muller in f32 over the generator's bulk fill, two normals per 64-bit word.
+    /// Box–Muller in f32 over the generator's bulk fill, two normals per 64-bit word. The
+    /// default.
+    #[default]
     BoxMuller,
 }
 
 impl NoiseSampler {
     /// Whether this is the ziggurat (left out of the fingerprint, so that runs from before the
-    /// setting keep their files).
+    /// setting keep their files and a run of the default never reuses them).
     pub fn is_ziggurat(&self) -> bool {
         *self == NoiseSampler::Ziggurat
     }
@@ -216,7 +218,7 @@ impl Default for NavigationConfig {
             delta_max_deg: 30.0,
             noise_std: [0.3, 0.3],
             noise_correlation: 0.9,
-            noise_sampler: NoiseSampler::Ziggurat,
+            noise_sampler: NoiseSampler::BoxMuller,
             lambda: 0.5,
             distance_weight: 0.1,
             cost_to_go: CostToGoKind::Grid,

@@ -138,9 +138,10 @@ pub struct SimConfig {
     /// tyre friction at high drive torque (on a 25 degree climb the car makes 1.53 m/s against
     /// 1.79 m/s with 16, the converged value); 8 is within 3 % of converged (docs/simulator.md).
     pub solver_iterations: usize,
-    /// The car model: `"multibody"` (rapier's reduced-coordinate multibody, `sim::Car`) or
-    /// `"ball_cast"` (one rigid chassis on four swept-ball suspensions, `sim::BallCar`; about
-    /// 6 times as fast). docs/simulator.md, "Car models".
+    /// The car model: `"ball_cast"` (the default: one rigid chassis on four swept-ball
+    /// suspensions, `sim::BallCar`) or `"multibody"` (rapier's reduced-coordinate multibody,
+    /// `sim::Car`, the default until the ball-cast car passed the same tests; several times
+    /// slower, docs/performance.md). docs/simulator.md, "Car models".
     #[serde(skip_serializing_if = "CarModel::is_multibody")]
     pub car: CarModel,
     /// `[sim.vegetation]`: how vegetation resists the car (`sim::vegetation`).
@@ -152,7 +153,7 @@ impl Default for SimConfig {
         Self {
             dt_s: 0.01,
             solver_iterations: 8,
-            car: CarModel::Multibody,
+            car: CarModel::BallCast,
             vegetation: VegetationConfig::default(),
         }
     }
@@ -164,16 +165,17 @@ impl Default for SimConfig {
 pub enum CarModel {
     /// The multibody car (`sim::Car`): chassis, suspension links, steering knuckles and wheels
     /// jointed in one reduced-coordinate multibody.
-    #[default]
     Multibody,
     /// The ball-cast car (`sim::BallCar`): one rigid chassis; swept-ball wheels, springs and
-    /// tyres as impulses on it.
+    /// tyres as impulses on it. The default.
+    #[default]
     BallCast,
 }
 
 impl CarModel {
-    /// Whether this is the multibody car (left out of the data fingerprint's key, so that the
-    /// multibody car's outputs keep their fingerprints).
+    /// Whether this is the multibody car, the one every run before the setting drove (left out
+    /// of the data fingerprint's key, so that those runs' outputs keep their fingerprints and a
+    /// run of the default ball-cast car never reuses them).
     pub fn is_multibody(&self) -> bool {
         *self == CarModel::Multibody
     }
@@ -198,7 +200,8 @@ pub struct VegetationConfig {
 
 impl Default for VegetationConfig {
     /// The first, uncalibrated coefficients. The shipped arena scenarios set the calibrated
-    /// ones (0.6143 and 184.3 N/m^2: docs/arena.md, "Vegetation drag"; `cargo run --release
+    /// ones (0.45 and 135 N/m^2 for the ball-cast car, 0.6143 and 184.3 for the multibody car:
+    /// docs/arena.md, "Vegetation drag"; `cargo run --release
     /// --example vegetation_drag`); the defaults stay as they were because `[sim]` enters the
     /// data fingerprint, and the rock maps, which have no vegetation, keep their bytes.
     fn default() -> Self {

@@ -79,7 +79,7 @@ impl Default for MppiConfig {
             distance_weight: 0.1,
             ood_cost: 0.0,
             bounds_margin_m: 0.0,
-            noise_sampler: NoiseSampler::Ziggurat,
+            noise_sampler: NoiseSampler::BoxMuller,
         }
     }
 }
