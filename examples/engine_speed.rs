@@ -5,10 +5,12 @@
 //! `cargo run --release --example engine_speed -- export DIR` writes the task: `DIR/map.npz`
 //! (`heights`, ny x nx node heights in metres, row iy north of row iy - 1, column ix east of
 //! column ix - 1, with `cell_m`) and `DIR/task.json` (the vehicle, the step, the spawns and the
-//! drive). `... -- time [SUBSTEPS]` drives our car through the task on one thread (at the
-//! default solver substeps, or `SUBSTEPS`) and prints one JSON line: physics steps, wall seconds
-//! of stepping and of those the seconds inside the engine's step call, and where each drive
-//! ended.
+//! drive). `... -- time [SUBSTEPS]` drives our multibody car (the model the other engines
+//! build) through the task on one thread (at the default solver substeps, or `SUBSTEPS`) and
+//! prints one JSON line: physics steps, wall seconds of stepping and of those the seconds inside
+//! the engine's step call, and where each drive ended. `... -- time ball_cast` drives the
+//! ball-cast car, the harness's default, whose "engine" seconds are rapier's step and the
+//! car's own wheel sweeps and impulses (`BallCar::apply`), its contact model.
 
 use std::f64::consts::TAU;
 use std::path::Path;
@@ -17,7 +19,7 @@ use std::time::Instant;
 use pietra::Split;
 use pietra::config::{SimConfig, TerrainConfig, VehicleConfig};
 use pietra::npz::{NpyArray, write_npz};
-use pietra::sim::{Car, Command, SimWorld};
+use pietra::sim::{BallCar, Car, Command, SimWorld};
 use pietra::terrain::{Map, generate_map};
 
 /// The task: a test-split rock map of quick's seed, four of its spawn poses, 20 s each.
@@ -71,7 +73,22 @@ fn export(dir: &Path) -> Result<(), Box<dyn std::error::Error>> {
     Ok(())
 }
 
-fn time(substeps: usize) -> serde_json::Value {
+/// The car `time` drives.
+enum AnyCar {
+    Multibody(Car),
+    BallCast(BallCar),
+}
+
+impl AnyCar {
+    fn pos(&self, w: &SimWorld) -> [f64; 3] {
+        match self {
+            AnyCar::Multibody(c) => c.state(w).pos_m,
+            AnyCar::BallCast(c) => c.state(w).pos_m,
+        }
+    }
+}
+
+fn time(substeps: usize, ball_cast: bool) -> serde_json::Value {
     let m = map();
     let sim = SimConfig {
         solver_iterations: substeps,
@@ -86,18 +103,31 @@ fn time(substeps: usize) -> serde_json::Value {
     };
     for s in &m.spawns {
         let mut w = SimWorld::new(&m, &sim, v.friction);
-        let mut car = Car::spawn(&mut w, &v, s.x_m, s.y_m, s.yaw_rad, |x, y| {
-            m.height_at(x, y)
-        });
+        let h = |x, y| m.height_at(x, y);
+        let mut car = if ball_cast {
+            AnyCar::BallCast(BallCar::spawn(&mut w, &v, s.x_m, s.y_m, s.yaw_rad, h))
+        } else {
+            AnyCar::Multibody(Car::spawn(&mut w, &v, s.x_m, s.y_m, s.yaw_rad, h))
+        };
         let t0 = Instant::now();
         let mut path_m = 0.0;
-        let mut last = car.state(&w).pos_m;
+        let mut last = car.pos(&w);
         for i in 0..steps_per_drive {
-            car.apply(&mut w, command(i as f64 * sim.dt_s), sim.dt_s);
-            let ts = Instant::now();
+            let cmd = command(i as f64 * sim.dt_s);
+            let ts = match &mut car {
+                AnyCar::Multibody(c) => {
+                    c.apply(&mut w, cmd, sim.dt_s);
+                    Instant::now()
+                }
+                AnyCar::BallCast(c) => {
+                    let ts = Instant::now();
+                    c.apply(&mut w, &m, cmd, sim.dt_s, false);
+                    ts
+                }
+            };
             w.step();
             engine_s += ts.elapsed().as_secs_f64();
-            let p = car.state(&w).pos_m;
+            let p = car.pos(&w);
             path_m += ((p[0] - last[0]).powi(2) + (p[1] - last[1]).powi(2)).sqrt();
             last = p;
             steps += 1;
@@ -110,6 +140,7 @@ fn time(substeps: usize) -> serde_json::Value {
     }
     serde_json::json!({
         "engine": "rapier3d",
+        "car": if ball_cast { "ball_cast" } else { "multibody" },
         "substeps": substeps,
         "dt_s": sim.dt_s,
         "steps": steps,
@@ -125,16 +156,20 @@ fn main() {
     let r = match args.as_slice() {
         [cmd, dir] if cmd == "export" => export(Path::new(dir)),
         [cmd] if cmd == "time" => {
-            println!("{}", time(SimConfig::default().solver_iterations));
+            println!("{}", time(SimConfig::default().solver_iterations, false));
+            Ok(())
+        }
+        [cmd, car] if cmd == "time" && car == "ball_cast" => {
+            println!("{}", time(SimConfig::default().solver_iterations, true));
             Ok(())
         }
         [cmd, n] if cmd == "time" && n.parse::<usize>().is_ok_and(|n| n > 0) => {
             let substeps = n.parse().expect("checked by the guard");
-            println!("{}", time(substeps));
+            println!("{}", time(substeps, false));
             Ok(())
         }
         _ => {
-            eprintln!("usage: engine_speed export DIR | engine_speed time [SUBSTEPS]");
+            eprintln!("usage: engine_speed export DIR | engine_speed time [SUBSTEPS | ball_cast]");
             std::process::exit(2);
         }
     };

@@ -134,9 +134,13 @@ def pytorch_round(rows):
 
 
 ENGINE_NOTES = {
-    "rapier3d": "rapier's TGS solver, 8 substeps, our default (rapier's own default of 4, the "
+    "rapier3d": "the multibody car: rapier's TGS solver, 8 substeps, our default (rapier's own default of 4, the "
     "rapier3d_4_substeps row, under-resolves tyre friction on climbs: docs/simulator.md); the car a reduced-coordinate multibody; rigid "
     "contacts with Coulomb friction; heightfield with internal-edge fixing",
+    "rapier3d_ball_cast": "the harness's default car: one rigid chassis in rapier (8 substeps, "
+    "its belly's contacts rapier's), each wheel a ball swept down its suspension onto the "
+    "heightfield's triangles and its spring, damper and tyres impulses on the chassis, the four "
+    "tyres solved together by sequential impulses; engine-only includes the sweeps and impulses",
     "mujoco": "MuJoCo's soft convex contacts (default solref / solimp, pyramidal friction cone), "
     "Newton solver (up to 100 iterations), implicitfast integrator, no substeps; "
     "generalised coordinates",
@@ -146,14 +150,23 @@ ENGINE_NOTES = {
 }
 
 
+# The rows of our cars: the multibody car (the model the other engines build; the drives' ends
+# are measured from its), at rapier's default substeps, and the ball-cast car (the default).
+RUST_IMPL = {"rapier3d": "rust", "rapier3d_4_substeps": "rust_4_substeps", "rapier3d_ball_cast": "rust_ball_cast"}
+
+
 def engine_round(rows, drives):
     """Ours, MuJoCo's and PyBullet's car on the same task, one after the other."""
-    runs = [("rapier3d", [EXAMPLE, "time"]), ("rapier3d_4_substeps", [EXAMPLE, "time", "4"])]
+    runs = [
+        ("rapier3d", [EXAMPLE, "time"]),
+        ("rapier3d_4_substeps", [EXAMPLE, "time", "4"]),
+        ("rapier3d_ball_cast", [EXAMPLE, "time", "ball_cast"]),
+    ]
     for e in ("mujoco", "pybullet"):
         runs.append((e, [PY, "benches/baselines/engine_car.py", "--engine", e, "--dir", TASK_DIR]))
     for engine, cmd in runs:
         r = json.loads([x for x in repeat(cmd).splitlines() if x.startswith("{")][-1])
-        impl = {"rapier3d": "rust", "rapier3d_4_substeps": "rust_4_substeps"}.get(engine, engine)
+        impl = RUST_IMPL.get(engine, engine)
         # Milliseconds per 1,000 physics steps (the csv's unit is ms throughout).
         rows.append(("car_1000_steps", impl, 1, 1e6 * r["wall_s"] / r["steps"]))
         rows.append(("car_1000_engine_steps", impl, 1, 1e6 * r["engine_wall_s"] / r["steps"]))
@@ -174,8 +187,8 @@ def engine_table(f, med, drives):
     )
     ours = drives["rapier3d"]["drives"]
     dt_us = 1e6 * drives["rapier3d"]["dt_s"]
-    for engine in ("rapier3d", "rapier3d_4_substeps", "mujoco", "pybullet"):
-        impl = {"rapier3d": "rust", "rapier3d_4_substeps": "rust_4_substeps"}.get(engine, engine)
+    for engine in ("rapier3d", "rapier3d_4_substeps", "rapier3d_ball_cast", "mujoco", "pybullet"):
+        impl = RUST_IMPL.get(engine, engine)
         us, eng = med[("car_1000_steps", impl, 1)], med[("car_1000_engine_steps", impl, 1)]
         r = drives[engine]
         path = sum(d["path_m"] for d in r["drives"]) / len(r["drives"])
