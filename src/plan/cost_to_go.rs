@@ -163,6 +163,64 @@ impl CostToGo {
         }
         out
     }
+
+    /// Whether [`CostToGo::at8`] may serve this field: its cells fit an i32.
+    pub(super) fn lanes_ok(&self) -> bool {
+        self.nx >= 1
+            && self.ny >= 1
+            && self.values.len() == self.nx * self.ny
+            && self.values.len() < i32::MAX as usize
+    }
+
+    /// [`CostToGo::at`] at eight points in AVX2's registers: the same clamps (`f32::clamp`'s
+    /// two comparisons), truncations (a NaN to 0, as `as i32` does), fractions and blend, the
+    /// four corners gathered; so the same bits. Needs [`CostToGo::lanes_ok`].
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    #[inline]
+    pub(super) fn at8(
+        &self,
+        x: std::arch::x86_64::__m256,
+        y: std::arch::x86_64::__m256,
+    ) -> std::arch::x86_64::__m256 {
+        use std::arch::x86_64::*;
+        assert!(self.lanes_ok(), "a field the gathers may read");
+        let (nx, ny) = (self.nx as i32, self.ny as i32);
+        let (hx, hy) = ((self.nx - 1) as f32, (self.ny - 1) as f32);
+        let (mx, my) = ((nx - 2).max(0), (ny - 2).max(0));
+        let clamp = |v: __m256, hi: f32| {
+            let (lo, hi) = (_mm256_setzero_ps(), _mm256_set1_ps(hi));
+            let v = _mm256_blendv_ps(v, lo, _mm256_cmp_ps::<_CMP_LT_OQ>(v, lo));
+            _mm256_blendv_ps(v, hi, _mm256_cmp_ps::<_CMP_GT_OQ>(v, hi))
+        };
+        let (inv, half) = (_mm256_set1_ps(self.inv_cell), _mm256_set1_ps(0.5));
+        let u = clamp(_mm256_sub_ps(_mm256_mul_ps(x, inv), half), hx);
+        let v = clamp(_mm256_sub_ps(_mm256_mul_ps(y, inv), half), hy);
+        let trunc = |u: __m256, m: i32| {
+            let ordered = _mm256_castps_si256(_mm256_cmp_ps::<_CMP_ORD_Q>(u, u));
+            let i = _mm256_and_si256(_mm256_cvttps_epi32(u), ordered);
+            _mm256_min_epi32(i, _mm256_set1_epi32(m))
+        };
+        let (i, j) = (trunc(u, mx), trunc(v, my));
+        let fu = _mm256_sub_ps(u, _mm256_cvtepi32_ps(i));
+        let fv = _mm256_sub_ps(v, _mm256_cvtepi32_ps(j));
+        let one = _mm256_set1_epi32(1);
+        let i1 = _mm256_min_epi32(_mm256_add_epi32(i, one), _mm256_set1_epi32(nx - 1));
+        let nxv = _mm256_set1_epi32(nx);
+        let r0 = _mm256_mullo_epi32(j, nxv);
+        let j1 = _mm256_min_epi32(_mm256_add_epi32(j, one), _mm256_set1_epi32(ny - 1));
+        let r1 = _mm256_mullo_epi32(j1, nxv);
+        let base = self.values.as_ptr();
+        // SAFETY: every index is a cell of the field: 0 <= i, i1 < nx and 0 <= j, j1 < ny
+        // (the clamps, the NaN's 0 and the mins above), `values` holds nx ny (`lanes_ok`).
+        let at = |r: __m256i, i: __m256i| unsafe {
+            _mm256_i32gather_ps::<4>(base, _mm256_add_epi32(r, i))
+        };
+        let (a, b, c, d) = (at(r0, i), at(r0, i1), at(r1, i), at(r1, i1));
+        let lo = _mm256_add_ps(a, _mm256_mul_ps(_mm256_sub_ps(b, a), fu));
+        let hi = _mm256_add_ps(c, _mm256_mul_ps(_mm256_sub_ps(d, c), fu));
+        _mm256_add_ps(lo, _mm256_mul_ps(_mm256_sub_ps(hi, lo), fv))
+    }
 }
 
 #[cfg(test)]

@@ -192,6 +192,94 @@ impl Lookup {
         } as usize;
         Some((iy * self.nx + ix) * self.n_yaw + k)
     }
+
+    /// Whether [`Lookup::index8`] may serve `map` (the map this lookup was made of): its slots
+    /// fit an i32, its arrays have their sizes (the gathers read no bounds-checked slice), the
+    /// margin is not negative (the truncation to a cell is then the scalar `as usize`'s).
+    pub(super) fn lanes_ok(&self, map: &CvarMap) -> bool {
+        let slots = map
+            .nx
+            .checked_mul(map.ny)
+            .and_then(|c| c.checked_mul(map.n_yaw));
+        self.lo >= 0.0
+            && slots.is_some_and(|s| {
+                s < i32::MAX as usize / 4 && map.values.len() == 4 * s && map.ood.len() == s
+            })
+    }
+
+    /// [`Lookup::index`] of eight poses at once in AVX2's registers: the slots, and a bit per
+    /// lane (bit `l` for lane `l`) set where the slot is the scalar lookup's `Some`. A lane left
+    /// unset is off the map, or its heading is beyond `[-n_yaw, 2 n_yaw)` bins (the scalar
+    /// lookup's `rem_euclid` branch, or a NaN): the scalar lookup tells which.
+    /// Every step is the scalar one's: the same float products and sum, truncation to a cell
+    /// (exact for the non-negative in-bound coordinates [`Lookup::lanes_ok`] asks for),
+    /// `floor` where the scalar corrects the truncation (equal for every f32 below 2^31), the
+    /// same wrap, and the slot in i32 (exact by `lanes_ok`).
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    #[inline]
+    pub(super) fn index8(
+        &self,
+        x: std::arch::x86_64::__m256,
+        y: std::arch::x86_64::__m256,
+        yaw: std::arch::x86_64::__m256,
+    ) -> Slots8 {
+        use std::arch::x86_64::*;
+        let (lo, inv) = (_mm256_set1_ps(self.lo), _mm256_set1_ps(self.inv_cell));
+        let inside = _mm256_and_ps(
+            _mm256_and_ps(
+                _mm256_cmp_ps::<_CMP_GE_OQ>(x, lo),
+                _mm256_cmp_ps::<_CMP_GE_OQ>(y, lo),
+            ),
+            _mm256_and_ps(
+                _mm256_cmp_ps::<_CMP_LT_OQ>(x, _mm256_set1_ps(self.hi_x)),
+                _mm256_cmp_ps::<_CMP_LT_OQ>(y, _mm256_set1_ps(self.hi_y)),
+            ),
+        );
+        let ix = _mm256_cvttps_epi32(_mm256_mul_ps(x, inv));
+        let iy = _mm256_cvttps_epi32(_mm256_mul_ps(y, inv));
+        // Unsigned `<= n - 1`, so a truncation's 0x80000000 (2^31 and beyond) is out too.
+        let below = |i: __m256i, n: usize| {
+            let top = _mm256_set1_epi32(n as i32 - 1);
+            _mm256_cmpeq_epi32(_mm256_min_epu32(i, top), i)
+        };
+        let cell = _mm256_and_si256(below(ix, self.nx), below(iy, self.ny));
+        let v = _mm256_add_ps(
+            _mm256_mul_ps(yaw, _mm256_set1_ps(self.yaw_scale)),
+            _mm256_set1_ps(0.5),
+        );
+        let f = _mm256_cvttps_epi32(_mm256_floor_ps(v));
+        let n = self.n_yaw as i32;
+        let wrap_ok = _mm256_and_si256(
+            _mm256_cmpgt_epi32(f, _mm256_set1_epi32(-n - 1)),
+            _mm256_cmpgt_epi32(_mm256_set1_epi32(2 * n), f),
+        );
+        let nv = _mm256_set1_epi32(n);
+        let up = _mm256_and_si256(_mm256_cmpgt_epi32(_mm256_setzero_si256(), f), nv);
+        let down = _mm256_and_si256(_mm256_cmpgt_epi32(f, _mm256_set1_epi32(n - 1)), nv);
+        let k = _mm256_sub_epi32(_mm256_add_epi32(f, up), down);
+        let row = _mm256_add_epi32(
+            _mm256_mullo_epi32(iy, _mm256_set1_epi32(self.nx as i32)),
+            ix,
+        );
+        let slot = _mm256_add_epi32(_mm256_mullo_epi32(row, nv), k);
+        let on = _mm256_and_si256(_mm256_castps_si256(inside), cell);
+        let ok = _mm256_and_si256(on, wrap_ok);
+        Slots8 {
+            slot,
+            ok: _mm256_movemask_ps(_mm256_castsi256_ps(ok)) as u8,
+        }
+    }
+}
+
+/// Eight lanes' slots from [`Lookup::index8`].
+#[cfg(target_arch = "x86_64")]
+#[derive(Clone, Copy)]
+pub(super) struct Slots8 {
+    /// The slots (meaningful in the lanes of `ok`).
+    pub(super) slot: std::arch::x86_64::__m256i,
+    /// Lanes whose slot is the scalar lookup's.
+    pub(super) ok: u8,
 }
 
 #[cfg(test)]

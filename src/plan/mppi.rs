@@ -15,6 +15,8 @@ use super::trig::{
 use crate::config::NoiseSampler;
 use crate::rng::Rng;
 
+#[cfg(target_arch = "x86_64")]
+mod lanes_avx2;
 mod lockstep;
 
 /// Solver settings (paper: 1024 rollouts, 5 s horizon of 0.1 s steps, v in [0, 1] m/s,
@@ -128,7 +130,11 @@ pub struct Mppi {
     eps: Vec<[f32; 2]>,
     /// The solve's standard normal draws, `[rollout][step][2]` (speed, steering).
     z: Vec<f32>,
+    /// The last solve's rollout costs, and their exponential weights.
     costs: Vec<f32>,
+    weights: Vec<f32>,
+    /// The perturbations of the rollouts being scored, lane-major (`[2][horizon][2][8]`).
+    lanes: Vec<f32>,
     /// Weighted perturbation sum per step (f64).
     update: Vec<[f64; 2]>,
     rng: Rng,
@@ -143,6 +149,8 @@ impl Mppi {
         let sampled_nominal = nominal.clone();
         let eps = vec![[0.0; 2]; cfg.n_rollouts * cfg.horizon];
         let costs = vec![0.0; cfg.n_rollouts];
+        let weights = costs.clone();
+        let lanes = vec![0.0; 2 * LANES * 2 * cfg.horizon];
         let update = vec![[0.0; 2]; cfg.horizon];
         let z = vec![0.0; 2 * cfg.n_rollouts * cfg.horizon];
         Mppi {
@@ -152,6 +160,8 @@ impl Mppi {
             eps,
             z,
             costs,
+            weights,
+            lanes,
             update,
             rng: Rng::seed_from_u64(seed),
             field: None,
@@ -339,69 +349,18 @@ impl Mppi {
     /// One MPPI iteration from `state` towards `goal`; returns the control to apply now and
     /// shifts the warm start by one step.
     pub fn solve(&mut self, map: &CvarMap, state: [f32; 3], goal: [f32; 2]) -> [f32; 2] {
-        let (k_n, h) = (self.cfg.n_rollouts, self.cfg.horizon);
+        let h = self.cfg.horizon;
         let (vmax, dmax) = (self.cfg.v_max, self.cfg.delta_max_rad);
-        let [sv, sd] = self.cfg.noise_std;
-        let a = self.cfg.noise_correlation;
-        let b = (1.0 - a * a).max(0.0).sqrt();
-        // All the solve's draws first (rollout by rollout, step by step, speed then steering),
-        // then the filter over them: two tight loops.
-        match self.cfg.noise_sampler {
-            NoiseSampler::Ziggurat => noise::fill_ziggurat(&mut self.rng, &mut self.z),
-            NoiseSampler::BoxMuller => noise::fill_box_muller(&mut self.rng, &mut self.z),
-        }
-        // The AR(1) filter, eight rollouts side by side (independent chains, so the latency of
-        // one step's multiply-add is hidden by the others'), the same operations per rollout.
-        let p = Perturb {
-            a,
-            b,
-            std: [sv, sd],
-            max: [vmax, dmax],
-        };
-        let full = k_n / LANES * LANES;
-        let (h2, nom) = (2 * h, &self.nominal);
-        for (eps, z) in self.eps[..full * h]
-            .chunks_exact_mut(LANES * h.max(1))
-            .zip(self.z.chunks_exact(LANES * h2.max(1)))
-        {
-            p.filter::<LANES>(z, eps, nom);
-        }
-        for (eps, z) in self.eps[full * h..]
-            .chunks_exact_mut(h.max(1))
-            .zip(self.z[full * h2..].chunks_exact(h2.max(1)))
-        {
-            p.filter::<1>(z, eps, nom);
-        }
         self.sampled_nominal.copy_from_slice(&self.nominal);
-        let mut costs = std::mem::take(&mut self.costs);
-        self.rollouts_lockstep(map, state, goal, &mut costs[..full]);
-        for (k, c) in costs.iter_mut().enumerate().skip(full) {
-            let (nom, eps) = (&self.nominal, &self.eps[k * h..(k + 1) * h]);
-            *c = self
-                .rollout_cost(map, state, goal, |t| {
-                    [nom[t][0] + eps[t][0], nom[t][1] + eps[t][1]]
-                })
-                .0;
-        }
-        self.costs = costs;
+        self.sample_and_score(map, state, goal);
         let min = self.costs.iter().copied().fold(f32::INFINITY, f32::min);
         let lambda = self.cfg.lambda;
         let mut total = 0.0f64;
-        for c in self.costs.iter_mut() {
-            *c = (-(*c - min) / lambda).exp();
-            total += *c as f64;
+        for (w, c) in self.weights.iter_mut().zip(&self.costs) {
+            *w = (-(*c - min) / lambda).exp();
+            total += *w as f64;
         }
-        self.update.fill([0.0; 2]);
-        for k in 0..k_n {
-            let w = self.costs[k] as f64 / total;
-            if w < 1e-12 {
-                continue; // exp underflow: contributes nothing at f32 precision
-            }
-            for (acc, e) in self.update.iter_mut().zip(&self.eps[k * h..(k + 1) * h]) {
-                acc[0] += w * e[0] as f64;
-                acc[1] += w * e[1] as f64;
-            }
-        }
+        self.accumulate(total);
         for (n, du) in self.nominal.iter_mut().zip(&self.update) {
             *n = [
                 (n[0] + du[0] as f32).clamp(0.0, vmax),
@@ -415,10 +374,57 @@ impl Mppi {
         }
         u0
     }
+
+    /// The weighted sum of the perturbations into `update`, rollout by rollout in order (the
+    /// weights over `total`), in AVX2's registers where the CPU has them (the same f64
+    /// products and sums, so the same bits).
+    fn accumulate(&mut self, total: f64) {
+        #[cfg(target_arch = "x86_64")]
+        if std::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU has AVX2, checked just above.
+            return unsafe { self.accumulate_avx2(total) };
+        }
+        self.accumulate_with(total)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    fn accumulate_avx2(&mut self, total: f64) {
+        self.accumulate_with(total)
+    }
+
+    #[inline(always)]
+    fn accumulate_with(&mut self, total: f64) {
+        let h = self.cfg.horizon;
+        self.update.fill([0.0; 2]);
+        for (k, &w) in self.weights.iter().enumerate() {
+            let w = w as f64 / total;
+            if w < 1e-12 {
+                continue; // exp underflow: contributes nothing at f32 precision
+            }
+            for (acc, e) in self.update.iter_mut().zip(&self.eps[k * h..(k + 1) * h]) {
+                acc[0] += w * e[0] as f64;
+                acc[1] += w * e[1] as f64;
+            }
+        }
+    }
+
+    /// The AR(1) filter's settings of this solver.
+    fn perturb(&self) -> Perturb {
+        let a = self.cfg.noise_correlation;
+        Perturb {
+            a,
+            b: (1.0 - a * a).max(0.0).sqrt(),
+            std: self.cfg.noise_std,
+            max: [self.cfg.v_max, self.cfg.delta_max_rad],
+        }
+    }
 }
 
 /// Rollouts stepped side by side.
 const LANES: usize = 8;
+/// Rollouts drawn, filtered and scored together (two chunks of [`LANES`], stepped in turn).
+const GROUP: usize = 2 * LANES;
 
 /// The perturbations' AR(1) filter and clipping.
 struct Perturb {
@@ -434,9 +440,16 @@ struct Perturb {
 impl Perturb {
     /// The perturbations `eps` (`[L][horizon]`) of the draws `z` (`[L][horizon][2]`) around
     /// `nominal`: AR(1), stationary with unit variance, scaled, and stored as what survives
-    /// clipping to the bounds, so the update stays in bounds.
+    /// clipping to the bounds, so the update stays in bounds; also lane-major into `lanes`
+    /// (`[horizon][2][L]`, for the rollouts' vector loads).
     #[inline(always)]
-    fn filter<const L: usize>(&self, z: &[f32], eps: &mut [[f32; 2]], nominal: &[[f32; 2]]) {
+    fn filter<const L: usize>(
+        &self,
+        z: &[f32],
+        eps: &mut [[f32; 2]],
+        lanes: &mut [f32],
+        nominal: &[[f32; 2]],
+    ) {
         let (a, b, [sv, sd], [vmax, dmax]) = (self.a, self.b, self.std, self.max);
         let h = nominal.len();
         let (mut n0, mut n1) = ([0.0f32; L], [0.0f32; L]);
@@ -451,6 +464,7 @@ impl Perturb {
                 let v = (v0 + sv * n0[l]).clamp(0.0, vmax);
                 let d = (d0 + sd * n1[l]).clamp(-dmax, dmax);
                 eps[l * h + t] = [v - v0, d - d0];
+                (lanes[2 * L * t + l], lanes[2 * L * t + L + l]) = (v - v0, d - d0);
             }
         }
     }
@@ -673,36 +687,85 @@ pub(super) mod tests {
             bounds_margin_m: 1.0,
             ..MppiConfig::default()
         };
-        let (state, goal) = ([5.0f32, 14.0, 0.2], [25.0f32, 16.0]);
+        let goal = [25.0f32, 16.0];
         let field = CostToGo::grid(&map, goal, cfg.roll_max_rad, cfg.pitch_max_rad, 1.0);
         let mut m = Mppi::new(cfg, 11);
         if with_field {
             m = m.with_cost_to_go(field);
         }
-        for _ in 0..3 {
-            m.solve(&map, state, goal);
-        }
-        // After a solve, `costs` holds weights; recompute the raw costs both ways. Some
-        // rollouts get steering beyond the polynomials' ranges (the library fallbacks) and
-        // speeds above v_max (turns of more than 0.1 rad a step).
-        let h = m.cfg.horizon;
-        for k in (0..1000).step_by(5) {
-            for t in (k % 3..h).step_by(3) {
-                m.eps[k * h + t][1] += if k % 2 == 0 { 0.9 } else { -0.7 };
-                m.eps[k * h + t][0] += 2.0;
+        assert!(m.lanes_ok(&map), "the AVX2 scan serves this map");
+        // From open ground, from inside the margin, from headings many turns around (the
+        // lookup's scalar wrap), from the goal.
+        let states = [
+            [5.0f32, 14.0, 0.2],
+            [0.6, 14.0, 0.0],
+            [5.0, 14.0, -40.0],
+            [24.5, 16.2, 3.0],
+        ];
+        for state in states {
+            for _ in 0..3 {
+                m.solve(&map, state, goal);
             }
-        }
-        let mut lanes = vec![0.0f32; 8];
-        for k0 in (0..992).step_by(8) {
-            m.rollout_lanes::<8>(&map, state, goal, k0, &mut lanes);
-            for (l, got) in lanes.iter().enumerate() {
-                let (nom, eps) = (&m.nominal, &m.eps[(k0 + l) * h..(k0 + l + 1) * h]);
+            // Recompute the costs both ways after changing the perturbations. Some
+            // rollouts get steering beyond the polynomials' ranges (the library fallbacks),
+            // speeds above v_max (turns of more than 0.1 rad a step) and several turns.
+            let h = m.cfg.horizon;
+            for k in (0..1000).step_by(5) {
+                for t in (k % 3..h).step_by(3) {
+                    m.eps[k * h + t][1] += if k % 2 == 0 { 0.9 } else { -0.7 };
+                    m.eps[k * h + t][0] += 2.0;
+                }
+            }
+            let mut lanes = vec![0.0f32; 992];
+            for k0 in (0..992).step_by(8) {
+                m.rollout_lanes::<8>(&map, state, goal, k0, &mut lanes[k0..k0 + 8]);
+            }
+            // The solve's scoring: AVX2's registers where the CPU has them.
+            m.score_eps(&map, state, goal);
+            for (k, got) in lanes.iter().enumerate() {
+                let (nom, eps) = (&m.nominal, &m.eps[k * h..(k + 1) * h]);
                 let want = m
                     .rollout_cost(&map, state, goal, |t| {
                         [nom[t][0] + eps[t][0], nom[t][1] + eps[t][1]]
                     })
                     .0;
-                assert_eq!(got.to_bits(), want.to_bits(), "rollout {}", k0 + l);
+                assert_eq!(got.to_bits(), want.to_bits(), "rollout {k} from {state:?}");
+                let fast = m.costs[k];
+                assert_eq!(fast.to_bits(), want.to_bits(), "scored {k} from {state:?}");
+            }
+        }
+    }
+
+    #[test]
+    fn a_solve_scores_each_rollout_as_the_single_rollout_does() {
+        // The solve's own pipeline (draws, filter, lane-major perturbations, scoring by
+        // groups): every cost is the single rollout's of the perturbations it drew.
+        let mut map = CvarMap::uniform(60, 60, 0.5, 13, [0.8, 0.9, 0.1, 0.1]);
+        for iy in 10..30 {
+            for ix in 14..16 {
+                map.set_cell(ix, iy, [0.4, 0.5, 0.7, 0.1]);
+            }
+        }
+        for n_rollouts in [1000, 1024, 13] {
+            let cfg = MppiConfig {
+                n_rollouts,
+                ..MppiConfig::default()
+            };
+            let mut m = Mppi::new(cfg, 5);
+            let (state, goal) = ([5.0f32, 10.0, 0.1], [25.0f32, 16.0]);
+            for _ in 0..3 {
+                m.solve(&map, state, goal);
+                let (nom, h) = (&m.sampled_nominal, m.cfg.horizon);
+                let mut ended = 0;
+                for (k, c) in m.costs.iter().enumerate() {
+                    let eps = &m.eps[k * h..(k + 1) * h];
+                    let (want, ok) = m.rollout_cost(&map, state, goal, |t| {
+                        [nom[t][0] + eps[t][0], nom[t][1] + eps[t][1]]
+                    });
+                    ended += usize::from(!ok);
+                    assert_eq!(c.to_bits(), want.to_bits(), "{n_rollouts}: rollout {k}");
+                }
+                assert!(n_rollouts < 100 || ended > 0, "some rollouts meet the wall");
             }
         }
     }
@@ -765,6 +828,33 @@ pub(super) mod tests {
                     );
                 }
             }
+        }
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[test]
+    fn the_avx2_filter_is_the_scalar_filter_to_the_bit() {
+        if !std::is_x86_feature_detected!("avx2") {
+            return;
+        }
+        use rand::RngExt;
+        let mut r = Rng::seed_from_u64(3);
+        for h in [0, 1, 3, 4, 7, 50] {
+            let p = Mppi::new(MppiConfig::default(), 1).perturb();
+            // Draws past 4 sigma and controls at the bounds (the clamps' both sides).
+            let z: Vec<f32> = (0..16 * h).map(|_| r.random_range(-6.0f32..6.0)).collect();
+            let nominal: Vec<[f32; 2]> = (0..h)
+                .map(|t| [(t % 3) as f32 * 0.5, (t % 5) as f32 * 0.2 - 0.4])
+                .collect();
+            let (mut e1, mut e2) = (vec![[0.0f32; 2]; 8 * h], vec![[0.0f32; 2]; 8 * h]);
+            let (mut l1, mut l2) = (vec![0.0f32; 16 * h], vec![0.0f32; 16 * h]);
+            p.filter::<8>(&z, &mut e1, &mut l1, &nominal);
+            // SAFETY: the CPU has AVX2, checked above.
+            unsafe { p.filter8_avx2(&z, &mut e2, &mut l2, &nominal) };
+            let bits = |e: &[[f32; 2]]| e.iter().flatten().map(|x| x.to_bits()).collect::<Vec<_>>();
+            assert_eq!(bits(&e1), bits(&e2), "horizon {h}");
+            let bits = |l: &[f32]| l.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+            assert_eq!(bits(&l1), bits(&l2), "horizon {h}");
         }
     }
 
