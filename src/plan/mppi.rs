@@ -450,10 +450,24 @@ impl Perturb {
         lanes: &mut [f32],
         nominal: &[[f32; 2]],
     ) {
+        self.filter_from::<L>(z, eps, lanes, nominal, 0, ([0.0; L], [0.0; L]));
+    }
+
+    /// [`Perturb::filter`] from step `t0` on, `n` the filter's state after step `t0 - 1`
+    /// (unused when `t0` is 0).
+    #[inline(always)]
+    fn filter_from<const L: usize>(
+        &self,
+        z: &[f32],
+        eps: &mut [[f32; 2]],
+        lanes: &mut [f32],
+        nominal: &[[f32; 2]],
+        t0: usize,
+        n: ([f32; L], [f32; L]),
+    ) {
         let (a, b, [sv, sd], [vmax, dmax]) = (self.a, self.b, self.std, self.max);
-        let h = nominal.len();
-        let (mut n0, mut n1) = ([0.0f32; L], [0.0f32; L]);
-        for (t, &[v0, d0]) in nominal.iter().enumerate() {
+        let (h, (mut n0, mut n1)) = (nominal.len(), n);
+        for (t, &[v0, d0]) in nominal.iter().enumerate().skip(t0) {
             for l in 0..L {
                 let (z0, z1) = (z[2 * (l * h + t)], z[2 * (l * h + t) + 1]);
                 (n0[l], n1[l]) = if t == 0 {

@@ -449,21 +449,7 @@ impl Perturb {
             }
             t0 += 4;
         }
-        let (mut m0, mut m1) = (arr(n0), arr(n1));
-        for (t, &[v0, d0]) in nominal.iter().enumerate().skip(t0) {
-            for l in 0..8 {
-                let (z0, z1) = (z[2 * (l * h + t)], z[2 * (l * h + t) + 1]);
-                (m0[l], m1[l]) = if t == 0 {
-                    (z0, z1)
-                } else {
-                    (a * m0[l] + b * z0, a * m1[l] + b * z1)
-                };
-                let v = (v0 + sv * m0[l]).clamp(0.0, vmax);
-                let d = (d0 + sd * m1[l]).clamp(-dmax, dmax);
-                eps[l * h + t] = [v - v0, d - d0];
-                (lanes[16 * t + l], lanes[16 * t + 8 + l]) = (v - v0, d - d0);
-            }
-        }
+        self.filter_from::<8>(z, eps, lanes, nominal, t0, (arr(n0), arr(n1)));
     }
 }
 

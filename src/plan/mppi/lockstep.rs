@@ -51,11 +51,7 @@ impl Mppi {
         let (k_n, h, p) = (self.cfg.n_rollouts, self.cfg.horizon, self.perturb());
         let mut k0 = 0;
         while k0 < k_n {
-            let n = match k_n - k0 {
-                r if r >= GROUP => GROUP,
-                r if r >= LANES => LANES,
-                r => r,
-            };
+            let n = group_len(k_n - k0);
             let z = &mut self.z[2 * k0 * h..2 * (k0 + n) * h];
             match self.cfg.noise_sampler {
                 NoiseSampler::Ziggurat => noise::fill_ziggurat(&mut self.rng, z),
@@ -84,15 +80,29 @@ impl Mppi {
                     p.filter::<1>(z, eps, lanes, nom);
                 }
             }
-            let mut costs = std::mem::take(&mut self.costs);
-            if avx2 {
-                self.score::<true>(map, state, goal, k0, &mut costs[k0..k0 + n]);
-            } else {
-                self.score::<false>(map, state, goal, k0, &mut costs[k0..k0 + n]);
-            }
-            self.costs = costs;
+            self.score_group(map, state, goal, k0..k0 + n, avx2);
             k0 += n;
         }
+    }
+
+    /// The costs of the sampled rollouts `group` (one group) into `costs[group]`; `avx2`: the
+    /// CPU has AVX2 and [`Mppi::lanes_ok`] holds.
+    #[inline(always)]
+    fn score_group(
+        &mut self,
+        map: &CvarMap,
+        state: [f32; 3],
+        goal: [f32; 2],
+        group: std::ops::Range<usize>,
+        avx2: bool,
+    ) {
+        let (mut costs, k0) = (std::mem::take(&mut self.costs), group.start);
+        if avx2 {
+            self.score::<true>(map, state, goal, k0, &mut costs[group]);
+        } else {
+            self.score::<false>(map, state, goal, k0, &mut costs[group]);
+        }
+        self.costs = costs;
     }
 
     /// The costs of sampled rollouts `k0 ..` into `out` (a group of [`GROUP`], [`LANES`] or
@@ -150,8 +160,7 @@ impl Mppi {
         let avx2 = false;
         let mut k0 = 0;
         while k0 < k_n {
-            let n = (k_n - k0).min(GROUP);
-            let n = if n < LANES { n } else { n / LANES * LANES };
+            let n = group_len(k_n - k0);
             for r in 0..n / LANES * LANES {
                 let (c, l) = (r / LANES, r % LANES);
                 for t in 0..h {
@@ -160,13 +169,7 @@ impl Mppi {
                     (self.lanes[at + l], self.lanes[at + LANES + l]) = (e[0], e[1]);
                 }
             }
-            let mut costs = std::mem::take(&mut self.costs);
-            if avx2 {
-                self.score::<true>(map, state, goal, k0, &mut costs[k0..k0 + n]);
-            } else {
-                self.score::<false>(map, state, goal, k0, &mut costs[k0..k0 + n]);
-            }
-            self.costs = costs;
+            self.score_group(map, state, goal, k0..k0 + n, avx2);
             k0 += n;
         }
     }
@@ -302,6 +305,16 @@ impl Mppi {
             delta: nom[1] + e[1],
             ood: map.ood[i] != 0,
         })
+    }
+}
+
+/// How many of the `left` rollouts still to score the next group holds: [`GROUP`], [`LANES`],
+/// or all of them when under eight.
+fn group_len(left: usize) -> usize {
+    match left {
+        r if r >= GROUP => GROUP,
+        r if r >= LANES => LANES,
+        r => r,
     }
 }
 
