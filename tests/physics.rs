@@ -535,15 +535,15 @@ fn at_the_arenas_density_and_friction_vegetation_slows_the_rc_car_the_taller_and
     // taller the vegetation and stalls it (psi1 below 1/12) at 0.2 m at every speed, while
     // 0.1 m still lets it through at most of its speed.
     // Each car at its own calibrated drag: the ball-cast car's in arena.toml, the multibody
-    // car's in arena_ramp_centre.toml (pinned to it).
+    // car's 0.6143 of the first coefficients (docs/arena.md).
     let root = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR"));
     let load = |f: &str| pietra::Scenario::load(&root.join("scenarios").join(f)).unwrap();
-    let multibody = load("arena_ramp_centre.toml");
-    assert_eq!(multibody.sim.car, CarModel::Multibody);
     for car in [CarModel::Multibody, CarModel::BallCast] {
         let mut sc = load("arena.toml");
         if car == CarModel::Multibody {
-            sc.sim = multibody.sim.clone();
+            sc.sim.car = CarModel::Multibody;
+            sc.sim.vegetation.wheel_drag = 0.6143;
+            sc.sim.vegetation.chassis_drag_n_per_m2 = 184.3;
         }
         assert_eq!(sc.sim.car, car);
         let heights = [0.0, 0.05, 0.1, 0.15, 0.2];
