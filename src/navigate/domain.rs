@@ -14,7 +14,7 @@ use crate::error::{Result, Setting};
 use crate::plan::{CostToGo, CvarMap, Mppi, MppiConfig, MppiDriver, PlanTrace};
 use crate::prior::PhysicsPrior;
 use crate::rng::{self, Stage};
-use crate::sim::run_episode;
+use crate::sim::{StepLog, run_episode};
 use crate::terrain::{Map, SpawnPose};
 use crate::train::Method;
 use crate::user_models::UserModel;
@@ -440,37 +440,12 @@ pub fn run_trial(drive: &Drive, task: &TrialTask, trace: usize) -> (TrialResult,
         terrain,
         cmap,
         pair,
-        avoid,
         model_key,
         layout,
+        ..
     } = *task;
-    let cfg = MppiConfig::from_scenario(n, drive.vehicle, avoid);
-    // Common random numbers: the noise depends on the task (map, pair), not on the method.
-    let seed = rng::child_seed(
-        drive.seed,
-        Stage::Navigate,
-        (trial.map_id as u64) << 32 | trial.pair as u64,
-    );
     let goal = [pair.goal[0] as f32, pair.goal[1] as f32];
-    let mppi = match n.cost_to_go {
-        CostToGoKind::Straight => Mppi::new(cfg, seed),
-        CostToGoKind::Grid => {
-            let f = CostToGo::grid(
-                cmap,
-                goal,
-                cfg.roll_max_rad,
-                cfg.pitch_max_rad,
-                cfg.bounds_margin_m,
-            );
-            Mppi::new(cfg, seed).with_cost_to_go(f)
-        }
-    };
-    let mut driver = MppiDriver::new(mppi, cmap, goal, 1.0 / n.replan_hz)
-        .with_attitude_limits(
-            n.attitude_limit_deg.to_radians(),
-            n.pitch_limit_deg().to_radians(),
-        )
-        .with_trace(trace);
+    let mut driver = planner(drive, task, goal, trace);
     let limits = TrialConfig {
         time_limit_s: n.time_limit_s,
         stuck_time_s: n.stuck_time_s,
@@ -495,16 +470,7 @@ pub fn run_trial(drive: &Drive, task: &TrialTask, trace: usize) -> (TrialResult,
         spawn,
         &mut driver,
     );
-    let mut length = 0.0f64;
-    let (mut max_roll, mut max_pitch) = (0.0f32, 0.0f32);
-    let mut prev = [pair.start[0] as f32, pair.start[1] as f32];
-    for s in &ep.log {
-        length += ((s.pos_m[0] - prev[0]) as f64).hypot((s.pos_m[1] - prev[1]) as f64);
-        prev = [s.pos_m[0], s.pos_m[1]];
-        max_roll = max_roll.max(s.rpy_rad[0].abs());
-        max_pitch = max_pitch.max(s.rpy_rad[1].abs());
-    }
-    let last = ep.log.last().map_or(prev, |s| [s.pos_m[0], s.pos_m[1]]);
+    let path = PathStats::of(&ep.log, pair.start);
     let log = driver.log().to_vec();
     let in_ood = log
         .iter()
@@ -523,10 +489,10 @@ pub fn run_trial(drive: &Drive, task: &TrialTask, trace: usize) -> (TrialResult,
         ),
         end: ep.end,
         duration_s: ep.duration_s as f32,
-        path_length_m: length as f32,
-        max_roll_deg: max_roll.to_degrees(),
-        max_pitch_deg: max_pitch.to_degrees(),
-        final_distance_m: (last[0] - goal[0]).hypot(last[1] - goal[1]),
+        path_length_m: path.length_m as f32,
+        max_roll_deg: path.max_roll_rad.to_degrees(),
+        max_pitch_deg: path.max_pitch_rad.to_degrees(),
+        final_distance_m: (path.last[0] - goal[0]).hypot(path.last[1] - goal[1]),
         ood_fraction: in_ood as f32 / log.len().max(1) as f32,
         log,
         stuck: (ep.end == crate::sim::EndReason::Stuck)
@@ -536,6 +502,73 @@ pub fn run_trial(drive: &Drive, task: &TrialTask, trace: usize) -> (TrialResult,
             .flatten(),
     };
     (res, driver.traces().to_vec())
+}
+
+/// The trial's MPPI driver: the planner at the scenario's settings (its noise from the task,
+/// its cost-to-go as `[navigation]` says) tracking `goal` on the task's CVaR map.
+fn planner<'a>(
+    drive: &Drive,
+    task: &TrialTask<'a>,
+    goal: [f32; 2],
+    trace: usize,
+) -> MppiDriver<'a> {
+    let n = drive.navigation;
+    let cfg = MppiConfig::from_scenario(n, drive.vehicle, task.avoid);
+    // Common random numbers: the noise depends on the task (map, pair), not on the method.
+    let seed = rng::child_seed(
+        drive.seed,
+        Stage::Navigate,
+        (task.trial.map_id as u64) << 32 | task.trial.pair as u64,
+    );
+    let mppi = match n.cost_to_go {
+        CostToGoKind::Straight => Mppi::new(cfg, seed),
+        CostToGoKind::Grid => {
+            let f = CostToGo::grid(
+                task.cmap,
+                goal,
+                cfg.roll_max_rad,
+                cfg.pitch_max_rad,
+                cfg.bounds_margin_m,
+            );
+            Mppi::new(cfg, seed).with_cost_to_go(f)
+        }
+    };
+    MppiDriver::new(mppi, task.cmap, goal, 1.0 / n.replan_hz)
+        .with_attitude_limits(
+            n.attitude_limit_deg.to_radians(),
+            n.pitch_limit_deg().to_radians(),
+        )
+        .with_trace(trace)
+}
+
+/// What a trial's drive did: its length in the plane, its largest |roll| and |pitch|, and where
+/// it ended.
+struct PathStats {
+    length_m: f64,
+    max_roll_rad: f32,
+    max_pitch_rad: f32,
+    last: [f32; 2],
+}
+
+impl PathStats {
+    /// Over the episode's log, from the trial's start.
+    fn of(log: &[StepLog], start: [f64; 2]) -> Self {
+        let mut length_m = 0.0f64;
+        let (mut max_roll_rad, mut max_pitch_rad) = (0.0f32, 0.0f32);
+        let mut prev = [start[0] as f32, start[1] as f32];
+        for s in log {
+            length_m += ((s.pos_m[0] - prev[0]) as f64).hypot((s.pos_m[1] - prev[1]) as f64);
+            prev = [s.pos_m[0], s.pos_m[1]];
+            max_roll_rad = max_roll_rad.max(s.rpy_rad[0].abs());
+            max_pitch_rad = max_pitch_rad.max(s.rpy_rad[1].abs());
+        }
+        Self {
+            length_m,
+            max_roll_rad,
+            max_pitch_rad,
+            last: prev,
+        }
+    }
 }
 
 /// The trials to record: `n.record`, or by default the first pair of the first map that has one
