@@ -217,44 +217,42 @@ pub fn save_samples(
     c.push("targets", n, 4, Data::F32(s.targets.clone()));
     c.push("mask", n, 1, Data::U8(s.mask.clone()));
     c.push("unevenness", n, 1, Data::F32(s.unevenness.clone()));
+    push_episodes(&mut c, eps);
+    let tc = trajectories_container(map.id, fingerprint, eps);
+    // The trajectories first: the samples file marks the map as done.
+    tc.write(&trajectories_path(out, map.id))?;
+    c.write(&samples_path(out, map.id))
+}
+
+/// The episode records' columns of a samples container.
+fn push_episodes(c: &mut Container, eps: &[(EpisodeRecord, Episode)]) {
     let ne = eps.len();
+    let col = |f: fn(&EpisodeRecord) -> u32| eps.iter().map(|(r, _)| f(r)).collect();
     c.push(
         "ep_end",
         ne,
         1,
         Data::U8(eps.iter().map(|(r, _)| r.end as u8).collect()),
     );
-    c.push(
-        "ep_steps",
-        ne,
-        1,
-        Data::U32(eps.iter().map(|(r, _)| r.steps as u32).collect()),
-    );
-    c.push(
-        "ep_samples",
-        ne,
-        1,
-        Data::U32(eps.iter().map(|(r, _)| r.n_samples as u32).collect()),
-    );
-    c.push(
-        "ep_f32",
-        ne,
-        4,
-        Data::F32(
-            eps.iter()
-                .flat_map(|(r, _)| {
-                    [
-                        r.duration_s as f32,
-                        r.driver.amplitude_rad as f32,
-                        r.driver.period_s as f32,
-                        r.driver.phase_rad as f32,
-                    ]
-                })
-                .collect(),
-        ),
-    );
+    c.push("ep_steps", ne, 1, Data::U32(col(|r| r.steps as u32)));
+    c.push("ep_samples", ne, 1, Data::U32(col(|r| r.n_samples as u32)));
+    let f32s = eps.iter().flat_map(|(r, _)| {
+        [
+            r.duration_s as f32,
+            r.driver.amplitude_rad as f32,
+            r.driver.period_s as f32,
+            r.driver.phase_rad as f32,
+        ]
+    });
+    c.push("ep_f32", ne, 4, Data::F32(f32s.collect()));
+}
 
-    // Step logs: one row per physics step of every trial.
+/// Map `map`'s step logs: one row per physics step of every trial.
+fn trajectories_container(
+    map: usize,
+    fingerprint: u64,
+    eps: &[(EpisodeRecord, Episode)],
+) -> Container {
     let mut trial = Vec::new();
     let mut vals = Vec::new();
     let mut contacts = Vec::new();
@@ -268,15 +266,13 @@ pub fn save_samples(
     let mut tc = Container::new(
         "trajectories",
         fingerprint,
-        serde_json::json!({"map": map.id, "columns": StepLog::COLUMNS}),
+        serde_json::json!({"map": map, "columns": StepLog::COLUMNS}),
     );
     let ns = trial.len();
     tc.push("trial", ns, 1, Data::U32(trial));
     tc.push("log", ns, StepLog::COLUMNS.len(), Data::F32(vals));
     tc.push("contacts", ns, 1, Data::U8(contacts));
-    // The trajectories first: the samples file marks the map as done.
-    tc.write(&trajectories_path(out, map.id))?;
-    c.write(&samples_path(out, map.id))
+    tc
 }
 
 /// Checks map `id`'s step logs (`trajectories/map_NNN.bin`): a container of this scenario and
@@ -335,23 +331,7 @@ fn load_samples_summed(
             "made by another scenario (fingerprint differs)",
         ));
     }
-    let meta: SamplesMeta = serde_json::from_value(c.meta.clone())
-        .map_err(|e| Error::bad_input(&path, format!("corrupt metadata: {e}")))?;
-    if meta.version != DATASET_VERSION {
-        return Err(Error::bad_input(
-            &path,
-            format!(
-                "dataset version {}, this build reads {DATASET_VERSION}",
-                meta.version
-            ),
-        ));
-    }
-    if meta.map != id || layout.is_some_and(|l| *l != meta.layout) {
-        return Err(Error::bad_input(
-            &path,
-            "map id or feature layout does not match the scenario",
-        ));
-    }
+    let meta = samples_meta(&c, &path, id, layout)?;
     let trial = c.u32s("trial", None, 1, &path)?.to_vec();
     let n = Some(trial.len());
     let s = Samples {
@@ -374,18 +354,57 @@ fn load_samples_summed(
     {
         return Err(Error::bad_input(&path, "non-finite values in samples"));
     }
-    let ends = c.u8s("ep_end", None, 1, &path)?;
+    let eps = episode_records(&c, &path, id, meta.split)?;
+    Ok((s, eps, meta.split, meta.layout, checksum))
+}
+
+/// A samples container's metadata, checked against this build's version, map `id` and the
+/// scenario's feature layout (where given).
+fn samples_meta(
+    c: &Container,
+    path: &Path,
+    id: usize,
+    layout: Option<&FeatureLayout>,
+) -> Result<SamplesMeta> {
+    let meta: SamplesMeta = serde_json::from_value(c.meta.clone())
+        .map_err(|e| Error::bad_input(path, format!("corrupt metadata: {e}")))?;
+    if meta.version != DATASET_VERSION {
+        return Err(Error::bad_input(
+            path,
+            format!(
+                "dataset version {}, this build reads {DATASET_VERSION}",
+                meta.version
+            ),
+        ));
+    }
+    if meta.map != id || layout.is_some_and(|l| *l != meta.layout) {
+        return Err(Error::bad_input(
+            path,
+            "map id or feature layout does not match the scenario",
+        ));
+    }
+    Ok(meta)
+}
+
+/// Map `id`'s episode records from its samples container.
+fn episode_records(
+    c: &Container,
+    path: &Path,
+    id: usize,
+    split: Split,
+) -> Result<Vec<EpisodeRecord>> {
+    let ends = c.u8s("ep_end", None, 1, path)?;
     let ne = Some(ends.len());
-    let steps = c.u32s("ep_steps", ne, 1, &path)?;
-    let ns = c.u32s("ep_samples", ne, 1, &path)?;
-    let f = c.f32s("ep_f32", ne, 4, &path)?;
+    let steps = c.u32s("ep_steps", ne, 1, path)?;
+    let ns = c.u32s("ep_samples", ne, 1, path)?;
+    let f = c.f32s("ep_f32", ne, 4, path)?;
     let mut eps = Vec::with_capacity(ends.len());
     for i in 0..ends.len() {
         let end = EndReason::from_code(ends[i])
-            .ok_or_else(|| Error::bad_input(&path, format!("unknown end reason {}", ends[i])))?;
+            .ok_or_else(|| Error::bad_input(path, format!("unknown end reason {}", ends[i])))?;
         eps.push(EpisodeRecord {
             map: id,
-            split: meta.split,
+            split,
             trial: i,
             end,
             duration_s: f[4 * i] as f64,
@@ -399,7 +418,7 @@ fn load_samples_summed(
             n_samples: ns[i] as usize,
         });
     }
-    Ok((s, eps, meta.split, meta.layout, checksum))
+    Ok(eps)
 }
 
 /// `dataset/index.json`: written last, it marks the dataset as complete.
@@ -485,6 +504,44 @@ impl Dataset {
 
     /// Loads the dataset of a finished `generate` run; `fingerprint` (if given) must match.
     pub fn load(out: &Path, fingerprint: Option<u64>) -> Result<Dataset> {
+        let index = Index::read_checked(out, fingerprint)?;
+        let mut samples = Samples::default();
+        let mut split = Vec::new();
+        let mut episodes = Vec::new();
+        for (id, sp) in index.splits.iter().enumerate() {
+            let (s, e, file_split, _, sum) =
+                load_samples_summed(out, id, Some(index.fingerprint), Some(&index.layout))?;
+            if sum != index.samples_checksums[id] {
+                return Err(Error::bad_input(
+                    samples_path(out, id),
+                    "is not the file the index was made from (checksum differs)",
+                ));
+            }
+            if file_split != *sp {
+                return Err(Error::bad_input(
+                    samples_path(out, id),
+                    "split does not match the index",
+                ));
+            }
+            split.extend(std::iter::repeat_n(*sp, s.len()));
+            samples.extend(&s);
+            episodes.extend(e);
+        }
+        let calibration = checked_calibration(out, &index)?;
+        Ok(Dataset {
+            index,
+            samples,
+            split,
+            episodes,
+            calibration,
+        })
+    }
+}
+
+impl Index {
+    /// `dataset/index.json`, checked: its own checksum, its lists, this build's version and
+    /// `fingerprint` (if given).
+    fn read_checked(out: &Path, fingerprint: Option<u64>) -> Result<Index> {
         let ip = index_path(out);
         let text = std::fs::read_to_string(&ip).map_err(|e| {
             Error::bad_input(
@@ -521,47 +578,21 @@ impl Dataset {
                 "made by another scenario (fingerprint differs): re-run `pietra generate`",
             ));
         }
-        let mut samples = Samples::default();
-        let mut split = Vec::new();
-        let mut episodes = Vec::new();
-        for (id, sp) in index.splits.iter().enumerate() {
-            let (s, e, file_split, _, sum) =
-                load_samples_summed(out, id, Some(index.fingerprint), Some(&index.layout))?;
-            if sum != index.samples_checksums[id] {
-                return Err(Error::bad_input(
-                    samples_path(out, id),
-                    "is not the file the index was made from (checksum differs)",
-                ));
-            }
-            if file_split != *sp {
-                return Err(Error::bad_input(
-                    samples_path(out, id),
-                    "split does not match the index",
-                ));
-            }
-            split.extend(std::iter::repeat_n(*sp, s.len()));
-            samples.extend(&s);
-            episodes.extend(e);
-        }
-        let calibration = match index.calibration_checksum {
-            None => None,
-            Some(sum) => {
-                let path = calibration_path(out);
-                if crate::storage::file_checksum(&path, "calibration")? != sum {
-                    return Err(Error::bad_input(
-                        &path,
-                        "is not the file the index was made from (checksum differs)",
-                    ));
-                }
-                Some(load_calibration(out, Some(index.fingerprint))?)
-            }
-        };
-        Ok(Dataset {
-            index,
-            samples,
-            split,
-            episodes,
-            calibration,
-        })
+        Ok(index)
     }
+}
+
+/// The calibration drive the index records, if any, checked against its checksum.
+fn checked_calibration(out: &Path, index: &Index) -> Result<Option<Calibration>> {
+    let Some(sum) = index.calibration_checksum else {
+        return Ok(None);
+    };
+    let path = calibration_path(out);
+    if crate::storage::file_checksum(&path, "calibration")? != sum {
+        return Err(Error::bad_input(
+            &path,
+            "is not the file the index was made from (checksum differs)",
+        ));
+    }
+    load_calibration(out, Some(index.fingerprint)).map(Some)
 }
