@@ -470,7 +470,7 @@ pub fn run_trial(drive: &Drive, task: &TrialTask, trace: usize) -> (TrialResult,
         spawn,
         &mut driver,
     );
-    let path = PathStats::of(&ep.log, pair.start);
+    let path = DriveStats::of(&ep.log, pair.start);
     let log = driver.log().to_vec();
     let in_ood = log
         .iter()
@@ -543,14 +543,14 @@ fn planner<'a>(
 
 /// What a trial's drive did: its length in the plane, its largest |roll| and |pitch|, and where
 /// it ended.
-struct PathStats {
+struct DriveStats {
     length_m: f64,
     max_roll_rad: f32,
     max_pitch_rad: f32,
     last: [f32; 2],
 }
 
-impl PathStats {
+impl DriveStats {
     /// Over the episode's log, from the trial's start.
     fn of(log: &[StepLog], start: [f64; 2]) -> Self {
         let mut length_m = 0.0f64;
