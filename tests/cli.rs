@@ -1260,3 +1260,36 @@ fn the_former_car_and_sampler_on_the_smoke_suite_are_deterministic_across_thread
         "the former car and sampler left the trials as the default's"
     );
 }
+
+#[test]
+fn every_committed_scenario_loads() {
+    // Every scenario file under scenarios/ parses and validates, but verti_bench.toml where the
+    // Verti-Bench clone it names is absent: then its one error is that folder.
+    let mut files = Vec::new();
+    let mut dirs = vec![root().join("scenarios")];
+    while let Some(d) = dirs.pop() {
+        for e in std::fs::read_dir(&d).unwrap() {
+            let p = e.unwrap().path();
+            if p.is_dir() {
+                dirs.push(p);
+            } else if p.extension().is_some_and(|x| x == "toml") {
+                files.push(p);
+            }
+        }
+    }
+    assert!(files.len() >= 30, "{} scenario files", files.len());
+    for f in &files {
+        match pietra::Scenario::load(f) {
+            Ok(sc) => assert!(!sc.scenario.name.is_empty(), "{}", f.display()),
+            Err(e) if f.ends_with("scenarios/verti_bench.toml") => {
+                assert!(
+                    e.to_string()
+                        .contains("cannot list Verti-Bench configurations"),
+                    "{}: {e}",
+                    f.display()
+                )
+            }
+            Err(e) => panic!("{}: {e}", f.display()),
+        }
+    }
+}

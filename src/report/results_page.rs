@@ -53,15 +53,17 @@ fn md_table(
     Ok(s)
 }
 
-/// `mean +- std` cells of a table CSV, three decimals.
-fn pm(csv: &CsvFile, r: &[String], stem: &str) -> Result<String> {
+/// `mean +- std` cells of a table CSV, three decimals; the mean alone for a row of one
+/// deterministic model (`single`: a prior or a user's model), whose std is 0 by construction.
+/// A trained method's row shows its std over seeds even where it rounds to 0.000.
+fn pm(csv: &CsvFile, r: &[String], stem: &str, single: bool) -> Result<String> {
     let (m, s) = (
         csv.num(&r[csv.col(&format!("{stem}_mean"))?])?,
         csv.num(&r[csv.col(&format!("{stem}_std"))?])?,
     );
     Ok(if m.is_nan() {
         "-".to_string()
-    } else if s == 0.0 || s.is_nan() {
+    } else if (single && s == 0.0) || s.is_nan() {
         format!("{m:.3}")
     } else {
         format!("{m:.3} +- {s:.3}")
@@ -86,14 +88,15 @@ fn learning_table(path: &Path, sc: &Scenario) -> Result<String> {
             format!("{} / {}", r[cl], r[cn])
         };
         let external = sc.models.iter().any(|m| m.name == r[cm]);
+        let single = external || r[cm] == "Physics prior" || r[cm] == "Uniform prior";
         let _ = writeln!(
             s,
             "| {}{} | {} | {} | {} | {learned} |",
             r[cm],
             if external { " (external)" } else { "" },
-            pm(&csv, r, "overall")?,
-            pm(&csv, r, "id")?,
-            pm(&csv, r, "ood")?
+            pm(&csv, r, "overall", single)?,
+            pm(&csv, r, "id", single)?,
+            pm(&csv, r, "ood", single)?
         );
     }
     Ok(s)
@@ -587,5 +590,34 @@ mod tests {
         let vanilla = "| Vanilla | 1e-4 | 0 | 0 | - | 2 | 0.20000 | 0 |\n";
         assert!(s.contains(pietra) && s.contains(vanilla), "{s}");
         assert!(s.find(pietra) < s.find(vanilla), "file order: {s}");
+    }
+
+    #[test]
+    fn a_trained_rows_spread_shows_even_where_it_rounds_to_zero_and_a_priors_does_not() {
+        let t = tempfile::tempdir().unwrap();
+        let path = t.path().join("table1.csv");
+        std::fs::write(
+            &path,
+            "method,overall_mean,overall_std,id_mean,id_std,ood_mean,ood_std,seeds_learned,n_seeds\n\
+             PI,0.3102,0.0000,0.0579,0.0003,0.3347,0.0000,nan,nan\n\
+             Physics prior,0.3675,0.0000,0.1982,0.0000,0.3840,0.0000,nan,nan\n\
+             PIETRA,0.2936,0.0055,0.0566,0.0006,0.3166,0.0060,5,5\n",
+        )
+        .unwrap();
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+        let sc = Scenario::load(&dir.join("scenarios/smoke.toml")).unwrap();
+        let s = learning_table(&path, &sc).unwrap();
+        assert!(
+            s.contains("| PI | 0.310 +- 0.000 | 0.058 +- 0.000 | 0.335 +- 0.000 | - |\n"),
+            "{s}"
+        );
+        assert!(
+            s.contains("| Physics prior | 0.367 | 0.198 | 0.384 | - |\n"),
+            "{s}"
+        );
+        assert!(
+            s.contains("| PIETRA | 0.294 +- 0.005 | 0.057 +- 0.001 | 0.317 +- 0.006 | 5 / 5 |\n"),
+            "{s}"
+        );
     }
 }
