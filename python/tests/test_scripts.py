@@ -40,15 +40,15 @@ def write_runs(path: pathlib.Path, points: List[Tuple[str, str, str, str, str, f
 
 # paper_selected.toml's points and their mean validation errors, each with a worse point beside.
 PAPER_POINTS = [
-    ("PIETRA", "1e-3", "0.5", "1e-5", "joint", 0.19580),
-    ("PIETRA", "1e-4", "0.1", "1e-5", "heads_first_whitened", 0.09146),
-    ("EVORA", "1e-3", "0", "1e-3", "joint", 0.09028),
-    ("PI", "1e-4", "0.1", "0e0", "joint", 0.09116),
-    ("PI", "1e-3", "0.1", "0e0", "joint", 0.19116),
-    ("Vanilla", "1e-4", "0", "0e0", "joint", 0.09043),
-    ("UPI", "1e-3", "0.1", "1e-3", "joint", 0.09052),
-    ("PP", "1e-3", "0", "1e-3", "joint", 0.22227),
-    ("PP", "1e-4", "0", "1e-5", "heads_first_whitened", 0.09074),
+    ("PIETRA", "1e-3", "0.1", "1e-4", "joint", 0.14217),
+    ("PIETRA", "1e-4", "0.1", "1e-5", "heads_first_whitened", 0.02778),
+    ("EVORA", "1e-3", "0", "1e-3", "joint", 0.02644),
+    ("PI", "1e-4", "0.1", "0e0", "joint", 0.12727),
+    ("PI", "1e-3", "1", "0e0", "joint", 0.02727),
+    ("Vanilla", "1e-4", "0", "0e0", "joint", 0.02667),
+    ("UPI", "1e-3", "0.1", "1e-5", "joint", 0.02726),
+    ("PP", "1e-3", "0", "1e-3", "joint", 0.17107),
+    ("PP", "1e-4", "0", "1e-5", "heads_first_whitened", 0.02670),
 ]
 
 
@@ -65,7 +65,7 @@ def test_selected_points_rewrites_paper_selected_as_it_is(tmp_path: pathlib.Path
 def test_a_heads_first_selection_is_written_and_the_scenario_loads(tmp_path: pathlib.Path) -> None:
     points = [p for p in PAPER_POINTS if p[0] != "PP"] + [
         ("PP", "1e-4", "0", "1e-5", "joint", 0.22),
-        ("PP", "1e-4", "0", "1e-5", "heads_first_whitened", 0.09074),
+        ("PP", "1e-4", "0", "1e-5", "heads_first_whitened", 0.02670),
     ]
     runs = tmp_path / "runs.csv"
     write_runs(runs, points)
@@ -78,7 +78,7 @@ def test_a_heads_first_selection_is_written_and_the_scenario_loads(tmp_path: pat
     assert pp.startswith('method = "PP"\nlr = 1e-4\nw_ent = 1e-5\nschedule = "heads_first_whitened"\n')
     # PI and Vanilla have one schedule: their points name none (the library refuses one).
     pi = text[text.index('method = "PI"') :].split("\n\n")[0]
-    assert "schedule" not in pi and "lr = 1e-4" in pi
+    assert "schedule" not in pi and "lr = 1e-3" in pi
     assert text.count("[[learning.points]]") == 6
     # Every other line is kept: quick's own settings and comments.
     for line in (ROOT / "scenarios" / "quick.toml").read_text().splitlines():
