@@ -114,7 +114,7 @@ fn learning_claims(dir: &Path, exclude: &[String]) -> Result<Vec<Claim>> {
         holds: pair.map(|v| (v[0] - v[1]).abs() <= 0.1 * v[0].min(v[1])),
     });
     let overall = by_method(&t1, "overall_mean")?;
-    let priors = ["Physics prior", "Uniform prior"];
+    let priors = super::PRIOR_ROWS;
     let p = values(&overall, &priors);
     out.push(Claim {
         text: "The physics prior's error is below the uniform prior's (overall)",

@@ -20,6 +20,9 @@ mod tables;
 pub mod validate;
 pub mod verti_bench_report;
 
+/// The two prior rows of the learning tables: one deterministic model each, no seeds.
+const PRIOR_ROWS: [&str; 2] = ["Physics prior", "Uniform prior"];
+
 pub use dataset_report::{
     DatasetReport, SplitRow, unevenness_figure_from_csv, write_dataset_report,
 };

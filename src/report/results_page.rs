@@ -88,7 +88,7 @@ fn learning_table(path: &Path, sc: &Scenario) -> Result<String> {
             format!("{} / {}", r[cl], r[cn])
         };
         let external = sc.models.iter().any(|m| m.name == r[cm]);
-        let single = external || r[cm] == "Physics prior" || r[cm] == "Uniform prior";
+        let single = external || super::PRIOR_ROWS.contains(&r[cm].as_str());
         let _ = writeln!(
             s,
             "| {}{} | {} | {} | {} | {learned} |",
